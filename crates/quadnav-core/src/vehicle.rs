@@ -1,0 +1,268 @@
+//! Vehicle parameters (SPEC §3), the rotor layout and the allocation between rotor speeds and
+//! collective thrust / body torques. This file is the one place that defines rotor order, positions
+//! and spin directions; the mixer used by every controller is the inverse defined here.
+
+use nalgebra::{Matrix4, Vector3, Vector4};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{finite, non_negative, positive, CoreError};
+
+/// Number of rotors.
+pub const N_ROTORS: usize = 4;
+
+/// Rotor positions in the body frame (x forward, y left), in m, in motor order 0..3:
+/// prop0 (+,−), prop1 (−,−), prop2 (−,+), prop3 (+,+), scaled by `arm_xy` (gym-pybullet-drones cf2x.urdf).
+pub const ROTOR_SIGNS_XY: [[f64; 2]; N_ROTORS] = [[1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]];
+
+/// Yaw reaction sign of each rotor: τz = km · Σ sign_i · rpm_i² (SPEC §3).
+pub const ROTOR_YAW_SIGNS: [f64; N_ROTORS] = [-1.0, 1.0, -1.0, 1.0];
+
+/// Vehicle parameters. Defaults are the Crazyflie 2.x "cf2x" of gym-pybullet-drones
+/// (`assets/cf2x.urdf`); other airframes load from TOML with the same keys.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Vehicle {
+    /// Name of the airframe.
+    pub name: String,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Arm length (centre to rotor), m. Informational; the geometry uses `rotor_xy`.
+    pub arm: f64,
+    /// |x| = |y| offset of every rotor centre from the body origin, m.
+    pub rotor_xy: f64,
+    /// Thrust coefficient, N / RPM² (thrust per rotor = kf · rpm²).
+    pub kf: f64,
+    /// Torque coefficient, N·m / RPM² (yaw torque per rotor = km · rpm²).
+    pub km: f64,
+    /// Diagonal of the inertia tensor in the body frame, kg·m².
+    pub inertia: [f64; 3],
+    /// Maximum collective thrust over weight (at g = 9.8 m/s² in cf2x's definition).
+    pub thrust_to_weight: f64,
+    /// Propeller radius, m (used by ground effect).
+    pub prop_radius: f64,
+    /// Rotor-drag coefficients (xy, z), N per (m/s · rad/s) (gym-pybullet-drones `DRAG_COEFF`).
+    pub drag_xy: f64,
+    /// See `drag_xy`.
+    pub drag_z: f64,
+    /// Ground-effect coefficient (gym-pybullet-drones `GND_EFF_COEFF`), dimensionless.
+    pub ground_effect_coeff: f64,
+    /// First-order motor time constant, s (only used when motor lag is switched on).
+    pub motor_time_constant: f64,
+    /// Collision cylinder radius, m (axis along body z).
+    pub collision_radius: f64,
+    /// Collision cylinder height, m, centred on the body origin.
+    pub collision_height: f64,
+}
+
+impl Default for Vehicle {
+    fn default() -> Self {
+        Self::cf2x()
+    }
+}
+
+impl Vehicle {
+    /// The built-in Crazyflie 2.x X configuration (SPEC §3).
+    pub fn cf2x() -> Self {
+        Self {
+            name: "cf2x".into(),
+            mass: 0.027,
+            arm: 0.0397,
+            rotor_xy: 0.028,
+            kf: 3.16e-10,
+            km: 7.94e-12,
+            inertia: [1.4e-5, 1.4e-5, 2.17e-5],
+            thrust_to_weight: 2.25,
+            prop_radius: 0.0231348,
+            drag_xy: 9.1785e-7,
+            drag_z: 10.311e-7,
+            ground_effect_coeff: 11.36859,
+            // RotorPy's crazyflie_params.py uses 0.072 s (peers.md); off unless switched on.
+            motor_time_constant: 0.072,
+            collision_radius: 0.06,
+            collision_height: 0.025,
+        }
+    }
+
+    /// Parses a vehicle TOML document; `source` names the file in errors.
+    pub fn from_toml_str(text: &str, source: &str) -> Result<Self, CoreError> {
+        let v: Vehicle = toml::from_str(text)
+            .map_err(|e| CoreError::invalid(source, e.to_string().trim().to_string()))?;
+        v.validate("vehicle")?;
+        Ok(v)
+    }
+
+    /// Checks every parameter; errors name `prefix.key`.
+    pub fn validate(&self, prefix: &str) -> Result<(), CoreError> {
+        let k = |s: &str| format!("{prefix}.{s}");
+        positive(&k("mass"), self.mass)?;
+        positive(&k("arm"), self.arm)?;
+        positive(&k("rotor_xy"), self.rotor_xy)?;
+        positive(&k("kf"), self.kf)?;
+        positive(&k("km"), self.km)?;
+        for (i, j) in self.inertia.iter().enumerate() {
+            positive(&format!("{prefix}.inertia[{i}]"), *j)?;
+        }
+        positive(&k("thrust_to_weight"), self.thrust_to_weight)?;
+        if self.thrust_to_weight <= 1.0 {
+            return Err(CoreError::invalid(
+                k("thrust_to_weight"),
+                format!("must be > 1 for the vehicle to lift off, got {}", self.thrust_to_weight),
+            ));
+        }
+        positive(&k("prop_radius"), self.prop_radius)?;
+        non_negative(&k("drag_xy"), self.drag_xy)?;
+        non_negative(&k("drag_z"), self.drag_z)?;
+        non_negative(&k("ground_effect_coeff"), self.ground_effect_coeff)?;
+        positive(&k("motor_time_constant"), self.motor_time_constant)?;
+        positive(&k("collision_radius"), self.collision_radius)?;
+        positive(&k("collision_height"), self.collision_height)?;
+        finite(&k("mass"), self.mass)?;
+        Ok(())
+    }
+
+    /// Weight m·g, N.
+    pub fn weight(&self, gravity: f64) -> f64 {
+        self.mass * gravity
+    }
+
+    /// Rotor speed at which the four rotors together carry the weight, RPM.
+    pub fn hover_rpm(&self, gravity: f64) -> f64 {
+        (self.weight(gravity) / (4.0 * self.kf)).sqrt()
+    }
+
+    /// Maximum rotor speed, RPM: sqrt(thrust_to_weight · m g / (4 kf)) (cf2x: 21702.6 at g = 9.8).
+    pub fn max_rpm(&self, gravity: f64) -> f64 {
+        (self.thrust_to_weight * self.weight(gravity) / (4.0 * self.kf)).sqrt()
+    }
+
+    /// Maximum collective thrust, N (cf2x: 0.595 N at g = 9.8).
+    pub fn max_thrust(&self, gravity: f64) -> f64 {
+        4.0 * self.kf * self.max_rpm(gravity).powi(2)
+    }
+
+    /// Maximum roll/pitch torque (two rotors at max, two at zero), N·m.
+    pub fn max_xy_torque(&self, gravity: f64) -> f64 {
+        2.0 * self.rotor_xy * self.kf * self.max_rpm(gravity).powi(2)
+    }
+
+    /// Maximum yaw torque (two rotors at max, two at zero), N·m.
+    pub fn max_z_torque(&self, gravity: f64) -> f64 {
+        2.0 * self.km * self.max_rpm(gravity).powi(2)
+    }
+
+    /// Inertia diagonal as a vector, kg·m².
+    pub fn inertia_vec(&self) -> Vector3<f64> {
+        Vector3::from(self.inertia)
+    }
+
+    /// Rotor centre positions in the body frame, m.
+    pub fn rotor_positions_body(&self) -> [Vector3<f64>; N_ROTORS] {
+        ROTOR_SIGNS_XY.map(|[sx, sy]| Vector3::new(sx * self.rotor_xy, sy * self.rotor_xy, 0.0))
+    }
+
+    /// The allocation matrix A with [T, τx, τy, τz]ᵀ = A · rpm² (SPEC §3).
+    pub fn allocation_matrix(&self) -> Matrix4<f64> {
+        let mut a = Matrix4::zeros();
+        for i in 0..N_ROTORS {
+            let [sx, sy] = ROTOR_SIGNS_XY[i];
+            a[(0, i)] = self.kf;
+            // τ = r × F ẑ = (y F, −x F, 0)
+            a[(1, i)] = sy * self.rotor_xy * self.kf;
+            a[(2, i)] = -sx * self.rotor_xy * self.kf;
+            a[(3, i)] = ROTOR_YAW_SIGNS[i] * self.km;
+        }
+        a
+    }
+
+    /// Collective thrust (N) and body torques (N·m) produced by the rotor speeds `rpm` (RPM).
+    pub fn wrench_from_rpm(&self, rpm: &[f64; N_ROTORS]) -> (f64, Vector3<f64>) {
+        let sq = Vector4::from_iterator(rpm.iter().map(|r| r * r));
+        let w = self.allocation_matrix() * sq;
+        (w[0], Vector3::new(w[1], w[2], w[3]))
+    }
+
+    /// The mixer: rotor speeds (RPM, clipped to [0, max RPM]) that produce collective thrust
+    /// `thrust` (N) and body torques `torque` (N·m) as closely as the limits allow.
+    pub fn rpm_from_wrench(&self, thrust: f64, torque: &Vector3<f64>, gravity: f64) -> [f64; N_ROTORS] {
+        let inv = self.mixer_matrix();
+        let sq = inv * Vector4::new(thrust, torque.x, torque.y, torque.z);
+        let max = self.max_rpm(gravity);
+        [0, 1, 2, 3].map(|i| sq[i].max(0.0).sqrt().min(max))
+    }
+
+    /// Inverse of [`Vehicle::allocation_matrix`]: rpm² = M · [T, τx, τy, τz]ᵀ.
+    pub fn mixer_matrix(&self) -> Matrix4<f64> {
+        // Closed form of the inverse for the symmetric X layout (checked against `allocation_matrix`
+        // in the tests): each rotor gets T/4 plus its share of each torque.
+        let mut m = Matrix4::zeros();
+        for i in 0..N_ROTORS {
+            let [sx, sy] = ROTOR_SIGNS_XY[i];
+            m[(i, 0)] = 1.0 / (4.0 * self.kf);
+            m[(i, 1)] = sy / (4.0 * self.rotor_xy * self.kf);
+            m[(i, 2)] = -sx / (4.0 * self.rotor_xy * self.kf);
+            m[(i, 3)] = ROTOR_YAW_SIGNS[i] / (4.0 * self.km);
+        }
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const G: f64 = 9.8;
+
+    #[test]
+    fn derived_constants_match_spec() {
+        let v = Vehicle::cf2x();
+        assert!((v.hover_rpm(G) - 14468.4).abs() < 0.1, "{}", v.hover_rpm(G));
+        assert!((v.max_rpm(G) - 21702.6).abs() < 0.1, "{}", v.max_rpm(G));
+        assert!((v.max_thrust(G) - 0.595).abs() < 1e-3, "{}", v.max_thrust(G));
+    }
+
+    #[test]
+    fn allocation_matches_spec_torque_formulas() {
+        let v = Vehicle::cf2x();
+        let rpm = [12000.0, 13000.0, 14000.0, 15500.0];
+        let f: Vec<f64> = rpm.iter().map(|r| v.kf * r * r).collect();
+        let tx = 0.028 * (-f[0] - f[1] + f[2] + f[3]);
+        let ty = 0.028 * (-f[0] + f[1] + f[2] - f[3]);
+        let tz = v.km * (-rpm[0].powi(2) + rpm[1].powi(2) - rpm[2].powi(2) + rpm[3].powi(2));
+        let (thrust, tau) = v.wrench_from_rpm(&rpm);
+        assert!((thrust - f.iter().sum::<f64>()).abs() < 1e-15);
+        assert!((tau.x - tx).abs() < 1e-15, "{} {}", tau.x, tx);
+        assert!((tau.y - ty).abs() < 1e-15, "{} {}", tau.y, ty);
+        assert!((tau.z - tz).abs() < 1e-15, "{} {}", tau.z, tz);
+    }
+
+    #[test]
+    fn mixer_inverts_allocation() {
+        let v = Vehicle::cf2x();
+        let prod = v.allocation_matrix() * v.mixer_matrix();
+        assert!((prod - Matrix4::identity()).abs().max() < 1e-9, "{prod}");
+        let rpm = [12000.0, 13000.0, 14000.0, 15500.0];
+        let (t, tau) = v.wrench_from_rpm(&rpm);
+        let back = v.rpm_from_wrench(t, &tau, G);
+        for i in 0..4 {
+            assert!((back[i] - rpm[i]).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn mixer_clips_to_motor_range() {
+        let v = Vehicle::cf2x();
+        let rpm = v.rpm_from_wrench(10.0, &Vector3::new(0.01, 0.0, 0.0), G);
+        assert!(rpm.iter().all(|r| *r <= v.max_rpm(G) + 1e-9 && *r >= 0.0));
+    }
+
+    #[test]
+    fn vehicle_toml_rejects_unknown_and_negative() {
+        let e = Vehicle::from_toml_str("mass = 0.03\nwings = 2\n", "x.toml").unwrap_err();
+        assert!(e.to_string().contains("wings"), "{e}");
+        let e = Vehicle::from_toml_str("mass = -0.03\n", "x.toml").unwrap_err();
+        assert!(e.to_string().contains("vehicle.mass"), "{e}");
+        let v = Vehicle::from_toml_str("name = \"heavy\"\nmass = 0.05\n", "x.toml").unwrap();
+        assert_eq!(v.mass, 0.05);
+        assert_eq!(v.kf, Vehicle::cf2x().kf);
+    }
+}

@@ -1,0 +1,650 @@
+//! The world: ground, static obstacles (walls, boxes, cylinders, spheres, URDF primitives) and
+//! moving obstacles with deterministic motion laws, and the queries everything else asks of it:
+//! exact contact and signed clearance of the drone's collision cylinder (parry3d), point
+//! projections for the MPC's separating planes, and AABBs for the planners.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use parry3d_f64::query;
+use parry3d_f64::shape::{Ball, Cuboid, Cylinder, Shape as ParryShape};
+use serde::{Deserialize, Serialize};
+
+use crate::aabb::Aabb;
+use crate::error::{finite, finite3, non_negative, positive, CoreError};
+use crate::state::State;
+use crate::vehicle::Vehicle;
+
+/// Geometry of an obstacle in its own frame (cylinders stand along their local z axis).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Shape {
+    /// Box with full edge lengths `size`, m, centred on the origin.
+    Box {
+        /// Edge lengths (x, y, z), m.
+        size: [f64; 3],
+    },
+    /// Cylinder along local z, centred on the origin.
+    Cylinder {
+        /// Radius, m.
+        radius: f64,
+        /// Full height, m.
+        height: f64,
+    },
+    /// Sphere centred on the origin.
+    Sphere {
+        /// Radius, m.
+        radius: f64,
+    },
+}
+
+impl Shape {
+    /// Checks sizes are finite and positive; errors name `key`.
+    pub fn validate(&self, key: &str) -> Result<(), CoreError> {
+        match *self {
+            Shape::Box { size } => {
+                for (i, s) in size.iter().enumerate() {
+                    positive(&format!("{key}.size[{i}]"), *s)?;
+                }
+            }
+            Shape::Cylinder { radius, height } => {
+                positive(&format!("{key}.radius"), radius)?;
+                positive(&format!("{key}.height"), height)?;
+            }
+            Shape::Sphere { radius } => {
+                positive(&format!("{key}.radius"), radius)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn to_parry(self) -> ParryObstacle {
+        match self {
+            Shape::Box { size } => ParryObstacle::Cuboid(Cuboid::new(Vector3::from(size) * 0.5)),
+            Shape::Cylinder { radius, height } => ParryObstacle::Cylinder(Cylinder::new(0.5 * height, radius)),
+            Shape::Sphere { radius } => ParryObstacle::Ball(Ball::new(radius)),
+        }
+    }
+
+    /// Half extents of the shape's own bounding box, m.
+    fn local_half_extents(&self) -> Vector3<f64> {
+        match *self {
+            Shape::Box { size } => Vector3::from(size) * 0.5,
+            Shape::Cylinder { radius, height } => Vector3::new(radius, radius, 0.5 * height),
+            Shape::Sphere { radius } => Vector3::new(radius, radius, radius),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+enum ParryObstacle {
+    Cuboid(Cuboid),
+    Cylinder(Cylinder),
+    Ball(Ball),
+}
+
+impl ParryObstacle {
+    fn shape(&self) -> &dyn ParryShape {
+        match self {
+            ParryObstacle::Cuboid(s) => s,
+            ParryObstacle::Cylinder(s) => s,
+            ParryObstacle::Ball(s) => s,
+        }
+    }
+}
+
+/// How an obstacle's centre moves. Positions are of the shape's centre, world frame, m.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Motion {
+    /// Does not move.
+    Fixed {
+        /// Centre, m.
+        position: [f64; 3],
+    },
+    /// Back and forth between `from` and `to` at constant `speed` (SPEC §5 "ping-pong"):
+    /// s(t) = s0 + speed·t, u = s mod 2L, position = a + (b − a)·(u/L if u ≤ L else 2 − u/L).
+    PingPong {
+        /// End point a, m.
+        from: [f64; 3],
+        /// End point b, m.
+        to: [f64; 3],
+        /// Speed along the segment, m/s.
+        speed: f64,
+        /// Arc-length offset at t = 0, m.
+        s0: f64,
+    },
+    /// Round a closed polyline at constant `speed`, starting `s0` along it.
+    Loop {
+        /// Vertices, m (the last connects back to the first).
+        points: Vec<[f64; 3]>,
+        /// Speed, m/s.
+        speed: f64,
+        /// Arc-length offset at t = 0, m.
+        s0: f64,
+    },
+}
+
+impl Motion {
+    /// Centre at time `t`, m.
+    pub fn position(&self, t: f64) -> Vector3<f64> {
+        match self {
+            Motion::Fixed { position } => Vector3::from(*position),
+            Motion::PingPong { from, to, speed, s0 } => {
+                let a = Vector3::from(*from);
+                let b = Vector3::from(*to);
+                let len = (b - a).norm();
+                if len <= 0.0 {
+                    return a;
+                }
+                let u = (s0 + speed * t).rem_euclid(2.0 * len);
+                let f = if u <= len { u / len } else { 2.0 - u / len };
+                a + (b - a) * f
+            }
+            Motion::Loop { points, speed, s0 } => {
+                let n = points.len();
+                let seg = |i: usize| (Vector3::from(points[i]), Vector3::from(points[(i + 1) % n]));
+                let total: f64 = (0..n).map(|i| {
+                    let (a, b) = seg(i);
+                    (b - a).norm()
+                }).sum();
+                if n == 0 {
+                    return Vector3::zeros();
+                }
+                if total <= 0.0 {
+                    return Vector3::from(points[0]);
+                }
+                let mut s = (s0 + speed * t).rem_euclid(total);
+                for i in 0..n {
+                    let (a, b) = seg(i);
+                    let l = (b - a).norm();
+                    if s <= l && l > 0.0 {
+                        return a + (b - a) * (s / l);
+                    }
+                    s -= l;
+                }
+                Vector3::from(points[0])
+            }
+        }
+    }
+
+    /// True for [`Motion::Fixed`].
+    pub fn is_fixed(&self) -> bool {
+        matches!(self, Motion::Fixed { .. })
+    }
+
+    /// Checks numbers; errors name `key`.
+    pub fn validate(&self, key: &str) -> Result<(), CoreError> {
+        match self {
+            Motion::Fixed { position } => {
+                finite3(&format!("{key}.position"), *position)?;
+            }
+            Motion::PingPong { from, to, speed, s0 } => {
+                finite3(&format!("{key}.from"), *from)?;
+                finite3(&format!("{key}.to"), *to)?;
+                non_negative(&format!("{key}.speed"), *speed)?;
+                finite(&format!("{key}.s0"), *s0)?;
+            }
+            Motion::Loop { points, speed, s0 } => {
+                if points.len() < 2 {
+                    return Err(CoreError::invalid(format!("{key}.points"), "needs at least 2 points"));
+                }
+                for (i, p) in points.iter().enumerate() {
+                    finite3(&format!("{key}.points[{i}]"), *p)?;
+                }
+                non_negative(&format!("{key}.speed"), *speed)?;
+                finite(&format!("{key}.s0"), *s0)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every point the centre can reach lies in this box.
+    fn swept_box(&self) -> Aabb {
+        let pts: Vec<[f64; 3]> = match self {
+            Motion::Fixed { position } => vec![*position],
+            Motion::PingPong { from, to, .. } => vec![*from, *to],
+            Motion::Loop { points, .. } => points.clone(),
+        };
+        let mut b = Aabb::new(pts[0], pts[0]);
+        for p in &pts[1..] {
+            b = b.union(&Aabb::new(*p, *p));
+        }
+        b
+    }
+}
+
+/// One obstacle: a named shape with a fixed orientation and a motion law for its centre.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Obstacle {
+    /// Unique name used in every output (e.g. `table_1`, `student_2`).
+    pub name: String,
+    /// Geometry.
+    pub shape: Shape,
+    /// Orientation as roll, pitch, yaw (rad), R = Rz·Ry·Rx.
+    pub rpy: [f64; 3],
+    /// Motion of the centre.
+    pub motion: Motion,
+}
+
+impl Obstacle {
+    /// A fixed obstacle, axis-aligned, centred at `position`.
+    pub fn fixed(name: impl Into<String>, shape: Shape, position: [f64; 3]) -> Self {
+        Self {
+            name: name.into(),
+            shape,
+            rpy: [0.0; 3],
+            motion: Motion::Fixed { position },
+        }
+    }
+
+    /// Orientation of the obstacle.
+    pub fn rotation(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_euler_angles(self.rpy[0], self.rpy[1], self.rpy[2])
+    }
+}
+
+/// Which thing a query found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ObstacleId {
+    /// The ground plane z = 0.
+    Ground,
+    /// `World::obstacles()[i]`.
+    Index(usize),
+}
+
+/// Result of a clearance query.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clearance {
+    /// Signed distance between the drone's collision shape and the nearest obstacle, m
+    /// (negative: penetration depth).
+    pub distance: f64,
+    /// The nearest obstacle.
+    pub obstacle: ObstacleId,
+}
+
+/// Projection of a point on an obstacle's surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projection {
+    /// Nearest point on the obstacle's surface, m.
+    pub point: Vector3<f64>,
+    /// True when the query point is inside the obstacle.
+    pub inside: bool,
+}
+
+/// Parry's cylinders stand along local y; ours along z.
+fn y_up_to_z_up() -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2)
+}
+
+#[derive(Debug, Clone)]
+struct Prepared {
+    parry: ParryObstacle,
+    /// Rotation applied to the parry shape (includes the y→z fix for cylinders).
+    rotation: UnitQuaternion<f64>,
+    /// Half extents of the world-axis-aligned box around the rotated shape, m.
+    half_extents: Vector3<f64>,
+    /// Fixed obstacles: their world AABB.
+    fixed_aabb: Option<Aabb>,
+}
+
+/// The world of a scenario. Build it with [`World::new`]; it is immutable afterwards.
+#[derive(Debug, Clone)]
+pub struct World {
+    bounds: Aabb,
+    ground: bool,
+    gravity: f64,
+    obstacles: Vec<Obstacle>,
+    prepared: Vec<Prepared>,
+}
+
+impl World {
+    /// Builds and validates a world. `bounds` is the region the drone may fly (and the planners
+    /// sample), `ground` adds the plane z = 0, `gravity` is g in m/s².
+    pub fn new(bounds: Aabb, ground: bool, gravity: f64, obstacles: Vec<Obstacle>) -> Result<Self, CoreError> {
+        finite3("world.bounds.min", bounds.min)?;
+        finite3("world.bounds.max", bounds.max)?;
+        for i in 0..3 {
+            if bounds.min[i] >= bounds.max[i] {
+                return Err(CoreError::invalid(
+                    "world.bounds",
+                    format!("min must be below max on every axis, got min {:?} max {:?}", bounds.min, bounds.max),
+                ));
+            }
+        }
+        positive("world.gravity", gravity)?;
+        let mut prepared = Vec::with_capacity(obstacles.len());
+        for (i, o) in obstacles.iter().enumerate() {
+            let key = format!("world.obstacles[{i}] (`{}`)", o.name);
+            if o.name.is_empty() {
+                return Err(CoreError::invalid(format!("world.obstacles[{i}].name"), "must not be empty"));
+            }
+            if o.name == "ground" {
+                return Err(CoreError::invalid(format!("{key}.name"), "`ground` is reserved for the ground plane"));
+            }
+            if let Some(j) = obstacles[..i].iter().position(|p| p.name == o.name) {
+                return Err(CoreError::invalid(
+                    format!("{key}.name"),
+                    format!("duplicate name, already used by world.obstacles[{j}]"),
+                ));
+            }
+            o.shape.validate(&format!("{key}.shape"))?;
+            finite3(&format!("{key}.rpy"), o.rpy)?;
+            o.motion.validate(&format!("{key}.motion"))?;
+            let mut rotation = o.rotation();
+            if matches!(o.shape, Shape::Cylinder { .. }) {
+                rotation *= y_up_to_z_up();
+            }
+            let r = o.rotation().to_rotation_matrix();
+            let he = o.shape.local_half_extents();
+            let half_extents = r.matrix().abs() * he;
+            let fixed_aabb = match &o.motion {
+                Motion::Fixed { position } => {
+                    let c = Vector3::from(*position);
+                    Some(Aabb::new((c - half_extents).into(), (c + half_extents).into()))
+                }
+                _ => None,
+            };
+            prepared.push(Prepared {
+                parry: o.shape.to_parry(),
+                rotation,
+                half_extents,
+                fixed_aabb,
+            });
+        }
+        Ok(Self {
+            bounds,
+            ground,
+            gravity,
+            obstacles,
+            prepared,
+        })
+    }
+
+    /// Flight bounds, m.
+    pub fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    /// Gravity g, m/s².
+    pub fn gravity(&self) -> f64 {
+        self.gravity
+    }
+
+    /// True when the ground plane z = 0 is present.
+    pub fn has_ground(&self) -> bool {
+        self.ground
+    }
+
+    /// Every obstacle, static and moving.
+    pub fn obstacles(&self) -> &[Obstacle] {
+        &self.obstacles
+    }
+
+    /// Name of an obstacle (`ground` for the ground).
+    pub fn name(&self, id: ObstacleId) -> &str {
+        match id {
+            ObstacleId::Ground => "ground",
+            ObstacleId::Index(i) => &self.obstacles[i].name,
+        }
+    }
+
+    /// Centre of obstacle `i` at time `t`, m.
+    pub fn obstacle_position(&self, i: usize, t: f64) -> Vector3<f64> {
+        self.obstacles[i].motion.position(t)
+    }
+
+    /// World AABB of obstacle `i` at time `t`.
+    pub fn obstacle_aabb(&self, i: usize, t: f64) -> Aabb {
+        if let Some(b) = self.prepared[i].fixed_aabb {
+            return b;
+        }
+        let c = self.obstacle_position(i, t);
+        let he = self.prepared[i].half_extents;
+        Aabb::new((c - he).into(), (c + he).into())
+    }
+
+    /// AABB of every point obstacle `i` can occupy at any time.
+    pub fn obstacle_swept_aabb(&self, i: usize) -> Aabb {
+        let he = self.prepared[i].half_extents;
+        let b = self.obstacles[i].motion.swept_box();
+        Aabb::new([0, 1, 2].map(|k| b.min[k] - he[k]), [0, 1, 2].map(|k| b.max[k] + he[k]))
+    }
+
+    /// AABBs of the fixed obstacles, inflated by `inflate` (m), with their obstacle indices: the
+    /// planners' obstacle model.
+    pub fn static_aabbs(&self, inflate: f64) -> Vec<(usize, Aabb)> {
+        self.prepared
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| p.fixed_aabb.map(|b| (i, b.inflated(inflate))))
+            .collect()
+    }
+
+    /// Indices of the moving obstacles.
+    pub fn moving_indices(&self) -> Vec<usize> {
+        (0..self.obstacles.len()).filter(|&i| !self.obstacles[i].motion.is_fixed()).collect()
+    }
+
+    fn iso(&self, i: usize, t: f64) -> Isometry3<f64> {
+        let c = self.obstacle_position(i, t);
+        Isometry3::from_parts(Translation3::from(c), self.prepared[i].rotation)
+    }
+
+    /// Projects `p` (m) on the surface of obstacle `i` at time `t`.
+    pub fn project_point(&self, i: usize, t: f64, p: &Vector3<f64>) -> Projection {
+        let iso = self.iso(i, t);
+        let proj = self.prepared[i].parry.shape().project_point(&iso, &Point3::from(*p), false);
+        Projection {
+            point: proj.point.coords,
+            inside: proj.is_inside,
+        }
+    }
+
+    /// Signed distance from point `p` to obstacle `i` at time `t`, m (negative inside).
+    pub fn point_distance(&self, i: usize, t: f64, p: &Vector3<f64>) -> f64 {
+        let pr = self.project_point(i, t, p);
+        let d = (pr.point - p).norm();
+        if pr.inside {
+            -d
+        } else {
+            d
+        }
+    }
+
+    /// First obstacle the drone's collision cylinder touches at time `t`, if any (exact shapes,
+    /// with an AABB broad phase so that far obstacles cost one box test).
+    pub fn contact(&self, t: f64, state: &State, vehicle: &Vehicle) -> Option<ObstacleId> {
+        let drone = DroneShape::new(state, vehicle);
+        if self.ground && drone.ground_clearance() <= 0.0 {
+            return Some(ObstacleId::Ground);
+        }
+        for i in 0..self.obstacles.len() {
+            if self.obstacle_aabb(i, t).distance_to_point(&state.pos_world) > drone.bounding_radius {
+                continue;
+            }
+            let iso = self.iso(i, t);
+            let shape = self.prepared[i].parry.shape();
+            if query::intersection_test(&drone.iso, &drone.cylinder, &iso, shape).unwrap_or(false) {
+                return Some(ObstacleId::Index(i));
+            }
+        }
+        None
+    }
+
+    /// Signed clearance between the drone's collision cylinder and the nearest obstacle (ground
+    /// included) at time `t`. `None` when the world is empty.
+    pub fn clearance(&self, t: f64, state: &State, vehicle: &Vehicle) -> Option<Clearance> {
+        let drone = DroneShape::new(state, vehicle);
+        let mut best: Option<Clearance> = None;
+        if self.ground {
+            best = Some(Clearance {
+                distance: drone.ground_clearance(),
+                obstacle: ObstacleId::Ground,
+            });
+        }
+        // Visit obstacles nearest-box-first and stop once the box bound exceeds the best distance.
+        let mut order: Vec<(f64, usize)> = (0..self.obstacles.len())
+            .map(|i| (self.obstacle_aabb(i, t).distance_to_point(&state.pos_world) - drone.bounding_radius, i))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (bound, i) in order {
+            if let Some(b) = best {
+                if bound > b.distance {
+                    break;
+                }
+            }
+            let iso = self.iso(i, t);
+            let shape = self.prepared[i].parry.shape();
+            let d = match query::distance(&drone.iso, &drone.cylinder, &iso, shape) {
+                Ok(d) if d > 0.0 => d,
+                _ => query::contact(&drone.iso, &drone.cylinder, &iso, shape, 0.0)
+                    .ok()
+                    .flatten()
+                    .map(|c| c.dist.min(0.0))
+                    .unwrap_or(0.0),
+            };
+            if best.is_none_or(|b| d < b.distance) {
+                best = Some(Clearance {
+                    distance: d,
+                    obstacle: ObstacleId::Index(i),
+                });
+            }
+        }
+        best
+    }
+}
+
+/// The drone's collision cylinder (SPEC §3) placed at a state.
+struct DroneShape {
+    cylinder: Cylinder,
+    iso: Isometry3<f64>,
+    axis: Vector3<f64>,
+    z: f64,
+    radius: f64,
+    half_height: f64,
+    bounding_radius: f64,
+}
+
+impl DroneShape {
+    fn new(state: &State, vehicle: &Vehicle) -> Self {
+        let half_height = 0.5 * vehicle.collision_height;
+        let radius = vehicle.collision_radius;
+        Self {
+            cylinder: Cylinder::new(half_height, radius),
+            iso: Isometry3::from_parts(
+                Translation3::from(state.pos_world),
+                state.world_from_body * y_up_to_z_up(),
+            ),
+            axis: state.world_from_body * Vector3::z(),
+            z: state.pos_world.z,
+            radius,
+            half_height,
+            bounding_radius: (radius * radius + half_height * half_height).sqrt(),
+        }
+    }
+
+    /// Height of the cylinder's lowest point above z = 0, m.
+    fn ground_clearance(&self) -> f64 {
+        let nz = self.axis.z.abs().min(1.0);
+        self.z - (self.radius * (1.0 - nz * nz).sqrt() + self.half_height * nz)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn world() -> World {
+        World::new(
+            Aabb::new([0.0, -2.0, 0.0], [10.0, 2.0, 3.0]),
+            true,
+            9.8,
+            vec![
+                Obstacle::fixed("box", Shape::Box { size: [1.0, 1.0, 1.0] }, [3.0, 0.0, 0.5]),
+                Obstacle {
+                    name: "walker".into(),
+                    shape: Shape::Cylinder { radius: 0.25, height: 1.8 },
+                    rpy: [0.0; 3],
+                    motion: Motion::PingPong { from: [6.0, -1.0, 0.9], to: [6.0, 1.0, 0.9], speed: 0.5, s0: 0.0 },
+                },
+            ],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn ping_pong_follows_spec_law() {
+        let m = Motion::PingPong { from: [0.0, 0.0, 0.0], to: [2.0, 0.0, 0.0], speed: 1.0, s0: 0.5 };
+        assert!((m.position(0.0).x - 0.5).abs() < 1e-12);
+        assert!((m.position(1.5).x - 2.0).abs() < 1e-12);
+        assert!((m.position(2.5).x - 1.0).abs() < 1e-12);
+        assert!((m.position(3.5).x - 0.0).abs() < 1e-12);
+        assert!((m.position(4.5).x - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn loop_wraps_around() {
+        let m = Motion::Loop { points: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]], speed: 1.0, s0: 0.0 };
+        assert!((m.position(2.5) - Vector3::new(0.5, 1.0, 0.0)).norm() < 1e-12);
+        assert!((m.position(4.25) - Vector3::new(0.25, 0.0, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn contact_and_clearance_use_exact_shapes() {
+        let w = world();
+        let v = Vehicle::cf2x();
+        // 5 cm beside the box face: the cylinder (r = 6 cm) touches.
+        let s = State::at_rest(Vector3::new(2.45, 0.0, 0.5));
+        assert_eq!(w.contact(0.0, &s, &v), Some(ObstacleId::Index(0)));
+        // 10 cm beside: 4 cm clearance.
+        let s = State::at_rest(Vector3::new(2.4, 0.0, 0.5));
+        assert_eq!(w.contact(0.0, &s, &v), None);
+        let c = w.clearance(0.0, &s, &v).unwrap();
+        assert_eq!(c.obstacle, ObstacleId::Index(0));
+        assert!((c.distance - 0.04).abs() < 1e-6, "{}", c.distance);
+        // Above the box top: the cylinder's half height matters.
+        let s = State::at_rest(Vector3::new(3.0, 0.0, 1.02));
+        let c = w.clearance(0.0, &s, &v).unwrap();
+        assert!((c.distance - 0.0075).abs() < 1e-6, "{}", c.distance);
+        // Near the ground.
+        let s = State::at_rest(Vector3::new(8.0, 0.0, 0.01));
+        assert_eq!(w.contact(0.0, &s, &v), Some(ObstacleId::Ground));
+        assert_eq!(w.name(ObstacleId::Ground), "ground");
+    }
+
+    #[test]
+    fn tilted_drone_reaches_lower() {
+        let w = world();
+        let v = Vehicle::cf2x();
+        let mut s = State::at_rest(Vector3::new(8.0, 0.0, 0.03));
+        assert_eq!(w.contact(0.0, &s, &v), None);
+        s.world_from_body = UnitQuaternion::from_euler_angles(0.6, 0.0, 0.0);
+        assert_eq!(w.contact(0.0, &s, &v), Some(ObstacleId::Ground));
+    }
+
+    #[test]
+    fn moving_obstacle_is_found_where_its_law_puts_it() {
+        let w = world();
+        let v = Vehicle::cf2x();
+        let s = State::at_rest(Vector3::new(6.0, 0.0, 1.0));
+        // At t = 2 s the walker is at y = 0.
+        assert_eq!(w.contact(2.0, &s, &v), Some(ObstacleId::Index(1)));
+        assert_eq!(w.contact(0.0, &s, &v), None);
+        let d = w.point_distance(1, 0.0, &Vector3::new(6.0, 0.0, 1.0));
+        assert!((d - 0.75).abs() < 1e-9, "{d}");
+        let sw = w.obstacle_swept_aabb(1);
+        assert!((sw.min[1] + 1.25).abs() < 1e-12 && (sw.max[1] - 1.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_worlds_are_rejected() {
+        let b = Aabb::new([0.0; 3], [1.0; 3]);
+        let e = World::new(b, true, 9.8, vec![Obstacle::fixed("a", Shape::Sphere { radius: -1.0 }, [0.0; 3])]).unwrap_err();
+        assert!(e.to_string().contains("radius"), "{e}");
+        let e = World::new(b, true, 9.8, vec![Obstacle::fixed("a", Shape::Sphere { radius: 1.0 }, [f64::NAN, 0.0, 0.0])]).unwrap_err();
+        assert!(e.to_string().contains("position"), "{e}");
+        let o = Obstacle::fixed("a", Shape::Sphere { radius: 1.0 }, [0.0; 3]);
+        let e = World::new(b, true, 9.8, vec![o.clone(), o]).unwrap_err();
+        assert!(e.to_string().contains("duplicate"), "{e}");
+    }
+}
