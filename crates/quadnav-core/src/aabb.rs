@@ -38,7 +38,11 @@ impl Aabb {
 
     /// Edge lengths, m.
     pub fn size(&self) -> Vector3<f64> {
-        Vector3::new(self.max[0] - self.min[0], self.max[1] - self.min[1], self.max[2] - self.min[2])
+        Vector3::new(
+            self.max[0] - self.min[0],
+            self.max[1] - self.min[1],
+            self.max[2] - self.min[2],
+        )
     }
 
     /// True when `p` lies inside or on the box.

@@ -41,7 +41,10 @@ pub fn finite(key: &str, value: f64) -> Result<f64, CoreError> {
     if value.is_finite() {
         Ok(value)
     } else {
-        Err(CoreError::invalid(key, format!("must be a finite number, got {value}")))
+        Err(CoreError::invalid(
+            key,
+            format!("must be a finite number, got {value}"),
+        ))
     }
 }
 
@@ -61,7 +64,10 @@ pub fn non_negative(key: &str, value: f64) -> Result<f64, CoreError> {
     if value >= 0.0 {
         Ok(value)
     } else {
-        Err(CoreError::invalid(key, format!("must be >= 0, got {value}")))
+        Err(CoreError::invalid(
+            key,
+            format!("must be >= 0, got {value}"),
+        ))
     }
 }
 
@@ -70,6 +76,9 @@ pub fn finite3(key: &str, v: [f64; 3]) -> Result<[f64; 3], CoreError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(v)
     } else {
-        Err(CoreError::invalid(key, format!("must be finite numbers, got {v:?}")))
+        Err(CoreError::invalid(
+            key,
+            format!("must be finite numbers, got {v:?}"),
+        ))
     }
 }

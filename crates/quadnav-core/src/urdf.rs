@@ -20,7 +20,11 @@ fn iso_of(pose: &urdf_rs::Pose) -> Isometry3<f64> {
 /// Loads the collision primitives of a URDF file as fixed obstacles. `placement` is the pose of
 /// the URDF's root link in the world. Obstacles are named `name` when the file has one primitive,
 /// and `name/link` (or `name/link/k` for several on one link) otherwise.
-pub fn load_urdf(path: &Path, name: &str, placement: Isometry3<f64>) -> Result<Vec<Obstacle>, CoreError> {
+pub fn load_urdf(
+    path: &Path,
+    name: &str,
+    placement: Isometry3<f64>,
+) -> Result<Vec<Obstacle>, CoreError> {
     let file = path.display().to_string();
     let err = |link: Option<&str>, problem: String| CoreError::Urdf {
         file: file.clone(),
@@ -28,7 +32,8 @@ pub fn load_urdf(path: &Path, name: &str, placement: Isometry3<f64>) -> Result<V
         problem,
     };
     let text = std::fs::read_to_string(path).map_err(|e| err(None, format!("cannot read: {e}")))?;
-    let robot = urdf_rs::read_from_string(&text).map_err(|e| err(None, format!("does not parse: {e}")))?;
+    let robot =
+        urdf_rs::read_from_string(&text).map_err(|e| err(None, format!("does not parse: {e}")))?;
 
     // Pose of every link relative to the root, through the joints (all treated at their zero position).
     let mut parent_of: HashMap<&str, (&str, Isometry3<f64>)> = HashMap::new();
@@ -36,10 +41,16 @@ pub fn load_urdf(path: &Path, name: &str, placement: Isometry3<f64>) -> Result<V
         if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
             return Err(err(
                 Some(&j.child.link),
-                format!("joint `{}` is {:?}; only fixed joints are supported for obstacles", j.name, j.joint_type),
+                format!(
+                    "joint `{}` is {:?}; only fixed joints are supported for obstacles",
+                    j.name, j.joint_type
+                ),
             ));
         }
-        parent_of.insert(j.child.link.as_str(), (j.parent.link.as_str(), iso_of(&j.origin)));
+        parent_of.insert(
+            j.child.link.as_str(),
+            (j.parent.link.as_str(), iso_of(&j.origin)),
+        );
     }
     let link_pose = |link: &str| -> Result<Isometry3<f64>, CoreError> {
         let mut pose = Isometry3::identity();
@@ -61,21 +72,32 @@ pub fn load_urdf(path: &Path, name: &str, placement: Isometry3<f64>) -> Result<V
         let base = placement * link_pose(&link.name)?;
         let several = link.collision.len() > 1;
         for (k, c) in link.collision.iter().enumerate() {
-            let shape = match &c.geometry {
-                urdf_rs::Geometry::Box { size } => Shape::Box { size: [size[0], size[1], size[2]] },
-                urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder { radius: *radius, height: *length },
-                urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius: *radius },
-                other => {
-                    return Err(err(
+            let shape =
+                match &c.geometry {
+                    urdf_rs::Geometry::Box { size } => Shape::Box {
+                        size: [size[0], size[1], size[2]],
+                    },
+                    urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
+                        radius: *radius,
+                        height: *length,
+                    },
+                    urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius: *radius },
+                    other => return Err(err(
                         Some(&link.name),
-                        format!("collision geometry {} is not supported (box, cylinder and sphere are)", geometry_name(other)),
-                    ))
-                }
-            };
+                        format!(
+                            "collision geometry {} is not supported (box, cylinder and sphere are)",
+                            geometry_name(other)
+                        ),
+                    )),
+                };
             shape
                 .validate("geometry")
                 .map_err(|e| err(Some(&link.name), e.to_string()))?;
-            let label = if several { format!("{}/{k}", link.name) } else { link.name.clone() };
+            let label = if several {
+                format!("{}/{k}", link.name)
+            } else {
+                link.name.clone()
+            };
             prims.push((label, shape, base * iso_of(&c.origin)));
         }
     }
@@ -89,7 +111,11 @@ pub fn load_urdf(path: &Path, name: &str, placement: Isometry3<f64>) -> Result<V
             let (r, p, y) = iso.rotation.euler_angles();
             let t: Vector3<f64> = iso.translation.vector;
             Obstacle {
-                name: if single { name.to_string() } else { format!("{name}/{label}") },
+                name: if single {
+                    name.to_string()
+                } else {
+                    format!("{name}/{label}")
+                },
                 shape,
                 rpy: [r, p, y],
                 motion: Motion::Fixed { position: t.into() },

@@ -12,7 +12,8 @@ pub const N_ROTORS: usize = 4;
 
 /// Rotor positions in the body frame (x forward, y left), in m, in motor order 0..3:
 /// prop0 (+,−), prop1 (−,−), prop2 (−,+), prop3 (+,+), scaled by `arm_xy` (gym-pybullet-drones cf2x.urdf).
-pub const ROTOR_SIGNS_XY: [[f64; 2]; N_ROTORS] = [[1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]];
+pub const ROTOR_SIGNS_XY: [[f64; 2]; N_ROTORS] =
+    [[1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]];
 
 /// Yaw reaction sign of each rotor: τz = km · Σ sign_i · rpm_i² (SPEC §3).
 pub const ROTOR_YAW_SIGNS: [f64; N_ROTORS] = [-1.0, 1.0, -1.0, 1.0];
@@ -106,7 +107,10 @@ impl Vehicle {
         if self.thrust_to_weight <= 1.0 {
             return Err(CoreError::invalid(
                 k("thrust_to_weight"),
-                format!("must be > 1 for the vehicle to lift off, got {}", self.thrust_to_weight),
+                format!(
+                    "must be > 1 for the vehicle to lift off, got {}",
+                    self.thrust_to_weight
+                ),
             ));
         }
         positive(&k("prop_radius"), self.prop_radius)?;
@@ -183,7 +187,12 @@ impl Vehicle {
 
     /// The mixer: rotor speeds (RPM, clipped to [0, max RPM]) that produce collective thrust
     /// `thrust` (N) and body torques `torque` (N·m) as closely as the limits allow.
-    pub fn rpm_from_wrench(&self, thrust: f64, torque: &Vector3<f64>, gravity: f64) -> [f64; N_ROTORS] {
+    pub fn rpm_from_wrench(
+        &self,
+        thrust: f64,
+        torque: &Vector3<f64>,
+        gravity: f64,
+    ) -> [f64; N_ROTORS] {
         let inv = self.mixer_matrix();
         let sq = inv * Vector4::new(thrust, torque.x, torque.y, torque.z);
         let max = self.max_rpm(gravity);
@@ -217,7 +226,11 @@ mod tests {
         let v = Vehicle::cf2x();
         assert!((v.hover_rpm(G) - 14468.4).abs() < 0.1, "{}", v.hover_rpm(G));
         assert!((v.max_rpm(G) - 21702.6).abs() < 0.1, "{}", v.max_rpm(G));
-        assert!((v.max_thrust(G) - 0.595).abs() < 1e-3, "{}", v.max_thrust(G));
+        assert!(
+            (v.max_thrust(G) - 0.595).abs() < 1e-3,
+            "{}",
+            v.max_thrust(G)
+        );
     }
 
     #[test]

@@ -59,7 +59,9 @@ impl Shape {
     fn to_parry(self) -> ParryObstacle {
         match self {
             Shape::Box { size } => ParryObstacle::Cuboid(Cuboid::new(Vector3::from(size) * 0.5)),
-            Shape::Cylinder { radius, height } => ParryObstacle::Cylinder(Cylinder::new(0.5 * height, radius)),
+            Shape::Cylinder { radius, height } => {
+                ParryObstacle::Cylinder(Cylinder::new(0.5 * height, radius))
+            }
             Shape::Sphere { radius } => ParryObstacle::Ball(Ball::new(radius)),
         }
     }
@@ -128,7 +130,12 @@ impl Motion {
     pub fn position(&self, t: f64) -> Vector3<f64> {
         match self {
             Motion::Fixed { position } => Vector3::from(*position),
-            Motion::PingPong { from, to, speed, s0 } => {
+            Motion::PingPong {
+                from,
+                to,
+                speed,
+                s0,
+            } => {
                 let a = Vector3::from(*from);
                 let b = Vector3::from(*to);
                 let len = (b - a).norm();
@@ -142,10 +149,12 @@ impl Motion {
             Motion::Loop { points, speed, s0 } => {
                 let n = points.len();
                 let seg = |i: usize| (Vector3::from(points[i]), Vector3::from(points[(i + 1) % n]));
-                let total: f64 = (0..n).map(|i| {
-                    let (a, b) = seg(i);
-                    (b - a).norm()
-                }).sum();
+                let total: f64 = (0..n)
+                    .map(|i| {
+                        let (a, b) = seg(i);
+                        (b - a).norm()
+                    })
+                    .sum();
                 if n == 0 {
                     return Vector3::zeros();
                 }
@@ -177,7 +186,12 @@ impl Motion {
             Motion::Fixed { position } => {
                 finite3(&format!("{key}.position"), *position)?;
             }
-            Motion::PingPong { from, to, speed, s0 } => {
+            Motion::PingPong {
+                from,
+                to,
+                speed,
+                s0,
+            } => {
                 finite3(&format!("{key}.from"), *from)?;
                 finite3(&format!("{key}.to"), *to)?;
                 non_negative(&format!("{key}.speed"), *speed)?;
@@ -185,7 +199,10 @@ impl Motion {
             }
             Motion::Loop { points, speed, s0 } => {
                 if points.len() < 2 {
-                    return Err(CoreError::invalid(format!("{key}.points"), "needs at least 2 points"));
+                    return Err(CoreError::invalid(
+                        format!("{key}.points"),
+                        "needs at least 2 points",
+                    ));
                 }
                 for (i, p) in points.iter().enumerate() {
                     finite3(&format!("{key}.points[{i}]"), *p)?;
@@ -300,14 +317,22 @@ pub struct World {
 impl World {
     /// Builds and validates a world. `bounds` is the region the drone may fly (and the planners
     /// sample), `ground` adds the plane z = 0, `gravity` is g in m/s².
-    pub fn new(bounds: Aabb, ground: bool, gravity: f64, obstacles: Vec<Obstacle>) -> Result<Self, CoreError> {
+    pub fn new(
+        bounds: Aabb,
+        ground: bool,
+        gravity: f64,
+        obstacles: Vec<Obstacle>,
+    ) -> Result<Self, CoreError> {
         finite3("world.bounds.min", bounds.min)?;
         finite3("world.bounds.max", bounds.max)?;
         for i in 0..3 {
             if bounds.min[i] >= bounds.max[i] {
                 return Err(CoreError::invalid(
                     "world.bounds",
-                    format!("min must be below max on every axis, got min {:?} max {:?}", bounds.min, bounds.max),
+                    format!(
+                        "min must be below max on every axis, got min {:?} max {:?}",
+                        bounds.min, bounds.max
+                    ),
                 ));
             }
         }
@@ -316,10 +341,16 @@ impl World {
         for (i, o) in obstacles.iter().enumerate() {
             let key = format!("world.obstacles[{i}] (`{}`)", o.name);
             if o.name.is_empty() {
-                return Err(CoreError::invalid(format!("world.obstacles[{i}].name"), "must not be empty"));
+                return Err(CoreError::invalid(
+                    format!("world.obstacles[{i}].name"),
+                    "must not be empty",
+                ));
             }
             if o.name == "ground" {
-                return Err(CoreError::invalid(format!("{key}.name"), "`ground` is reserved for the ground plane"));
+                return Err(CoreError::invalid(
+                    format!("{key}.name"),
+                    "`ground` is reserved for the ground plane",
+                ));
             }
             if let Some(j) = obstacles[..i].iter().position(|p| p.name == o.name) {
                 return Err(CoreError::invalid(
@@ -340,7 +371,10 @@ impl World {
             let fixed_aabb = match &o.motion {
                 Motion::Fixed { position } => {
                     let c = Vector3::from(*position);
-                    Some(Aabb::new((c - half_extents).into(), (c + half_extents).into()))
+                    Some(Aabb::new(
+                        (c - half_extents).into(),
+                        (c + half_extents).into(),
+                    ))
                 }
                 _ => None,
             };
@@ -407,7 +441,10 @@ impl World {
     pub fn obstacle_swept_aabb(&self, i: usize) -> Aabb {
         let he = self.prepared[i].half_extents;
         let b = self.obstacles[i].motion.swept_box();
-        Aabb::new([0, 1, 2].map(|k| b.min[k] - he[k]), [0, 1, 2].map(|k| b.max[k] + he[k]))
+        Aabb::new(
+            [0, 1, 2].map(|k| b.min[k] - he[k]),
+            [0, 1, 2].map(|k| b.max[k] + he[k]),
+        )
     }
 
     /// AABBs of the fixed obstacles, inflated by `inflate` (m), with their obstacle indices: the
@@ -422,7 +459,9 @@ impl World {
 
     /// Indices of the moving obstacles.
     pub fn moving_indices(&self) -> Vec<usize> {
-        (0..self.obstacles.len()).filter(|&i| !self.obstacles[i].motion.is_fixed()).collect()
+        (0..self.obstacles.len())
+            .filter(|&i| !self.obstacles[i].motion.is_fixed())
+            .collect()
     }
 
     fn iso(&self, i: usize, t: f64) -> Isometry3<f64> {
@@ -433,7 +472,10 @@ impl World {
     /// Projects `p` (m) on the surface of obstacle `i` at time `t`.
     pub fn project_point(&self, i: usize, t: f64, p: &Vector3<f64>) -> Projection {
         let iso = self.iso(i, t);
-        let proj = self.prepared[i].parry.shape().project_point(&iso, &Point3::from(*p), false);
+        let proj = self.prepared[i]
+            .parry
+            .shape()
+            .project_point(&iso, &Point3::from(*p), false);
         Projection {
             point: proj.point.coords,
             inside: proj.is_inside,
@@ -459,7 +501,8 @@ impl World {
             return Some(ObstacleId::Ground);
         }
         for i in 0..self.obstacles.len() {
-            if self.obstacle_aabb(i, t).distance_to_point(&state.pos_world) > drone.bounding_radius {
+            if self.obstacle_aabb(i, t).distance_to_point(&state.pos_world) > drone.bounding_radius
+            {
                 continue;
             }
             let iso = self.iso(i, t);
@@ -484,7 +527,13 @@ impl World {
         }
         // Visit obstacles nearest-box-first and stop once the box bound exceeds the best distance.
         let mut order: Vec<(f64, usize)> = (0..self.obstacles.len())
-            .map(|i| (self.obstacle_aabb(i, t).distance_to_point(&state.pos_world) - drone.bounding_radius, i))
+            .map(|i| {
+                (
+                    self.obstacle_aabb(i, t).distance_to_point(&state.pos_world)
+                        - drone.bounding_radius,
+                    i,
+                )
+            })
             .collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0));
         for (bound, i) in order {
@@ -560,12 +609,26 @@ mod tests {
             true,
             9.8,
             vec![
-                Obstacle::fixed("box", Shape::Box { size: [1.0, 1.0, 1.0] }, [3.0, 0.0, 0.5]),
+                Obstacle::fixed(
+                    "box",
+                    Shape::Box {
+                        size: [1.0, 1.0, 1.0],
+                    },
+                    [3.0, 0.0, 0.5],
+                ),
                 Obstacle {
                     name: "walker".into(),
-                    shape: Shape::Cylinder { radius: 0.25, height: 1.8 },
+                    shape: Shape::Cylinder {
+                        radius: 0.25,
+                        height: 1.8,
+                    },
                     rpy: [0.0; 3],
-                    motion: Motion::PingPong { from: [6.0, -1.0, 0.9], to: [6.0, 1.0, 0.9], speed: 0.5, s0: 0.0 },
+                    motion: Motion::PingPong {
+                        from: [6.0, -1.0, 0.9],
+                        to: [6.0, 1.0, 0.9],
+                        speed: 0.5,
+                        s0: 0.0,
+                    },
                 },
             ],
         )
@@ -574,7 +637,12 @@ mod tests {
 
     #[test]
     fn ping_pong_follows_spec_law() {
-        let m = Motion::PingPong { from: [0.0, 0.0, 0.0], to: [2.0, 0.0, 0.0], speed: 1.0, s0: 0.5 };
+        let m = Motion::PingPong {
+            from: [0.0, 0.0, 0.0],
+            to: [2.0, 0.0, 0.0],
+            speed: 1.0,
+            s0: 0.5,
+        };
         assert!((m.position(0.0).x - 0.5).abs() < 1e-12);
         assert!((m.position(1.5).x - 2.0).abs() < 1e-12);
         assert!((m.position(2.5).x - 1.0).abs() < 1e-12);
@@ -584,7 +652,16 @@ mod tests {
 
     #[test]
     fn loop_wraps_around() {
-        let m = Motion::Loop { points: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]], speed: 1.0, s0: 0.0 };
+        let m = Motion::Loop {
+            points: vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
+            speed: 1.0,
+            s0: 0.0,
+        };
         assert!((m.position(2.5) - Vector3::new(0.5, 1.0, 0.0)).norm() < 1e-12);
         assert!((m.position(4.25) - Vector3::new(0.25, 0.0, 0.0)).norm() < 1e-12);
     }
@@ -639,9 +716,29 @@ mod tests {
     #[test]
     fn bad_worlds_are_rejected() {
         let b = Aabb::new([0.0; 3], [1.0; 3]);
-        let e = World::new(b, true, 9.8, vec![Obstacle::fixed("a", Shape::Sphere { radius: -1.0 }, [0.0; 3])]).unwrap_err();
+        let e = World::new(
+            b,
+            true,
+            9.8,
+            vec![Obstacle::fixed(
+                "a",
+                Shape::Sphere { radius: -1.0 },
+                [0.0; 3],
+            )],
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("radius"), "{e}");
-        let e = World::new(b, true, 9.8, vec![Obstacle::fixed("a", Shape::Sphere { radius: 1.0 }, [f64::NAN, 0.0, 0.0])]).unwrap_err();
+        let e = World::new(
+            b,
+            true,
+            9.8,
+            vec![Obstacle::fixed(
+                "a",
+                Shape::Sphere { radius: 1.0 },
+                [f64::NAN, 0.0, 0.0],
+            )],
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("position"), "{e}");
         let o = Obstacle::fixed("a", Shape::Sphere { radius: 1.0 }, [0.0; 3]);
         let e = World::new(b, true, 9.8, vec![o.clone(), o]).unwrap_err();
