@@ -1,1 +1,170 @@
-fn main() {}
+//! The `quadnav` command line: a thin layer that parses arguments and calls the library.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use quadnav::cli;
+use quadnav_control::ControllerKind;
+
+/// Plan and fly a quadrotor through indoor spaces with static and moving obstacles.
+#[derive(Parser)]
+#[command(name = "quadnav", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a scenario and print a short summary of the resolved world.
+    Check {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+    },
+    /// Write the resolved world (every obstacle's name, shape, size, pose and motion law).
+    World {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Write JSON (the only format).
+        #[arg(long)]
+        json: bool,
+        /// Write to this file instead of stdout.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Plan N times per planner and report success, time, length and clearance (no flight).
+    Plan {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Planner(s), comma separated: rrt, rrt_connect, rrt_star, prm, astar, or `all`
+        /// (default: the scenario's).
+        #[arg(long)]
+        planner: Option<String>,
+        /// Plans per planner, with seeds derived from the scenario seed.
+        #[arg(long, default_value_t = 1)]
+        runs: u64,
+        /// Output folder (default runs/<scenario>-plan).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite an existing output folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Plan once and fly the closed loop; write the run folder and print a summary.
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Controller: mpc, pid (DSLPIDControl, target position only) or pid-vel (with target velocity).
+        #[arg(long, default_value = "mpc")]
+        controller: ControllerKind,
+        /// Seed (default: the scenario's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Run folder (default runs/<scenario>-<controller>; a new `-N` suffix if it exists).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite an existing run folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Fly several controllers on one scenario: the paper's Table I and the XY plot (Fig. 7).
+    Compare {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Controllers, comma separated.
+        #[arg(long, default_value = "mpc,pid,pid-vel", value_delimiter = ',')]
+        controllers: Vec<ControllerKind>,
+        /// Output folder (default runs/<scenario>-compare).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite an existing output folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Run many episodes in parallel over seeds (planner randomness and moving obstacles' phases)
+    /// and parameter values.
+    Sweep {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Episodes per parameter combination.
+        #[arg(long, default_value_t = 10)]
+        seeds: u64,
+        /// Vary a scenario key, e.g. `planner.rrt.step=0.2,0.4,0.8` (repeatable; combinations are crossed).
+        #[arg(long = "vary")]
+        vary: Vec<String>,
+        /// Controller.
+        #[arg(long, default_value = "mpc")]
+        controller: ControllerKind,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Output folder (default runs/<scenario>-sweep).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite an existing output folder.
+        #[arg(long)]
+        force: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+fn default_out(scenario: &Path, suffix: &str) -> PathBuf {
+    let stem = scenario.file_stem().map_or("scenario".into(), |s| s.to_string_lossy().into_owned());
+    PathBuf::from("runs").join(format!("{stem}-{suffix}"))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(cli::exit_code(&e))
+        }
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Check { scenario } => {
+            let scn = cli::load(&scenario)?;
+            print!("{}", cli::check_summary(&scn));
+            Ok(())
+        }
+        Command::World { scenario, json, out } => {
+            let scn = cli::load(&scenario)?;
+            if !json {
+                anyhow::bail!("`world` writes JSON only: pass --json");
+            }
+            let text = serde_json::to_string_pretty(&quadnav::report::world_json(&scn, &scn.world))?;
+            match out {
+                Some(p) => std::fs::write(&p, text + "\n").with_context(|| format!("writing {}", p.display()))?,
+                None => println!("{text}"),
+            }
+            Ok(())
+        }
+        Command::Plan { scenario, planner, runs, out, force } => {
+            let scn = cli::load(&scenario)?;
+            let out = out.unwrap_or_else(|| default_out(&scenario, "plan"));
+            cli::plan_command(&scn, planner.as_deref(), runs, &out, force)
+        }
+        Command::Run { scenario, controller, seed, out, force } => {
+            let scn = cli::load(&scenario)?;
+            let out = out.unwrap_or_else(|| default_out(&scenario, controller.name()));
+            cli::run_command(&scn, controller, seed.unwrap_or(scn.file.seed), &out, force)
+        }
+        Command::Compare { scenario, controllers, out, force } => {
+            let scn = cli::load(&scenario)?;
+            let out = out.unwrap_or_else(|| default_out(&scenario, "compare"));
+            cli::compare_command(&scn, &controllers, &out, force)
+        }
+        Command::Sweep { scenario, seeds, vary, controller, threads, out, force, quiet } => {
+            let out = out.unwrap_or_else(|| default_out(&scenario, "sweep"));
+            cli::sweep_command(&scenario, seeds, &vary, controller, threads, &out, force, quiet)
+        }
+    }
+}

@@ -1,0 +1,344 @@
+//! Controller settings: plain serde structs, embedded verbatim as a scenario's `[controller]`
+//! table (`controller.mpc.horizon`, `controller.attitude.law`, `controller.pid.rate_hz`, ...).
+//! Every field has a documented default; `validate()` names the offending key.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ControlError;
+
+/// All controller settings. TOML: `[controller]`, `[controller.mpc]`, `[controller.attitude]`,
+/// `[controller.pid]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// The MPC position loop.
+    pub mpc: MpcConfig,
+    /// The attitude loop under the MPC.
+    pub attitude: AttitudeConfig,
+    /// The DSLPIDControl baseline.
+    pub pid: PidConfig,
+}
+
+impl ControllerConfig {
+    /// Checks every value; errors name `controller.<table>.<key>`.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        self.mpc.validate("controller.mpc")?;
+        self.attitude.validate("controller.attitude")?;
+        self.pid.validate("controller.pid")?;
+        Ok(())
+    }
+}
+
+/// QP solver behind the MPC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// Clarabel (interior point, pure Rust); always available.
+    #[default]
+    Clarabel,
+    /// OSQP (ADMM); needs the crate feature `osqp`.
+    Osqp,
+}
+
+impl Backend {
+    /// Lowercase name, as in the TOML.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Clarabel => "clarabel",
+            Self::Osqp => "osqp",
+        }
+    }
+}
+
+/// Terminal cost ‖x_N − x_ref,N‖²_P.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TerminalCost {
+    /// P solves the discrete algebraic Riccati equation of the model with Q and R (computed once).
+    #[default]
+    Riccati,
+    /// P = Q.
+    Q,
+}
+
+/// The MPC of SPEC §6 / paper §III-B. TOML: `[controller.mpc]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MpcConfig {
+    /// QP solver, `"clarabel"` (default) or `"osqp"` (crate feature `osqp`).
+    pub backend: Backend,
+    /// Outer-loop rate, Hz; the model step is dt = 1/rate_hz (default 48).
+    pub rate_hz: f64,
+    /// Horizon N, steps (default 48, i.e. 1 s).
+    pub horizon: usize,
+    /// State weights Q on [x, y, z, vx, vy, vz] (m⁻², (m/s)⁻²); default (10, 10, 10, 1, 1, 1).
+    pub q: [f64; 6],
+    /// Input weights R on [u1 (N⁻²), φ, θ (rad⁻²)]; default (10, 1, 1).
+    pub r: [f64; 3],
+    /// Terminal weight: `"riccati"` (default) or `"q"`.
+    pub terminal: TerminalCost,
+    /// Lower bound of the thrust deviation u1 from hover, N (default −0.2).
+    pub thrust_min: f64,
+    /// Upper bound of u1, N (default 0.3).
+    pub thrust_max: f64,
+    /// Bound on |φ| and |θ|, rad (default 0.5).
+    pub tilt_max: f64,
+    /// Obstacles given half-spaces at once: the nearest M (default 5; 0 disables avoidance).
+    pub max_obstacles: usize,
+    /// Obstacles farther than this from the current position and predicted path are ignored, m
+    /// (default 3).
+    pub obstacle_range: f64,
+    /// Clearance kept beyond the drone's bounding radius, m (default 0.05).
+    pub obstacle_margin: f64,
+    /// Linear slack penalty, per m (default 100).
+    pub slack_linear: f64,
+    /// Quadratic slack penalty, per m² (default 1000).
+    pub slack_quadratic: f64,
+    /// Solver iteration limit (default 2000 for OSQP; clarabel uses min(this, 200)).
+    pub max_iter: u32,
+    /// Absolute and relative tolerance of OSQP (default 1e-4).
+    pub eps: f64,
+}
+
+impl Default for MpcConfig {
+    fn default() -> Self {
+        Self {
+            backend: Backend::Clarabel,
+            rate_hz: 48.0,
+            horizon: 48,
+            q: [10.0, 10.0, 10.0, 1.0, 1.0, 1.0],
+            r: [10.0, 1.0, 1.0],
+            terminal: TerminalCost::Riccati,
+            thrust_min: -0.2,
+            thrust_max: 0.3,
+            tilt_max: 0.5,
+            max_obstacles: 5,
+            obstacle_range: 3.0,
+            obstacle_margin: 0.05,
+            slack_linear: 100.0,
+            slack_quadratic: 1000.0,
+            max_iter: 2000,
+            eps: 1e-4,
+        }
+    }
+}
+
+impl MpcConfig {
+    /// Model and control step dt, s.
+    pub fn dt(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
+    /// Checks every value; errors name `prefix.key`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ControlError> {
+        let k = |s: &str| format!("{prefix}.{s}");
+        positive(&k("rate_hz"), self.rate_hz)?;
+        if self.horizon == 0 || self.horizon > MAX_HORIZON {
+            return Err(ControlError::invalid(
+                k("horizon"),
+                format!("must be in 1..={MAX_HORIZON}, got {}", self.horizon),
+            ));
+        }
+        for (i, w) in self.q.iter().enumerate() {
+            non_negative(&format!("{prefix}.q[{i}]"), *w)?;
+        }
+        for (i, w) in self.r.iter().enumerate() {
+            positive(&format!("{prefix}.r[{i}]"), *w)?;
+        }
+        finite(&k("thrust_min"), self.thrust_min)?;
+        finite(&k("thrust_max"), self.thrust_max)?;
+        if !(self.thrust_min <= 0.0 && self.thrust_max >= 0.0) {
+            return Err(ControlError::invalid(
+                k("thrust_min"),
+                format!(
+                    "need thrust_min ≤ 0 ≤ thrust_max (hover must be feasible), got [{}, {}]",
+                    self.thrust_min, self.thrust_max
+                ),
+            ));
+        }
+        positive(&k("tilt_max"), self.tilt_max)?;
+        if self.tilt_max >= std::f64::consts::FRAC_PI_2 {
+            return Err(ControlError::invalid(
+                k("tilt_max"),
+                format!("must be below π/2 rad, got {}", self.tilt_max),
+            ));
+        }
+        if self.max_obstacles > MAX_OBSTACLES {
+            return Err(ControlError::invalid(
+                k("max_obstacles"),
+                format!("must be ≤ {MAX_OBSTACLES}, got {}", self.max_obstacles),
+            ));
+        }
+        non_negative(&k("obstacle_range"), self.obstacle_range)?;
+        non_negative(&k("obstacle_margin"), self.obstacle_margin)?;
+        non_negative(&k("slack_linear"), self.slack_linear)?;
+        positive(&k("slack_quadratic"), self.slack_quadratic)?;
+        if self.max_iter == 0 {
+            return Err(ControlError::invalid(k("max_iter"), "must be at least 1"));
+        }
+        positive(&k("eps"), self.eps)?;
+        if self.backend == Backend::Osqp && !cfg!(feature = "osqp") {
+            return Err(ControlError::invalid(
+                k("backend"),
+                "`osqp` needs quadnav-control built with the cargo feature `osqp` \
+                 (e.g. `cargo build --features quadnav-control/osqp`); use \"clarabel\"",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Longest accepted horizon, steps (a sanity bound on the QP size).
+pub const MAX_HORIZON: usize = 400;
+/// Most obstacles accepted in the QP at once.
+pub const MAX_OBSTACLES: usize = 32;
+
+/// Control law of the attitude loop under the MPC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum AttitudeLaw {
+    /// Torque-space PD(+I) on the rotation-matrix error, τ = J·(−kp∘e_R − kd∘ω + ki∘∫e_R) + ω×Jω,
+    /// then the vehicle's mixer (default).
+    #[default]
+    Torque,
+    /// DSLPIDControl's attitude law (gains of SPEC §6, PWM mixer), run at `rate_hz`.
+    Dsl,
+}
+
+/// The attitude loop of the MPC cascade. TOML: `[controller.attitude]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AttitudeConfig {
+    /// `"torque"` (default) or `"dsl"`.
+    pub law: AttitudeLaw,
+    /// Rate of the attitude loop, Hz (default 240, one call per plant step); its integrator and
+    /// finite differences use dt = 1/rate_hz.
+    pub rate_hz: f64,
+    /// Proportional gains on the attitude error (roll, pitch, yaw), rad/s² per rad (torque law;
+    /// default (900, 900, 100): 30 rad/s roll/pitch bandwidth).
+    pub kp: [f64; 3],
+    /// Derivative gains on the body rate, rad/s² per rad/s (torque law; default (48, 48, 16),
+    /// damping ratio 0.8).
+    pub kd: [f64; 3],
+    /// Integral gains, rad/s² per rad·s (torque law; default 0).
+    pub ki: [f64; 3],
+    /// Divide the collective thrust by cos φ cos θ (the measured body-z tilt) so that its vertical
+    /// part is m·g + u1, as the MPC's model assumes (default true).
+    pub tilt_compensation: bool,
+}
+
+impl Default for AttitudeConfig {
+    fn default() -> Self {
+        Self {
+            law: AttitudeLaw::Torque,
+            rate_hz: 240.0,
+            kp: [900.0, 900.0, 100.0],
+            kd: [48.0, 48.0, 16.0],
+            ki: [0.0; 3],
+            tilt_compensation: true,
+        }
+    }
+}
+
+impl AttitudeConfig {
+    /// Checks every value; errors name `prefix.key`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ControlError> {
+        positive(&format!("{prefix}.rate_hz"), self.rate_hz)?;
+        for (name, g) in [("kp", self.kp), ("kd", self.kd), ("ki", self.ki)] {
+            for (i, x) in g.iter().enumerate() {
+                non_negative(&format!("{prefix}.{name}[{i}]"), *x)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The DSLPIDControl baseline. TOML: `[controller.pid]`. Gains are the original's constants
+/// (see `dslpid`), not settings, so that the baseline stays the published one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PidConfig {
+    /// Control rate, Hz (default 48, gym-pybullet-drones' `ctrl_freq`); the RPMs are held
+    /// between updates.
+    pub rate_hz: f64,
+}
+
+impl Default for PidConfig {
+    fn default() -> Self {
+        Self { rate_hz: 48.0 }
+    }
+}
+
+impl PidConfig {
+    /// Checks every value; errors name `prefix.key`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ControlError> {
+        positive(&format!("{prefix}.rate_hz"), self.rate_hz)?;
+        Ok(())
+    }
+}
+
+fn finite(key: &str, v: f64) -> Result<(), ControlError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ControlError::invalid(key, format!("must be finite, got {v}")))
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), ControlError> {
+    finite(key, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(ControlError::invalid(key, format!("must be > 0, got {v}")))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<(), ControlError> {
+    finite(key, v)?;
+    if v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ControlError::invalid(key, format!("must be ≥ 0, got {v}")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate_and_toml_round_trips() {
+        let c = ControllerConfig::default();
+        c.validate().expect("defaults are valid");
+        let text = "[mpc]\nhorizon = 30\n[attitude]\nlaw = \"dsl\"\n";
+        let c: ControllerConfig = toml::from_str(text).expect("parses");
+        assert_eq!(c.mpc.horizon, 30);
+        assert_eq!(c.attitude.law, AttitudeLaw::Dsl);
+        assert_eq!(c.mpc.q, MpcConfig::default().q);
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let mut c = ControllerConfig::default();
+        c.mpc.horizon = 0;
+        let e = c.validate().expect_err("horizon 0");
+        assert!(e.to_string().contains("controller.mpc.horizon"), "{e}");
+        let mut c = ControllerConfig::default();
+        c.mpc.r[1] = f64::NAN;
+        let e = c.validate().expect_err("NaN weight");
+        assert!(e.to_string().contains("controller.mpc.r[1]"), "{e}");
+        let e = toml::from_str::<ControllerConfig>("[mpc]\nhorizn = 3\n").expect_err("typo");
+        assert!(e.to_string().contains("horizn"), "{e}");
+    }
+
+    #[cfg(not(feature = "osqp"))]
+    #[test]
+    fn osqp_without_feature_is_a_clear_error() {
+        let mut c = ControllerConfig::default();
+        c.mpc.backend = Backend::Osqp;
+        let e = c.validate().expect_err("no osqp");
+        assert!(e.to_string().contains("controller.mpc.backend"), "{e}");
+        assert!(e.to_string().contains("feature"), "{e}");
+    }
+}

@@ -1,0 +1,93 @@
+//! The one error type of `quadnav-plan`: bad configuration, impossible problems (start or goal
+//! blocked or out of bounds), a planner that found no path within its budget, and plot output.
+
+use quadnav_core::CoreError;
+use thiserror::Error;
+
+use crate::planner::PlanStatus;
+
+/// What `quadnav-plan` cannot do, named precisely.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum PlanError {
+    /// A configuration value is out of range; `key` is its dotted path, e.g. `planner.rrt.step`.
+    #[error("{key} {problem}")]
+    Config {
+        /// Dotted path of the offending key.
+        key: String,
+        /// What is wrong, e.g. `must be > 0, got -1`.
+        problem: String,
+    },
+    /// The start or the goal cannot be planned from or to.
+    #[error("{which} ({:.3}, {:.3}, {:.3}) {problem}", pos[0], pos[1], pos[2])]
+    BadEndpoint {
+        /// `start` or `goal`.
+        which: &'static str,
+        /// The offending position, m.
+        pos: [f64; 3],
+        /// Why, e.g. ``is inside obstacle `table_1` inflated by 0.160 m``.
+        problem: String,
+    },
+    /// The planner ended without a path (iteration or time budget spent, or search space exhausted).
+    #[error("planner `{planner}` found no path: {status:?} after {iterations} iterations and {time_s:.3} s")]
+    NoPath {
+        /// Planner name (`rrt`, `astar`, ...).
+        planner: String,
+        /// How it ended.
+        status: PlanStatus,
+        /// Iterations spent.
+        iterations: u64,
+        /// Wall time spent, s.
+        time_s: f64,
+    },
+    /// A path that the post-processing cannot use (e.g. fewer than two distinct points).
+    #[error("path: {0}")]
+    Path(String),
+    /// Core rejected something (e.g. a world built for the tests).
+    #[error(transparent)]
+    Core(#[from] CoreError),
+    /// Drawing a plot failed.
+    #[error("plot `{file}`: {problem}")]
+    Plot {
+        /// Output file.
+        file: String,
+        /// What went wrong.
+        problem: String,
+    },
+}
+
+impl PlanError {
+    /// Shorthand for [`PlanError::Config`].
+    pub fn config(key: impl Into<String>, problem: impl Into<String>) -> Self {
+        Self::Config {
+            key: key.into(),
+            problem: problem.into(),
+        }
+    }
+}
+
+/// Checks `value` is finite and > 0; the error names `key`.
+pub(crate) fn positive(key: &str, value: f64) -> Result<(), PlanError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(PlanError::config(key, format!("must be > 0, got {value}")))
+    }
+}
+
+/// Checks `value` is finite and ≥ 0; the error names `key`.
+pub(crate) fn non_negative(key: &str, value: f64) -> Result<(), PlanError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(PlanError::config(key, format!("must be >= 0, got {value}")))
+    }
+}
+
+/// Checks `value` lies in [lo, hi]; the error names `key`.
+pub(crate) fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), PlanError> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(PlanError::config(key, format!("must be in [{lo}, {hi}], got {value}")))
+    }
+}

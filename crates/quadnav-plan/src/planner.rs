@@ -1,0 +1,196 @@
+//! The planner seam: one [`Planner`] trait, the [`Plan`] it returns (status, path, stats), and
+//! the small pieces the planners share (uniform sampling, the budget clock, a kd-tree of nodes).
+
+use std::time::Instant;
+
+use kiddo::{KdTree, SquaredEuclidean};
+use nalgebra::Vector3;
+use quadnav_core::{Aabb, Path};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::PlanError;
+use crate::problem::{Budget, PlanProblem};
+use crate::validity::Validity;
+
+/// How a planning attempt ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanStatus {
+    /// A valid path from the start to exactly the goal.
+    Exact,
+    /// A valid path from the start to a point within the goal tolerance, whose last link to the
+    /// goal itself is blocked.
+    Approximate,
+    /// The wall-time budget ran out before a solution.
+    Timeout,
+    /// The iteration budget ran out before a solution.
+    IterationLimit,
+    /// The search space (grid or roadmap) holds no path.
+    Exhausted,
+}
+
+impl PlanStatus {
+    /// True for [`PlanStatus::Exact`] and [`PlanStatus::Approximate`].
+    pub fn is_solved(self) -> bool {
+        matches!(self, PlanStatus::Exact | PlanStatus::Approximate)
+    }
+}
+
+/// What a planning attempt cost.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct PlanStats {
+    /// Iterations (samples, or node expansions for A*).
+    pub iterations: u64,
+    /// Nodes in the tree, roadmap or closed set.
+    pub nodes: u64,
+    /// Validity checks made by this attempt.
+    pub validity_checks: u64,
+    /// Wall time, s.
+    pub time_s: f64,
+}
+
+/// A planner's answer. On failure `path` is empty.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// How it ended.
+    pub status: PlanStatus,
+    /// The raw path, start to goal (empty unless solved), m.
+    pub path: Path,
+    /// Cost.
+    pub stats: PlanStats,
+}
+
+/// A global planner. Implementations check the problem first ([`PlanProblem::check`]) and end
+/// within the budget; every random choice comes from `rng`.
+pub trait Planner {
+    /// Short name as in the configuration (`rrt`, `rrt_connect`, `rrt_star`, `prm`, `astar`).
+    fn name(&self) -> &'static str;
+    /// Plans `problem` against `validity`. Errors only for bad input; running out of budget is a
+    /// [`Plan`] with a failure status.
+    fn plan(&self, problem: &PlanProblem, validity: &dyn Validity, rng: &mut ChaCha8Rng) -> Result<Plan, PlanError>;
+}
+
+/// Iterations between two looks at the clock.
+const CLOCK_EVERY: u64 = 64;
+
+/// Budget bookkeeping for one attempt.
+pub(crate) struct Clock {
+    start: Instant,
+    budget: Budget,
+    checks0: u64,
+}
+
+impl Clock {
+    pub(crate) fn start(budget: Budget, validity: &dyn Validity) -> Self {
+        Self {
+            start: Instant::now(),
+            budget,
+            checks0: validity.checks(),
+        }
+    }
+
+    /// The failure status when iteration `it` is over budget, else `None`.
+    pub(crate) fn over(&self, it: u64) -> Option<PlanStatus> {
+        if it >= self.budget.max_iterations {
+            Some(PlanStatus::IterationLimit)
+        } else if it % CLOCK_EVERY == 0 && self.elapsed() > self.budget.time_limit {
+            Some(PlanStatus::Timeout)
+        } else {
+            None
+        }
+    }
+
+    pub(crate) fn elapsed(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+
+    /// Wraps up an attempt.
+    pub(crate) fn finish(&self, status: PlanStatus, path: Vec<Vector3<f64>>, iterations: u64, nodes: u64, validity: &dyn Validity) -> Plan {
+        Plan {
+            status,
+            path: if status.is_solved() { Path::new(path) } else { Path::default() },
+            stats: PlanStats {
+                iterations,
+                nodes,
+                validity_checks: validity.checks() - self.checks0,
+                time_s: self.elapsed(),
+            },
+        }
+    }
+}
+
+/// A point drawn uniformly in `bounds`.
+pub(crate) fn sample_uniform(bounds: &Aabb, rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    Vector3::from_fn(|i, _| rng.gen_range(bounds.min[i]..=bounds.max[i]))
+}
+
+/// `from` moved toward `to` by at most `step` (m).
+pub(crate) fn steer(from: &Vector3<f64>, to: &Vector3<f64>, step: f64) -> Vector3<f64> {
+    let d = to - from;
+    let n = d.norm();
+    if n <= step {
+        *to
+    } else {
+        from + d * (step / n)
+    }
+}
+
+/// Marks a tree root.
+pub(crate) const NO_PARENT: usize = usize::MAX;
+
+/// A tree of positions with parents and a kd-tree for nearest-neighbour queries.
+pub(crate) struct Tree {
+    pub(crate) pos: Vec<Vector3<f64>>,
+    pub(crate) parent: Vec<usize>,
+    kd: KdTree<f64, 3>,
+}
+
+impl Tree {
+    pub(crate) fn new(root: Vector3<f64>) -> Self {
+        let mut t = Self {
+            pos: Vec::new(),
+            parent: Vec::new(),
+            kd: KdTree::new(),
+        };
+        t.add(root, NO_PARENT);
+        t
+    }
+
+    pub(crate) fn add(&mut self, p: Vector3<f64>, parent: usize) -> usize {
+        let i = self.pos.len();
+        self.kd.add(&[p.x, p.y, p.z], i as u64);
+        self.pos.push(p);
+        self.parent.push(parent);
+        i
+    }
+
+    pub(crate) fn nearest(&self, p: &Vector3<f64>) -> usize {
+        self.kd.nearest_one::<SquaredEuclidean>(&[p.x, p.y, p.z]).item as usize
+    }
+
+    /// Indices of the nodes within `radius` (m) of `p`, nearest first.
+    pub(crate) fn within(&self, p: &Vector3<f64>, radius: f64) -> Vec<usize> {
+        self.kd
+            .within::<SquaredEuclidean>(&[p.x, p.y, p.z], radius * radius)
+            .into_iter()
+            .map(|n| n.item as usize)
+            .collect()
+    }
+
+    /// Positions from the root to node `i`.
+    pub(crate) fn path_to(&self, mut i: usize) -> Vec<Vector3<f64>> {
+        let mut out = vec![self.pos[i]];
+        while self.parent[i] != NO_PARENT {
+            i = self.parent[i];
+            out.push(self.pos[i]);
+        }
+        out.reverse();
+        out
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.pos.len()
+    }
+}

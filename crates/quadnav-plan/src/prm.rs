@@ -1,0 +1,88 @@
+//! PRM + A* as the paper builds it (SPEC §6): the occupancy grid from the inflated boxes, nodes
+//! sampled uniformly in its free cells, edges between nodes closer than δ_PRM whose straight
+//! segment is valid (exact check), then A* with the Euclidean heuristic from start to goal.
+
+use kiddo::{KdTree, SquaredEuclidean};
+use nalgebra::Vector3;
+use rand_chacha::ChaCha8Rng;
+
+use crate::astar::{astar, Search};
+use crate::error::PlanError;
+use crate::grid::OccupancyGrid;
+use crate::planner::{sample_uniform, Clock, Plan, PlanStatus, Planner};
+use crate::problem::PlanProblem;
+use crate::validity::Validity;
+
+/// PRM parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prm {
+    /// Roadmap nodes sampled in free space (start and goal come on top).
+    pub nodes: usize,
+    /// δ_PRM, m.
+    pub connect_radius: f64,
+    /// Occupancy grid cell edge, m.
+    pub resolution: f64,
+}
+
+impl Planner for Prm {
+    fn name(&self) -> &'static str {
+        "prm"
+    }
+
+    fn plan(&self, problem: &PlanProblem, validity: &dyn Validity, rng: &mut ChaCha8Rng) -> Result<Plan, PlanError> {
+        problem.check(validity)?;
+        let clock = Clock::start(problem.budget, validity);
+        let grid = OccupancyGrid::build(&problem.bounds, self.resolution, validity)?;
+        let mut pts = vec![problem.start, problem.goal];
+        let mut it = 0;
+        while pts.len() < self.nodes + 2 {
+            if let Some(status) = clock.over(it) {
+                return Ok(clock.finish(status, Vec::new(), it, pts.len() as u64, validity));
+            }
+            it += 1;
+            let p = sample_uniform(&problem.bounds, rng);
+            if grid.is_free_at(&p) {
+                pts.push(p);
+            }
+        }
+        let mut kd: KdTree<f64, 3> = KdTree::with_capacity(pts.len());
+        for (i, p) in pts.iter().enumerate() {
+            kd.add(&[p.x, p.y, p.z], i as u64);
+        }
+        let r2 = self.connect_radius * self.connect_radius;
+        let mut adj: Vec<Vec<(usize, f64)>> = vec![Vec::new(); pts.len()];
+        for i in 0..pts.len() {
+            let p = pts[i];
+            for nb in kd.within::<SquaredEuclidean>(&[p.x, p.y, p.z], r2) {
+                let j = nb.item as usize;
+                if j > i && validity.segment_valid(&p, &pts[j]) {
+                    let d = nb.distance.sqrt();
+                    adj[i].push((j, d));
+                    adj[j].push((i, d));
+                }
+            }
+        }
+        // Sampling iterations and A* expansions share the iteration budget.
+        let mut expansions = it;
+        let search = astar(
+            pts.len(),
+            0,
+            1,
+            |i, out| {
+                out.clear();
+                out.extend_from_slice(&adj[i]);
+            },
+            |i| pts[i],
+            &clock,
+            &mut expansions,
+        );
+        let nodes = pts.len() as u64;
+        Ok(match search {
+            Search::Found(ids) => {
+                let path: Vec<Vector3<f64>> = ids.iter().map(|&i| pts[i]).collect();
+                clock.finish(PlanStatus::Exact, path, expansions, nodes, validity)
+            }
+            Search::Failed(status) => clock.finish(status, Vec::new(), expansions, nodes, validity),
+        })
+    }
+}

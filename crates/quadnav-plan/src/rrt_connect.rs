@@ -1,0 +1,82 @@
+//! RRT-Connect (Kuffner & LaValle 2000): two trees, from the start and from the goal; each
+//! iteration extends one tree toward a uniform sample by one step δ, then greedily grows the
+//! other tree toward the new node until it connects or is blocked; the trees swap roles.
+
+use nalgebra::Vector3;
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::PlanError;
+use crate::planner::{sample_uniform, steer, Clock, Plan, PlanStatus, Planner, Tree};
+use crate::problem::PlanProblem;
+use crate::validity::Validity;
+
+/// RRT-Connect parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RrtConnect {
+    /// Extension step δ, m.
+    pub step: f64,
+}
+
+/// Greedy connect: steps `tree` from its node nearest `target` toward `target`. Returns the last
+/// node added and whether it reached `target`.
+fn connect(tree: &mut Tree, target: &Vector3<f64>, step: f64, validity: &dyn Validity) -> (Option<usize>, bool) {
+    let mut cur = tree.nearest(target);
+    if tree.pos[cur] == *target {
+        return (Some(cur), true);
+    }
+    let mut last = None;
+    loop {
+        let new = steer(&tree.pos[cur], target, step);
+        if !validity.segment_valid(&tree.pos[cur], &new) {
+            return (last, false);
+        }
+        cur = tree.add(new, cur);
+        last = Some(cur);
+        if new == *target {
+            return (last, true);
+        }
+    }
+}
+
+impl Planner for RrtConnect {
+    fn name(&self) -> &'static str {
+        "rrt_connect"
+    }
+
+    fn plan(&self, problem: &PlanProblem, validity: &dyn Validity, rng: &mut ChaCha8Rng) -> Result<Plan, PlanError> {
+        problem.check(validity)?;
+        let clock = Clock::start(problem.budget, validity);
+        let mut a = Tree::new(problem.start);
+        let mut b = Tree::new(problem.goal);
+        // `a_is_start` tracks which tree grew from the start after the swaps.
+        let mut a_is_start = true;
+        let mut it = 0;
+        loop {
+            let nodes = (a.len() + b.len()) as u64;
+            if let Some(status) = clock.over(it) {
+                return Ok(clock.finish(status, Vec::new(), it, nodes, validity));
+            }
+            it += 1;
+            let sample = sample_uniform(&problem.bounds, rng);
+            let near = a.nearest(&sample);
+            let new = steer(&a.pos[near], &sample, self.step);
+            if new != a.pos[near] && validity.segment_valid(&a.pos[near], &new) {
+                let ia = a.add(new, near);
+                if let (Some(ib), true) = connect(&mut b, &new, self.step, validity) {
+                    let mut pa = a.path_to(ia);
+                    let mut pb = b.path_to(ib);
+                    pb.pop(); // the meeting point is in both halves
+                    pb.reverse();
+                    pa.extend(pb);
+                    if !a_is_start {
+                        pa.reverse();
+                    }
+                    let nodes = (a.len() + b.len()) as u64;
+                    return Ok(clock.finish(PlanStatus::Exact, pa, it, nodes, validity));
+                }
+            }
+            std::mem::swap(&mut a, &mut b);
+            a_is_start = !a_is_start;
+        }
+    }
+}

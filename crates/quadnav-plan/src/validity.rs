@@ -1,0 +1,134 @@
+//! State validity: the planners' only view of the world (OMPL's validity checker). The paper's
+//! obstacle model: the static obstacles' axis-aligned bounding boxes inflated by the drone radius
+//! plus a margin, and the planning bounds. Point and segment checks are exact (slab method, no
+//! sampling) and counted.
+
+use std::cell::Cell;
+
+use nalgebra::Vector3;
+use quadnav_core::{Aabb, World};
+
+/// Answers "may the drone's centre be here / move along this segment?".
+pub trait Validity {
+    /// The planning bounds; nothing outside them is valid.
+    fn bounds(&self) -> Aabb;
+    /// True when `p` is inside the bounds and outside every inflated obstacle (faces count as free).
+    fn point_valid(&self, p: &Vector3<f64>) -> bool;
+    /// True when the whole closed segment a→b is valid (exact test).
+    fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool;
+    /// True when no inflated obstacle touches the closed box `region` (used to build occupancy grids).
+    fn region_free(&self, region: &Aabb) -> bool;
+    /// Why `p` is invalid, in words, or `None` when it is valid.
+    fn why_invalid(&self, p: &Vector3<f64>) -> Option<String>;
+    /// Distance from `p` to the nearest inflated obstacle (0 inside), m; infinite with no obstacles.
+    fn clearance(&self, p: &Vector3<f64>) -> f64;
+    /// Number of point, segment and region checks answered so far.
+    fn checks(&self) -> u64;
+}
+
+/// A named obstacle box.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedBox {
+    /// Obstacle name (as in the world).
+    pub name: String,
+    /// The inflated box, m.
+    pub aabb: Aabb,
+}
+
+/// [`Validity`] against inflated axis-aligned boxes (the paper's method). Not `Sync`: the check
+/// counter is a `Cell`; build one per planning thread.
+#[derive(Debug, Clone)]
+pub struct BoxValidity {
+    bounds: Aabb,
+    boxes: Vec<NamedBox>,
+    inflation: f64,
+    checks: Cell<u64>,
+}
+
+impl BoxValidity {
+    /// From already-inflated boxes; `inflation` (m) is only reported in messages.
+    pub fn new(bounds: Aabb, boxes: Vec<NamedBox>, inflation: f64) -> Self {
+        Self {
+            bounds,
+            boxes,
+            inflation,
+            checks: Cell::new(0),
+        }
+    }
+
+    /// The static obstacles of `world` (`World::static_aabbs`) inflated by `inflation` (m), within
+    /// the planning `bounds`. Moving obstacles are left to the local planner.
+    pub fn from_world(world: &World, bounds: Aabb, inflation: f64) -> Self {
+        let boxes = world
+            .static_aabbs(inflation)
+            .into_iter()
+            .map(|(i, aabb)| NamedBox {
+                name: world.obstacles()[i].name.clone(),
+                aabb,
+            })
+            .collect();
+        Self::new(bounds, boxes, inflation)
+    }
+
+    /// The inflated boxes.
+    pub fn boxes(&self) -> &[NamedBox] {
+        &self.boxes
+    }
+
+    /// Inflation applied to the raw boxes, m.
+    pub fn inflation(&self) -> f64 {
+        self.inflation
+    }
+
+    fn count(&self) {
+        self.checks.set(self.checks.get() + 1);
+    }
+}
+
+impl Validity for BoxValidity {
+    fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    fn point_valid(&self, p: &Vector3<f64>) -> bool {
+        self.count();
+        self.bounds.contains(p) && self.boxes.iter().all(|b| !b.aabb.contains_strict(p))
+    }
+
+    fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
+        self.count();
+        // The bounds are convex: both ends inside means the segment is inside.
+        self.bounds.contains(a) && self.bounds.contains(b) && self.boxes.iter().all(|o| !o.aabb.intersects_segment(a, b))
+    }
+
+    fn region_free(&self, region: &Aabb) -> bool {
+        self.count();
+        self.boxes.iter().all(|b| !b.aabb.intersects(region))
+    }
+
+    fn why_invalid(&self, p: &Vector3<f64>) -> Option<String> {
+        if !p.iter().all(|v| v.is_finite()) {
+            return Some("is not finite".into());
+        }
+        if !self.bounds.contains(p) {
+            return Some(format!(
+                "is outside the planning bounds [{:?}, {:?}]",
+                self.bounds.min, self.bounds.max
+            ));
+        }
+        self.boxes.iter().find(|b| b.aabb.contains_strict(p)).map(|b| {
+            format!(
+                "is inside obstacle `{}` inflated by {:.3} m (drone radius + margin)",
+                b.name, self.inflation
+            )
+        })
+    }
+
+    fn clearance(&self, p: &Vector3<f64>) -> f64 {
+        self.boxes.iter().map(|b| b.aabb.distance_to_point(p)).fold(f64::INFINITY, f64::min)
+    }
+
+    fn checks(&self) -> u64 {
+        self.checks.get()
+    }
+}

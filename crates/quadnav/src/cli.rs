@@ -1,0 +1,744 @@
+//! The commands behind the `quadnav` binary, as library functions so that tests and examples call
+//! exactly what users run.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use quadnav_control::ControllerKind;
+use quadnav_core::Shape;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::metrics::percentile;
+use crate::report;
+use crate::runner::{episode_seed, run_episode, Episode, RunError, RunOptions};
+use crate::scenario::{Scenario, ScenarioError};
+
+/// Exit code for an error: 2 for bad or impossible input (scenario, configuration, unreachable
+/// goal), 1 for anything else (I/O, plotting).
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    if e.chain().any(|c| c.is::<ScenarioError>() || c.is::<RunError>()) {
+        2
+    } else {
+        1
+    }
+}
+
+/// Loads a scenario; the error names the file, the key and the problem.
+pub fn load(path: &Path) -> Result<Scenario> {
+    Ok(Scenario::load(path)?)
+}
+
+fn shape_text(s: &Shape) -> String {
+    match s {
+        Shape::Box { size } => format!("box {:.2} x {:.2} x {:.2} m", size[0], size[1], size[2]),
+        Shape::Cylinder { radius, height } => format!("cylinder r {radius:.2} m, h {height:.2} m"),
+        Shape::Sphere { radius } => format!("sphere r {radius:.2} m"),
+    }
+}
+
+/// The `check` summary: the resolved world in a few lines.
+pub fn check_summary(scn: &Scenario) -> String {
+    let w = &scn.world;
+    let mut s = String::new();
+    let _ = writeln!(s, "{}: ok — scenario `{}`, seed {}", scn.path.display(), scn.file.name, scn.file.seed);
+    let _ = writeln!(
+        s,
+        "vehicle   {} (m {} kg, hover {:.1} RPM, max {:.1} RPM, max thrust {:.3} N)",
+        scn.vehicle.name,
+        scn.vehicle.mass,
+        scn.vehicle.hover_rpm(w.gravity()),
+        scn.vehicle.max_rpm(w.gravity()),
+        scn.vehicle.max_thrust(w.gravity())
+    );
+    let b = w.bounds();
+    let p = scn.planning_bounds;
+    let _ = writeln!(s, "bounds    {:?} .. {:?} m; planning {:?} .. {:?} m; ground {}; g {} m/s²", b.min, b.max, p.min, p.max, w.has_ground(), w.gravity());
+    let moving = w.moving_indices().len();
+    let _ = writeln!(s, "obstacles {} ({} static, {} moving)", w.obstacles().len(), w.obstacles().len() - moving, moving);
+    for (i, o) in w.obstacles().iter().enumerate() {
+        let motion = match &o.motion {
+            quadnav_core::Motion::Fixed { position } => format!("at ({:.2}, {:.2}, {:.2})", position[0], position[1], position[2]),
+            quadnav_core::Motion::PingPong { from, to, speed, s0 } => format!(
+                "ping-pong ({:.2}, {:.2}) <-> ({:.2}, {:.2}) at {speed} m/s, s0 {s0} m",
+                from[0], from[1], to[0], to[1]
+            ),
+            quadnav_core::Motion::Loop { points, speed, .. } => format!("loop of {} points at {speed} m/s", points.len()),
+        };
+        let _ = writeln!(s, "  {:<2} {:<14} {:<30} {motion}", i + 1, o.name, shape_text(&o.shape));
+    }
+    match scn.figure8() {
+        Some(f) => {
+            let _ = writeln!(
+                s,
+                "reference figure-8: A {} m, period {} s, z {} m, {} s hover + {} s flight",
+                f.amplitude, f.period, f.height, f.hover_time, f.flight_time
+            );
+        }
+        None => {
+            let m = &scn.file.mission;
+            let _ = writeln!(
+                s,
+                "mission   start {:?} -> goal {:?} (tolerance {} m), time limit {} s; planner {}",
+                m.start,
+                m.goal,
+                m.goal_tolerance,
+                m.time_limit,
+                scn.file.planner.algorithm.name()
+            );
+        }
+    }
+    s
+}
+
+fn prepare_dir(out: &Path, force: bool) -> Result<PathBuf> {
+    let dir = report::fresh_dir(out, force);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    Ok(dir)
+}
+
+fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    let text = serde_json::to_string_pretty(value)?;
+    std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
+}
+
+/// Writes the run folder of one episode (SPEC §8).
+pub fn write_run_folder(scn: &Scenario, ep: &Episode, seed: u64, dir: &Path) -> Result<()> {
+    let resolved = toml::to_string(&scn.file).context("serialising the resolved scenario")?;
+    std::fs::write(dir.join("scenario.toml"), resolved).context("writing scenario.toml")?;
+    write_json(&dir.join("world.json"), &report::world_json(scn, &ep.world))?;
+    write_json(&dir.join("metrics.json"), &report::metrics_json(scn, ep, seed))?;
+    report::write_trajectory(ep, &dir.join("trajectory.csv")).context("writing trajectory.csv")?;
+    let title = format!("{} — {}", scn.file.name, ep.controller);
+    crate::plot::tracking(&ep.samples, &format!("{title}: tracking per axis"), &dir.join("tracking.png"))
+        .map_err(anyhow::Error::msg)
+        .context("drawing tracking.png")?;
+    crate::plot::xy(&[(ep.controller.as_str(), &ep.samples)], &format!("{title}: XY reference vs flown"), &dir.join("xy.png"))
+        .map_err(anyhow::Error::msg)
+        .context("drawing xy.png")?;
+    if let Some(plan) = &ep.plan {
+        crate::plot::register_font();
+        let entries = [(plan.algorithm.name(), &plan.plan.path, &plan.smoothed.path)];
+        quadnav_plan::plot::draw_paths(&ep.world, &scn.planning_bounds, &entries, &dir.join("plan.png")).context("drawing plan.png")?;
+    }
+    Ok(())
+}
+
+/// `quadnav run`.
+pub fn run_command(scn: &Scenario, controller: ControllerKind, seed: u64, out: &Path, force: bool) -> Result<()> {
+    let opts = RunOptions { controller, seed, randomize_phases: false, keep_samples: true };
+    let ep = run_episode(scn, &opts).with_context(|| format!("running {}", scn.path.display()))?;
+    let dir = prepare_dir(out, force)?;
+    write_run_folder(scn, &ep, seed, &dir)?;
+    print!("{}", report::summary(scn, &ep));
+    println!("run folder {}", dir.display());
+    Ok(())
+}
+
+/// `quadnav compare`: the paper's Table I (Markdown) and the XY plot of every controller (Fig. 7).
+pub fn compare_command(scn: &Scenario, controllers: &[ControllerKind], out: &Path, force: bool) -> Result<()> {
+    let seed = scn.file.seed;
+    let mut eps = Vec::new();
+    for &c in controllers {
+        let opts = RunOptions { controller: c, seed, randomize_phases: false, keep_samples: true };
+        let ep = run_episode(scn, &opts).with_context(|| format!("running {} with {}", scn.path.display(), c.name()))?;
+        eps.push(ep);
+    }
+    let dir = prepare_dir(out, force)?;
+    for ep in &eps {
+        let sub = dir.join(&ep.controller);
+        std::fs::create_dir_all(&sub)?;
+        write_run_folder(scn, ep, seed, &sub)?;
+    }
+    let table = table_one(&eps);
+    std::fs::write(dir.join("table.md"), &table).context("writing table.md")?;
+    let runs: Vec<(&str, &[crate::Sample])> = eps.iter().map(|e| (e.controller.as_str(), e.samples.as_slice())).collect();
+    crate::plot::xy(&runs, &format!("{}: XY reference vs flown", scn.file.name), &dir.join("xy.png"))
+        .map_err(anyhow::Error::msg)
+        .context("drawing xy.png")?;
+    println!("{table}");
+    println!("folder {}", dir.display());
+    Ok(())
+}
+
+/// The paper's Table I as Markdown: one column per controller, gain of the first over the second.
+pub fn table_one(eps: &[Episode]) -> String {
+    let mut s = String::new();
+    let _ = write!(s, "| Metric |");
+    for e in eps {
+        let _ = write!(s, " {} |", e.controller);
+    }
+    let gain = eps.len() >= 2;
+    if gain {
+        let _ = write!(s, " Gain ({} vs {}) |", eps[0].controller, eps[1].controller);
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "|---|{}{}", "---|".repeat(eps.len()), if gain { "---|" } else { "" });
+    type Row = (&'static str, fn(&Episode) -> f64, &'static str);
+    let rows: [Row; 7] = [
+        ("Tracking RMSE [m]", |e| e.metrics.rmse_m, "ratio"),
+        ("Tracking MSE [m²]", |e| e.metrics.mse_m2, "ratio"),
+        ("Smoothness, roll/pitch [rad]", |e| e.metrics.smoothness_rp_rad, "percent"),
+        ("Smoothness, roll/pitch/thrust÷mg", |e| e.metrics.smoothness_rpt, "percent"),
+        ("Compute time, mean [ms]", |e| e.metrics.solve_time.mean_ms, "none"),
+        ("Compute time, p99 [ms]", |e| e.metrics.solve_time.p99_ms, "none"),
+        ("Control effort [RPM²]", |e| e.metrics.control_effort_rpm2, "ratio"),
+    ];
+    for (name, f, kind) in rows {
+        let _ = write!(s, "| {name} |");
+        for e in eps {
+            let v = f(e);
+            if v.abs() >= 1e5 {
+                let _ = write!(s, " {v:.3e} |");
+            } else {
+                let _ = write!(s, " {v:.4} |");
+            }
+        }
+        if gain {
+            let (a, b) = (f(&eps[0]), f(&eps[1]));
+            let g = match kind {
+                "ratio" if a > 0.0 => format!("{:.1}×", b / a),
+                "percent" if b > 0.0 => format!("{:.0}%", 100.0 * (b - a) / b),
+                _ => "–".into(),
+            };
+            let _ = write!(s, " {g} |");
+        }
+        let _ = writeln!(s);
+    }
+    let _ = write!(s, "| Collisions |");
+    for e in eps {
+        let _ = write!(s, " {} |", e.metrics.collisions);
+    }
+    if gain {
+        let _ = write!(s, " – |");
+    }
+    let _ = writeln!(s);
+    let _ = write!(s, "| Outcome |");
+    for e in eps {
+        let _ = write!(s, " {} |", e.outcome.label());
+    }
+    if gain {
+        let _ = write!(s, " – |");
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "\nSmoothness: {}; {}.", crate::metrics::SMOOTHNESS_DEFINITIONS[0], crate::metrics::SMOOTHNESS_DEFINITIONS[1]);
+    s
+}
+
+/// One `--vary KEY=V1,V2,...` option.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Vary {
+    /// Dotted key into the scenario file, e.g. `planner.rrt.step`.
+    pub key: String,
+    /// Values, as TOML values.
+    pub values: Vec<toml::Value>,
+}
+
+/// Parses `KEY=V1,V2,...`; each value is read as TOML (numbers, booleans, quoted or bare strings).
+pub fn parse_vary(text: &str) -> Result<Vary> {
+    let (key, vals) = text
+        .split_once('=')
+        .with_context(|| format!("--vary `{text}`: expected KEY=V1,V2,..."))?;
+    let key = key.trim();
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        anyhow::bail!("--vary `{text}`: `{key}` is not a dotted key");
+    }
+    let values = vals
+        .split(',')
+        .map(|v| {
+            let v = v.trim();
+            toml::from_str::<toml::Table>(&format!("x = {v}"))
+                .ok()
+                .and_then(|mut t| t.remove("x"))
+                .unwrap_or_else(|| toml::Value::String(v.to_string()))
+        })
+        .collect::<Vec<_>>();
+    if values.is_empty() || vals.trim().is_empty() {
+        anyhow::bail!("--vary `{text}`: no values");
+    }
+    Ok(Vary { key: key.to_string(), values })
+}
+
+/// Sets `key` (dotted) in a TOML table, creating intermediate tables.
+pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<()> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut cur = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = cur.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry
+            .as_table_mut()
+            .with_context(|| format!("--vary `{key}`: `{p}` is not a table in the scenario"))?;
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+/// One row of `episodes.csv`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepRow {
+    /// Index of the parameter combination.
+    pub combo: usize,
+    /// The combination, `key=value;...`.
+    pub params: String,
+    /// Episode index within the combination.
+    pub episode: u64,
+    /// Episode seed.
+    pub seed: u64,
+    /// Outcome label.
+    pub outcome: String,
+    /// Planner failure or error message, empty otherwise.
+    pub error: String,
+    /// Tracking RMSE, m.
+    pub rmse_m: f64,
+    /// Contact events.
+    pub collisions: usize,
+    /// Minimum clearance, m.
+    pub min_clearance_m: f64,
+    /// Time to goal, s (NaN if not reached).
+    pub time_to_goal_s: f64,
+    /// Median outer-loop solve time, ms.
+    pub solve_median_ms: f64,
+    /// p99 outer-loop solve time, ms.
+    pub solve_p99_ms: f64,
+    /// Max outer-loop solve time, ms.
+    pub solve_max_ms: f64,
+    /// Solver fallbacks.
+    pub fallbacks: usize,
+    /// Delivered path length, m.
+    pub path_length_m: f64,
+    /// Planning wall time, ms.
+    pub plan_ms: f64,
+}
+
+/// Summary of one parameter combination.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepSummary {
+    /// The combination.
+    pub params: String,
+    /// Value of the first varied key (for plots), when numeric.
+    pub x: Option<f64>,
+    /// Episodes.
+    pub episodes: usize,
+    /// Successes (goal reached / completed).
+    pub successes: usize,
+    /// Success rate.
+    pub success_rate: f64,
+    /// Wilson 95% interval of the success rate.
+    pub success_ci95: [f64; 2],
+    /// Episodes with at least one collision.
+    pub collision_episodes: usize,
+    /// Planner failures and other errors.
+    pub errors: usize,
+    /// RMSE median and p95 over successful episodes, m.
+    pub rmse_median_m: f64,
+    /// See `rmse_median_m`.
+    pub rmse_p95_m: f64,
+    /// Median of the per-episode median solve time, ms.
+    pub solve_median_ms: f64,
+    /// Largest per-episode p99 solve time, ms.
+    pub solve_p99_max_ms: f64,
+    /// Smallest clearance seen, m.
+    pub min_clearance_m: f64,
+}
+
+/// Wilson score interval for `k` successes in `n` trials at 95%.
+pub fn wilson95(k: usize, n: usize) -> [f64; 2] {
+    if n == 0 {
+        return [0.0, 1.0];
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let (n, p) = (n as f64, k as f64 / n as f64);
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * ((p * (1.0 - p) + z * z / (4.0 * n)) / n).sqrt() / denom;
+    [(centre - half).max(0.0), (centre + half).min(1.0)]
+}
+
+fn row_of(combo: usize, params: &str, episode: u64, seed: u64, res: Result<Episode, RunError>) -> SweepRow {
+    let nan = f64::NAN;
+    match res {
+        Ok(ep) => SweepRow {
+            combo,
+            params: params.to_string(),
+            episode,
+            seed,
+            outcome: ep.outcome.label().to_string(),
+            error: String::new(),
+            rmse_m: ep.metrics.rmse_m,
+            collisions: ep.metrics.collisions,
+            min_clearance_m: ep.metrics.min_clearance_m.unwrap_or(nan),
+            time_to_goal_s: match ep.outcome {
+                crate::Outcome::ReachedGoal { t } => t,
+                _ => nan,
+            },
+            solve_median_ms: ep.metrics.solve_time.median_ms,
+            solve_p99_ms: ep.metrics.solve_time.p99_ms,
+            solve_max_ms: ep.metrics.solve_time.max_ms,
+            fallbacks: ep.metrics.solver_fallbacks,
+            path_length_m: ep.plan.as_ref().map_or(nan, |p| p.smoothed.path.length()),
+            plan_ms: ep.plan_wall_s * 1e3,
+        },
+        Err(e) => SweepRow {
+            combo,
+            params: params.to_string(),
+            episode,
+            seed,
+            outcome: "error".into(),
+            error: e.to_string(),
+            rmse_m: nan,
+            collisions: 0,
+            min_clearance_m: nan,
+            time_to_goal_s: nan,
+            solve_median_ms: nan,
+            solve_p99_ms: nan,
+            solve_max_ms: nan,
+            fallbacks: 0,
+            path_length_m: nan,
+            plan_ms: nan,
+        },
+    }
+}
+
+fn summarise(params: &str, x: Option<f64>, rows: &[&SweepRow]) -> SweepSummary {
+    let n = rows.len();
+    let ok: Vec<&&SweepRow> = rows.iter().filter(|r| r.outcome == "reached goal" || r.outcome == "completed").collect();
+    let mut rmse: Vec<f64> = ok.iter().map(|r| r.rmse_m).filter(|v| v.is_finite()).collect();
+    rmse.sort_by(f64::total_cmp);
+    let mut med: Vec<f64> = rows.iter().map(|r| r.solve_median_ms).filter(|v| v.is_finite()).collect();
+    med.sort_by(f64::total_cmp);
+    SweepSummary {
+        params: params.to_string(),
+        x,
+        episodes: n,
+        successes: ok.len(),
+        success_rate: if n == 0 { 0.0 } else { ok.len() as f64 / n as f64 },
+        success_ci95: wilson95(ok.len(), n),
+        collision_episodes: rows.iter().filter(|r| r.collisions > 0).count(),
+        errors: rows.iter().filter(|r| r.outcome == "error").count(),
+        rmse_median_m: percentile(&rmse, 50.0),
+        rmse_p95_m: percentile(&rmse, 95.0),
+        solve_median_ms: percentile(&med, 50.0),
+        solve_p99_max_ms: rows.iter().map(|r| r.solve_p99_ms).filter(|v| v.is_finite()).fold(0.0, f64::max),
+        min_clearance_m: rows.iter().map(|r| r.min_clearance_m).filter(|v| v.is_finite()).fold(f64::INFINITY, f64::min),
+    }
+}
+
+/// Runs every episode of a sweep and returns the rows in a fixed order (independent of threads).
+pub fn sweep_rows(
+    path: &Path,
+    seeds: u64,
+    vary: &[Vary],
+    controller: ControllerKind,
+    progress: Option<&indicatif::ProgressBar>,
+) -> Result<(Vec<SweepRow>, Vec<(String, Option<f64>)>)> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let base: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
+        file: path.display().to_string(),
+        message: e.to_string().trim().to_string(),
+    })?;
+    // Crossed combinations of the varied values.
+    let mut combos: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
+    for v in vary {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| {
+                v.values.iter().map(move |val| {
+                    let mut c = c.clone();
+                    c.push((v.key.clone(), val.clone()));
+                    c
+                })
+            })
+            .collect();
+    }
+    let mut scenarios = Vec::new();
+    let mut labels = Vec::new();
+    for c in &combos {
+        let mut table = base.clone();
+        for (k, v) in c {
+            set_key(&mut table, k, v.clone())?;
+        }
+        let label = c.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(";");
+        let x = c.first().and_then(|(_, v)| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)));
+        let scn = Scenario::from_table(path, table).with_context(|| format!("scenario with {label}"))?;
+        scenarios.push(scn);
+        labels.push((label, x));
+    }
+    let jobs: Vec<(usize, u64)> = (0..scenarios.len()).flat_map(|c| (0..seeds).map(move |i| (c, i))).collect();
+    if let Some(pb) = progress {
+        pb.set_length(jobs.len() as u64);
+    }
+    let rows: Vec<SweepRow> = jobs
+        .par_iter()
+        .map(|&(c, i)| {
+            let scn = &scenarios[c];
+            let seed = episode_seed(scn.file.seed, i);
+            let opts = RunOptions { controller, seed, randomize_phases: true, keep_samples: false };
+            let row = row_of(c, &labels[c].0, i, seed, run_episode(scn, &opts));
+            if let Some(pb) = progress {
+                pb.inc(1);
+            }
+            row
+        })
+        .collect();
+    Ok((rows, labels))
+}
+
+/// `quadnav sweep`.
+#[allow(clippy::too_many_arguments)]
+pub fn sweep_command(
+    path: &Path,
+    seeds: u64,
+    vary: &[String],
+    controller: ControllerKind,
+    threads: Option<usize>,
+    out: &Path,
+    force: bool,
+    quiet: bool,
+) -> Result<()> {
+    let vary: Vec<Vary> = vary.iter().map(|v| parse_vary(v)).collect::<Result<_>>()?;
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        builder = builder.num_threads(t);
+    }
+    let pool = builder.build().context("starting the worker threads")?;
+    let pb = if quiet {
+        None
+    } else {
+        let pb = indicatif::ProgressBar::new(0);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} episodes ({per_sec}, eta {eta})")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Some(pb)
+    };
+    let clock = std::time::Instant::now();
+    let (rows, labels) = pool.install(|| sweep_rows(path, seeds, &vary, controller, pb.as_ref()))?;
+    if let Some(pb) = &pb {
+        pb.finish_and_clear();
+    }
+    let wall = clock.elapsed().as_secs_f64();
+    let dir = prepare_dir(out, force)?;
+    let mut csv = String::from("combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,path_length_m,plan_ms\n");
+    for r in &rows {
+        let _ = writeln!(
+            csv,
+            "{},\"{}\",{},{},{},\"{}\",{:.5},{},{:.4},{:.3},{:.4},{:.4},{:.4},{},{:.3},{:.3}",
+            r.combo,
+            r.params,
+            r.episode,
+            r.seed,
+            r.outcome,
+            r.error.replace('"', "'"),
+            r.rmse_m,
+            r.collisions,
+            r.min_clearance_m,
+            r.time_to_goal_s,
+            r.solve_median_ms,
+            r.solve_p99_ms,
+            r.solve_max_ms,
+            r.fallbacks,
+            r.path_length_m,
+            r.plan_ms
+        );
+    }
+    std::fs::write(dir.join("episodes.csv"), csv).context("writing episodes.csv")?;
+    let summaries: Vec<SweepSummary> = labels
+        .iter()
+        .enumerate()
+        .map(|(c, (label, x))| {
+            let rs: Vec<&SweepRow> = rows.iter().filter(|r| r.combo == c).collect();
+            summarise(label, *x, &rs)
+        })
+        .collect();
+    write_json(&dir.join("summary.json"), &serde_json::json!({
+        "scenario": path.display().to_string(),
+        "controller": controller.name(),
+        "episodes_per_combination": seeds,
+        "wall_time_s": wall,
+        "combinations": summaries,
+    }))?;
+    if !vary.is_empty() {
+        crate::plot::sweep(&summaries, &vary[0].key, &dir.join("sweep.png"))
+            .map_err(anyhow::Error::msg)
+            .context("drawing sweep.png")?;
+    }
+    println!("| params | episodes | success | 95% CI | collision eps | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for s in &summaries {
+        println!(
+            "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} |",
+            if s.params.is_empty() { "(scenario)" } else { &s.params },
+            s.episodes,
+            100.0 * s.success_rate,
+            100.0 * s.success_ci95[0],
+            100.0 * s.success_ci95[1],
+            s.collision_episodes,
+            s.errors,
+            s.rmse_median_m,
+            s.rmse_p95_m,
+            s.solve_median_ms,
+            s.solve_p99_max_ms,
+            s.min_clearance_m
+        );
+    }
+    println!("{} episodes in {wall:.1} s; folder {}", rows.len(), dir.display());
+    Ok(())
+}
+
+/// One planner's results over `runs` seeds (`quadnav plan`).
+#[derive(Debug, Clone, Serialize)]
+pub struct PlannerRow {
+    /// Planner name.
+    pub planner: String,
+    /// Plans attempted.
+    pub runs: u64,
+    /// Plans that found a path.
+    pub successes: u64,
+    /// Success rate.
+    pub success_rate: f64,
+    /// Median planner time, ms.
+    pub time_median_ms: f64,
+    /// 95th percentile planner time, ms.
+    pub time_p95_ms: f64,
+    /// Median iterations.
+    pub iterations_median: f64,
+    /// Median validity checks.
+    pub validity_checks_median: f64,
+    /// Median raw path length, m.
+    pub raw_length_m: f64,
+    /// Median shortcut path length, m.
+    pub shortcut_length_m: f64,
+    /// Median delivered (smoothed) length, m.
+    pub smoothed_length_m: f64,
+    /// Smallest distance of a delivered path to a raw obstacle box, m (drone centre).
+    pub min_clearance_m: f64,
+    /// Runs in which naive PCHIP clipped and the repair was needed.
+    pub naive_clipped: u64,
+    /// Delivered paths that clip the inflated boxes (must be 0).
+    pub delivered_clipping: u64,
+    /// First error message, if any run failed.
+    pub first_error: String,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    percentile(v, 50.0)
+}
+
+/// `quadnav plan`: N plans per planner; table, CSV, JSON and the paths drawn over the world.
+pub fn plan_command(scn: &Scenario, planners: Option<&str>, runs: u64, out: &Path, force: bool) -> Result<()> {
+    use quadnav_plan::{plan_reference, Algorithm, BoxValidity, Validity};
+    if scn.figure8().is_some() {
+        anyhow::bail!("{}: the reference is an analytic figure-8; there is nothing to plan", scn.path.display());
+    }
+    let algorithms: Vec<Algorithm> = match planners {
+        None => vec![scn.file.planner.algorithm],
+        Some("all") => Algorithm::ALL.to_vec(),
+        Some(list) => list
+            .split(',')
+            .map(|n| Algorithm::from_name(n.trim()))
+            .collect::<Result<_, _>>()
+            .context("--planner")?,
+    };
+    if runs == 0 {
+        anyhow::bail!("--runs must be at least 1");
+    }
+    let start = nalgebra::Vector3::from(scn.file.mission.start);
+    let goal = nalgebra::Vector3::from(scn.file.mission.goal);
+    let radius = scn.vehicle.collision_radius;
+    let mut rows = Vec::new();
+    let mut firsts = Vec::new();
+    for &alg in &algorithms {
+        let mut cfg = scn.file.planner.clone();
+        cfg.algorithm = alg;
+        let validity = BoxValidity::from_world(&scn.world, scn.planning_bounds, radius + cfg.margin);
+        let (mut times, mut iters, mut checks, mut raw, mut short, mut smooth) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+        let (mut ok, mut clipped, mut bad, mut min_c, mut first_error) = (0u64, 0u64, 0u64, f64::INFINITY, String::new());
+        let mut first = None;
+        for i in 0..runs {
+            let seed = episode_seed(scn.file.seed, i);
+            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+            match plan_reference(&scn.world, &cfg, scn.planning_bounds, radius, start, goal, &mut rng) {
+                Ok(p) => {
+                    ok += 1;
+                    times.push(p.plan.stats.time_s * 1e3);
+                    iters.push(p.plan.stats.iterations as f64);
+                    checks.push(p.plan.stats.validity_checks as f64);
+                    raw.push(p.plan.path.length());
+                    short.push(p.shortcut.length());
+                    smooth.push(p.smoothed.path.length());
+                    min_c = min_c.min(p.min_clearance);
+                    clipped += u64::from(p.smoothed.naive_clipped);
+                    let pts = &p.smoothed.path.points;
+                    bad += u64::from(pts.windows(2).any(|w| !validity.segment_valid(&w[0], &w[1])));
+                    if first.is_none() {
+                        first = Some(p);
+                    }
+                }
+                Err(e) => {
+                    if first_error.is_empty() {
+                        first_error = e.to_string();
+                    }
+                }
+            }
+        }
+        rows.push(PlannerRow {
+            planner: alg.name().to_string(),
+            runs,
+            successes: ok,
+            success_rate: ok as f64 / runs as f64,
+            time_median_ms: median(&mut times),
+            time_p95_ms: percentile(&times, 95.0),
+            iterations_median: median(&mut iters),
+            validity_checks_median: median(&mut checks),
+            raw_length_m: median(&mut raw),
+            shortcut_length_m: median(&mut short),
+            smoothed_length_m: median(&mut smooth),
+            min_clearance_m: min_c,
+            naive_clipped: clipped,
+            delivered_clipping: bad,
+            first_error,
+        });
+        if let Some(p) = first {
+            firsts.push((alg.name(), p));
+        }
+    }
+    let dir = prepare_dir(out, force)?;
+    let mut table = String::new();
+    let _ = writeln!(table, "| planner | success | time median [ms] | time p95 [ms] | iterations | validity checks | raw [m] | shortcut [m] | smoothed [m] | min clearance [m] | naive PCHIP clipped | delivered clipping |");
+    let _ = writeln!(table, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut csv = String::from("planner,runs,successes,success_rate,time_median_ms,time_p95_ms,iterations_median,validity_checks_median,raw_length_m,shortcut_length_m,smoothed_length_m,min_clearance_m,naive_clipped,delivered_clipping\n");
+    for r in &rows {
+        let _ = writeln!(
+            table,
+            "| {} | {}/{} | {:.3} | {:.3} | {:.0} | {:.0} | {:.2} | {:.2} | {:.2} | {:.3} | {} | {} |",
+            r.planner, r.successes, r.runs, r.time_median_ms, r.time_p95_ms, r.iterations_median, r.validity_checks_median,
+            r.raw_length_m, r.shortcut_length_m, r.smoothed_length_m, r.min_clearance_m, r.naive_clipped, r.delivered_clipping
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{:.4},{:.4},{},{}",
+            r.planner, r.runs, r.successes, r.success_rate, r.time_median_ms, r.time_p95_ms, r.iterations_median,
+            r.validity_checks_median, r.raw_length_m, r.shortcut_length_m, r.smoothed_length_m, r.min_clearance_m,
+            r.naive_clipped, r.delivered_clipping
+        );
+    }
+    std::fs::write(dir.join("planners.csv"), csv).context("writing planners.csv")?;
+    write_json(&dir.join("planners.json"), &rows)?;
+    if !firsts.is_empty() {
+        crate::plot::register_font();
+        let entries: Vec<(&str, &quadnav_core::Path, &quadnav_core::Path)> =
+            firsts.iter().map(|(n, p)| (*n, &p.plan.path, &p.smoothed.path)).collect();
+        quadnav_plan::plot::draw_paths(&scn.world, &scn.planning_bounds, &entries, &dir.join("paths.png")).context("drawing paths.png")?;
+    }
+    print!("{table}");
+    for r in rows.iter().filter(|r| !r.first_error.is_empty()) {
+        println!("{}: {} failed; first error: {}", r.planner, r.runs - r.successes, r.first_error);
+    }
+    println!("folder {}", dir.display());
+    if rows.iter().all(|r| r.successes == 0) {
+        anyhow::bail!("no planner found a path");
+    }
+    Ok(())
+}

@@ -1,0 +1,13 @@
+//! quadnav's top level: scenario files, the closed-loop runner, metrics, reports and plots,
+//! comparisons and sweeps. The `quadnav` binary is a thin layer over this library.
+
+pub mod cli;
+pub mod metrics;
+pub mod plot;
+pub mod report;
+pub mod runner;
+pub mod scenario;
+
+pub use metrics::{Metrics, Sample};
+pub use runner::{episode_seed, run_episode, Episode, Outcome, RunOptions};
+pub use scenario::{Scenario, ScenarioError};

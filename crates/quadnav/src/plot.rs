@@ -1,0 +1,209 @@
+//! PNG plots of a run: per-axis tracking (the paper's Fig. 6) and the XY view of reference vs
+//! flown path for one or several controllers (Fig. 7). Text uses the DejaVu Sans font shipped in
+//! `assets/fonts`, registered once, so plots need no system font.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use crate::metrics::Sample;
+
+/// Plot failure (drawing backend or font), as text.
+pub type PlotResult = Result<(), String>;
+
+/// Registers the embedded font under the family name "sans-serif" (idempotent).
+pub fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The font is compiled in, so registration cannot fail on a valid TTF; ignore the result.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            include_bytes!("../../../assets/fonts/DejaVuSans.ttf"),
+        );
+    });
+}
+
+fn err<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// Palette for several controllers, colour-blind friendly (Okabe–Ito).
+pub const PALETTE: [RGBColor; 6] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+];
+
+fn range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = (hi - lo).max(1e-3);
+    (lo - pad * span, hi + pad * span)
+}
+
+/// Per-axis tracking: x, y, z of reference and flown path against time, plus the error norm.
+pub fn tracking(samples: &[Sample], title: &str, out: &Path) -> PlotResult {
+    register_font();
+    let root = BitMapBackend::new(out, (1200, 1000)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
+    let areas = root.split_evenly((4, 1));
+    let t_max = samples.last().map_or(1.0, |s| s.t).max(1e-3);
+    for (axis, area) in areas.iter().enumerate() {
+        if axis < 3 {
+            let name = ["x", "y", "z"][axis];
+            let (lo, hi) = range(samples.iter().flat_map(|s| [s.ref_pos[axis], s.pos[axis]]), 0.1);
+            let mut chart = ChartBuilder::on(area)
+                .margin(8)
+                .x_label_area_size(30)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0.0..t_max, lo..hi)
+                .map_err(err)?;
+            chart.configure_mesh().x_desc("t [s]").y_desc(format!("{name} [m]")).draw().map_err(err)?;
+            chart
+                .draw_series(LineSeries::new(samples.iter().map(|s| (s.t, s.ref_pos[axis])), BLACK.stroke_width(2)))
+                .map_err(err)?
+                .label("reference")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+            chart
+                .draw_series(LineSeries::new(samples.iter().map(|s| (s.t, s.pos[axis])), PALETTE[0].stroke_width(2)))
+                .map_err(err)?
+                .label("flown")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[0]));
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .draw()
+                .map_err(err)?;
+        } else {
+            let e: Vec<(f64, f64)> = samples
+                .iter()
+                .map(|s| {
+                    let d = [0, 1, 2].map(|i| s.ref_pos[i] - s.pos[i]);
+                    (s.t, (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
+                })
+                .collect();
+            let (_, hi) = range(e.iter().map(|p| p.1).chain([0.0]), 0.1);
+            let mut chart = ChartBuilder::on(area)
+                .margin(8)
+                .x_label_area_size(30)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0.0..t_max, 0.0..hi)
+                .map_err(err)?;
+            chart.configure_mesh().x_desc("t [s]").y_desc("|error| [m]").draw().map_err(err)?;
+            chart.draw_series(LineSeries::new(e, PALETTE[1].stroke_width(2))).map_err(err)?;
+        }
+    }
+    root.present().map_err(err)
+}
+
+/// XY view: the reference and each controller's flown path (the paper's Fig. 7). Only the
+/// measured window of each run is drawn.
+pub fn xy(runs: &[(&str, &[Sample])], title: &str, out: &Path) -> PlotResult {
+    register_font();
+    let root = BitMapBackend::new(out, (1000, 800)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let measured = |s: &&Sample| s.measured;
+    let all = || runs.iter().flat_map(|(_, s)| s.iter().filter(measured));
+    let (x0, x1) = range(all().map(|s| s.pos[0]).chain(all().map(|s| s.ref_pos[0])), 0.08);
+    let (y0, y1) = range(all().map(|s| s.pos[1]).chain(all().map(|s| s.ref_pos[1])), 0.08);
+    // Equal scale on both axes.
+    let span = (x1 - x0).max((y1 - y0) * 1.25);
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 24))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(cx - span / 2.0..cx + span / 2.0, cy - span / 2.5..cy + span / 2.5)
+        .map_err(err)?;
+    chart.configure_mesh().x_desc("x [m]").y_desc("y [m]").draw().map_err(err)?;
+    if let Some((_, s)) = runs.first() {
+        chart
+            .draw_series(LineSeries::new(
+                s.iter().filter(measured).map(|s| (s.ref_pos[0], s.ref_pos[1])),
+                BLACK.stroke_width(3),
+            ))
+            .map_err(err)?
+            .label("reference")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
+    }
+    for (i, (name, s)) in runs.iter().enumerate() {
+        let c = PALETTE[i % PALETTE.len()];
+        chart
+            .draw_series(LineSeries::new(s.iter().filter(measured).map(|s| (s.pos[0], s.pos[1])), c.stroke_width(2)))
+            .map_err(err)?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 16))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// Success rate (with its 95% interval) and median RMSE against the first varied parameter.
+pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> PlotResult {
+    register_font();
+    let pts: Vec<&crate::cli::SweepSummary> = summaries.iter().filter(|s| s.x.is_some()).collect();
+    if pts.is_empty() {
+        return Ok(());
+    }
+    let xs = || pts.iter().filter_map(|s| s.x);
+    let (x0, x1) = range(xs(), 0.08);
+    let root = BitMapBackend::new(out, (1000, 800)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(&format!("sweep over {key}"), ("sans-serif", 24)).map_err(err)?;
+    let (top, bottom) = root.split_vertically(380);
+    let mut c = ChartBuilder::on(&top)
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, 0.0..1.05)
+        .map_err(err)?;
+    c.configure_mesh().x_desc(key).y_desc("success rate").draw().map_err(err)?;
+    c.draw_series(pts.iter().filter_map(|s| {
+        let x = s.x?;
+        Some(PathElement::new(vec![(x, s.success_ci95[0]), (x, s.success_ci95[1])], PALETTE[0].stroke_width(2)))
+    }))
+    .map_err(err)?;
+    c.draw_series(LineSeries::new(pts.iter().filter_map(|s| Some((s.x?, s.success_rate))), PALETTE[0].stroke_width(2)))
+        .map_err(err)?;
+    c.draw_series(pts.iter().filter_map(|s| Some(Circle::new((s.x?, s.success_rate), 5, PALETTE[0].filled()))))
+        .map_err(err)?;
+    let (_, r1) = range(pts.iter().flat_map(|s| [s.rmse_median_m, s.rmse_p95_m]).chain([0.0]), 0.1);
+    let mut c = ChartBuilder::on(&bottom)
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, 0.0..r1)
+        .map_err(err)?;
+    c.configure_mesh().x_desc(key).y_desc("RMSE [m]").draw().map_err(err)?;
+    c.draw_series(LineSeries::new(pts.iter().filter_map(|s| Some((s.x?, s.rmse_median_m))), PALETTE[1].stroke_width(2)))
+        .map_err(err)?
+        .label("median")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
+    c.draw_series(LineSeries::new(pts.iter().filter_map(|s| Some((s.x?, s.rmse_p95_m))), PALETTE[2].stroke_width(2)))
+        .map_err(err)?
+        .label("p95")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[2].stroke_width(2)));
+    c.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).label_font(("sans-serif", 14)).draw().map_err(err)?;
+    root.present().map_err(err)
+}

@@ -1,0 +1,242 @@
+//! What a run leaves behind (SPEC §8): the run folder with the resolved scenario, the resolved
+//! world, `metrics.json`, `trajectory.csv` and the PNG plots; and the summary printed to the user.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use quadnav_core::{Aabb, Obstacle, World};
+use serde::Serialize;
+
+use crate::metrics::{CollisionEvent, Metrics};
+use crate::runner::{Episode, Outcome};
+use crate::scenario::Scenario;
+
+/// The resolved world as JSON, so another tool can build the same world (`quadnav world --json`).
+#[derive(Debug, Serialize)]
+pub struct WorldJson<'a> {
+    /// Scenario name.
+    pub scenario: &'a str,
+    /// Flight bounds, m.
+    pub bounds: Aabb,
+    /// Planning bounds, m.
+    pub planning_bounds: Aabb,
+    /// Ground plane z = 0 present.
+    pub ground: bool,
+    /// g, m/s².
+    pub gravity: f64,
+    /// Conventions of the fields below.
+    pub conventions: &'static str,
+    /// Every obstacle: name, shape and size, orientation, motion law.
+    pub obstacles: Vec<ObstacleJson<'a>>,
+    /// Start and goal, m.
+    pub start: [f64; 3],
+    /// Goal, m.
+    pub goal: [f64; 3],
+}
+
+/// One obstacle in [`WorldJson`].
+#[derive(Debug, Serialize)]
+pub struct ObstacleJson<'a> {
+    /// Name, shape, rpy and motion as the scenario resolved them.
+    #[serde(flatten)]
+    pub obstacle: &'a Obstacle,
+    /// True when it moves.
+    pub moving: bool,
+    /// World AABB at t = 0, m.
+    pub aabb_t0: Aabb,
+}
+
+/// Builds the JSON description of a scenario's world.
+pub fn world_json<'a>(scn: &'a Scenario, world: &'a World) -> WorldJson<'a> {
+    WorldJson {
+        scenario: &scn.file.name,
+        bounds: world.bounds(),
+        planning_bounds: scn.planning_bounds,
+        ground: world.has_ground(),
+        gravity: world.gravity(),
+        conventions: "SI units; positions are shape centres in the world frame (z up); rpy = roll, pitch, yaw in rad with R = Rz*Ry*Rx; cylinders stand along their local z; box size = full edge lengths; ping_pong: s = s0 + speed*t, u = s mod 2L, p = from + (to-from)*(u/L if u <= L else 2-u/L); loop: constant speed around the closed polyline starting s0 along it",
+        obstacles: world
+            .obstacles()
+            .iter()
+            .enumerate()
+            .map(|(i, o)| ObstacleJson {
+                obstacle: o,
+                moving: !o.motion.is_fixed(),
+                aabb_t0: world.obstacle_aabb(i, 0.0),
+            })
+            .collect(),
+        start: scn.file.mission.start,
+        goal: scn.file.mission.goal,
+    }
+}
+
+/// The `metrics.json` document.
+#[derive(Debug, Serialize)]
+pub struct MetricsJson<'a> {
+    /// Scenario name.
+    pub scenario: &'a str,
+    /// Scenario file.
+    pub scenario_file: String,
+    /// Controller flown.
+    pub controller: &'a str,
+    /// Seed of the run.
+    pub seed: u64,
+    /// quadnav version.
+    pub quadnav_version: &'static str,
+    /// How it ended.
+    pub outcome: &'a Outcome,
+    /// SPEC §7 metrics.
+    pub metrics: &'a Metrics,
+    /// Contact events.
+    pub collisions: &'a [CollisionEvent],
+    /// Planner summary (planned references).
+    pub plan: Option<PlanJson>,
+    /// Wall times, s.
+    pub wall_time_s: WallJson,
+}
+
+/// Planner summary in `metrics.json`.
+#[derive(Debug, Serialize)]
+pub struct PlanJson {
+    /// Planner name.
+    pub planner: String,
+    /// Status.
+    pub status: String,
+    /// Raw path length, m.
+    pub raw_length_m: f64,
+    /// Delivered (smoothed) path length, m.
+    pub smoothed_length_m: f64,
+    /// Reference duration, s.
+    pub reference_duration_s: f64,
+    /// Planner wall time, s.
+    pub time_s: f64,
+}
+
+/// Wall times in `metrics.json`.
+#[derive(Debug, Serialize)]
+pub struct WallJson {
+    /// Planning, s.
+    pub plan: f64,
+    /// Flight loop, s.
+    pub flight: f64,
+    /// Simulated time over flight wall time.
+    pub realtime_factor: f64,
+}
+
+/// Chooses the run folder: `dir` itself if it does not exist (or `force`), else `dir-2`, `dir-3`, …
+pub fn fresh_dir(dir: &Path, force: bool) -> PathBuf {
+    if force || !dir.exists() {
+        return dir.to_path_buf();
+    }
+    (2..)
+        .map(|k| PathBuf::from(format!("{}-{k}", dir.display())))
+        .find(|p| !p.exists())
+        .unwrap_or_else(|| dir.to_path_buf())
+}
+
+/// Builds the `metrics.json` document of an episode.
+pub fn metrics_json<'a>(scn: &'a Scenario, ep: &'a Episode, seed: u64) -> MetricsJson<'a> {
+    MetricsJson {
+        scenario: &scn.file.name,
+        scenario_file: scn.path.display().to_string(),
+        controller: &ep.controller,
+        seed,
+        quadnav_version: env!("CARGO_PKG_VERSION"),
+        outcome: &ep.outcome,
+        metrics: &ep.metrics,
+        collisions: &ep.collisions,
+        plan: ep.plan.as_ref().map(|p| PlanJson {
+            planner: p.algorithm.name().to_string(),
+            status: format!("{:?}", p.plan.status),
+            raw_length_m: p.plan.path.length(),
+            smoothed_length_m: p.smoothed.path.length(),
+            reference_duration_s: quadnav_core::Reference::duration(&p.reference),
+            time_s: p.plan.stats.time_s,
+        }),
+        wall_time_s: WallJson {
+            plan: ep.plan_wall_s,
+            flight: ep.flight_wall_s,
+            realtime_factor: ep.sim_time_s / ep.flight_wall_s.max(1e-12),
+        },
+    }
+}
+
+/// Writes `trajectory.csv`: one row per control step.
+pub fn write_trajectory(ep: &Episode, path: &Path) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(
+        f,
+        "t,ref_x,ref_y,ref_z,ref_vx,ref_vy,ref_vz,x,y,z,vx,vy,vz,roll,pitch,yaw,cmd_roll,cmd_pitch,cmd_yaw,cmd_thrust_n,rpm0,rpm1,rpm2,rpm3,solve_ms,solve_status,clearance_m,nearest,measured"
+    )?;
+    for s in &ep.samples {
+        let mut line = String::with_capacity(320);
+        let _ = write!(line, "{:.6}", s.t);
+        for v in s.ref_pos.iter().chain(&s.ref_vel).chain(&s.pos).chain(&s.vel).chain(&s.rpy) {
+            let _ = write!(line, ",{v:.6}");
+        }
+        let _ = write!(line, ",{:.6},{:.6},{:.6},{:.6}", s.cmd_roll, s.cmd_pitch, s.cmd_yaw, s.cmd_thrust);
+        for r in s.rpm {
+            let _ = write!(line, ",{r:.2}");
+        }
+        let solve = if s.solve_time.is_finite() { format!("{:.4}", s.solve_time * 1e3) } else { String::new() };
+        let status = s.solve_status.map_or("", |st| st.as_str());
+        let clearance = if s.clearance.is_finite() { format!("{:.4}", s.clearance) } else { String::new() };
+        let nearest = s.nearest.map_or("", |id| ep.world.name(id));
+        let _ = write!(line, ",{solve},{status},{clearance},{nearest},{}", u8::from(s.measured));
+        writeln!(f, "{line}")?;
+    }
+    f.flush()
+}
+
+/// A one-screen summary of an episode.
+pub fn summary(scn: &Scenario, ep: &Episode) -> String {
+    let m = &ep.metrics;
+    let mut s = String::new();
+    let _ = writeln!(s, "scenario   {} ({})", scn.file.name, scn.path.display());
+    let _ = writeln!(s, "controller {}", ep.controller);
+    if let Some(p) = &ep.plan {
+        let _ = writeln!(
+            s,
+            "plan       {} {:?}: raw {:.2} m, smoothed {:.2} m, reference {:.1} s, {:.1} ms",
+            p.algorithm.name(),
+            p.plan.status,
+            p.plan.path.length(),
+            p.smoothed.path.length(),
+            quadnav_core::Reference::duration(&p.reference),
+            ep.plan_wall_s * 1e3
+        );
+    }
+    let detail = match &ep.outcome {
+        Outcome::ReachedGoal { t } => format!("at t = {t:.2} s"),
+        Outcome::Completed { t } => format!("at t = {t:.2} s"),
+        Outcome::Collision { obstacle, t } => format!("with `{obstacle}` at t = {t:.2} s"),
+        Outcome::TimeLimit { t } => format!("{t:.1} s"),
+        Outcome::Diverged { reason, t } => format!("{reason} at t = {t:.2} s"),
+    };
+    let _ = writeln!(s, "outcome    {} {detail}", ep.outcome.label());
+    let _ = writeln!(s, "---------------------------------------------------------------");
+    let _ = writeln!(s, "tracking RMSE          {:>12.4} m   (MSE {:.5} m², max {:.3} m)", m.rmse_m, m.mse_m2, m.max_error_m);
+    let _ = writeln!(s, "control effort         {:>12.3e} RPM²", m.control_effort_rpm2);
+    let _ = writeln!(s, "smoothness roll/pitch  {:>12.5} rad  (3-channel incl. thrust/mg: {:.5})", m.smoothness_rp_rad, m.smoothness_rpt);
+    let st = &m.solve_time;
+    let _ = writeln!(
+        s,
+        "solve time [ms]        mean {:.3}  median {:.3}  p99 {:.3}  max {:.3}  ({} calls, {} over {:.1} ms)",
+        st.mean_ms, st.median_ms, st.p99_ms, st.max_ms, st.count, st.over_period, st.period_ms
+    );
+    let _ = writeln!(s, "solver fallbacks       {:>12}", m.solver_fallbacks);
+    let _ = writeln!(s, "collisions             {:>12}", m.collisions);
+    if let (Some(c), Some(o)) = (m.min_clearance_m, &m.min_clearance_obstacle) {
+        let _ = writeln!(s, "min clearance          {c:>12.3} m   (to `{o}`)");
+    }
+    let _ = writeln!(s, "flown path length      {:>12.2} m", m.path_length_m);
+    let _ = writeln!(
+        s,
+        "speed                  {:>12.0}x real time ({:.2} s simulated in {:.3} s)",
+        ep.sim_time_s / ep.flight_wall_s.max(1e-12),
+        ep.sim_time_s,
+        ep.flight_wall_s
+    );
+    s
+}

@@ -1,0 +1,496 @@
+//! Scenario files (TOML): the one description of an experiment — seed, vehicle, world, mission,
+//! reference, planner, controller, simulation — parsed into plain structs that reject unknown
+//! keys, validated with errors that name the file and the key, and resolved into a [`World`].
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use quadnav_core::error::{finite, finite3, non_negative, positive};
+use quadnav_core::urdf::load_urdf;
+use quadnav_core::{Aabb, CoreError, Figure8, Motion, Obstacle, Shape, State, Vehicle, World};
+use quadnav_sim::PlantConfig;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Why a scenario was rejected. Displayed as `file: key: problem`.
+#[derive(Debug, Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        /// The scenario file.
+        file: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// TOML syntax, wrong type or unknown key (the message names the key and line).
+    #[error("{file}: {message}")]
+    Parse {
+        /// The scenario file.
+        file: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// A value is impossible.
+    #[error("{file}: {source}")]
+    Invalid {
+        /// The scenario file.
+        file: String,
+        /// What and where.
+        source: CoreError,
+    },
+}
+
+/// Axis-aligned region given by two corners, m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundsSpec {
+    /// Lower corner, m.
+    pub min: [f64; 3],
+    /// Upper corner, m.
+    pub max: [f64; 3],
+}
+
+impl From<BoundsSpec> for Aabb {
+    fn from(b: BoundsSpec) -> Self {
+        Aabb::new(b.min, b.max)
+    }
+}
+
+/// Primitive shape names accepted by `[[world.obstacles]] shape`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShapeKind {
+    /// Box, needs `size`.
+    Box,
+    /// Upright cylinder, needs `radius` and `height`.
+    Cylinder,
+    /// Sphere, needs `radius`.
+    Sphere,
+}
+
+/// One `[[world.obstacles]]` entry: a primitive (`shape` + sizes) or a URDF file (`urdf`), fixed
+/// at `position` or moving by `motion`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// Unique name used in every output.
+    pub name: String,
+    /// Primitive shape (exclusive with `urdf`).
+    pub shape: Option<ShapeKind>,
+    /// URDF file with box / cylinder / sphere collision geometry, relative to the scenario file
+    /// (exclusive with `shape`; fixed obstacles only).
+    pub urdf: Option<PathBuf>,
+    /// Box edge lengths, m.
+    pub size: Option<[f64; 3]>,
+    /// Cylinder or sphere radius, m.
+    pub radius: Option<f64>,
+    /// Cylinder height, m.
+    pub height: Option<f64>,
+    /// Centre of a primitive, or the URDF root link's origin, m (fixed obstacles).
+    pub position: Option<[f64; 3]>,
+    /// Orientation roll, pitch, yaw, rad (default 0).
+    #[serde(default)]
+    pub rpy: [f64; 3],
+    /// Motion law of a moving obstacle (exclusive with `position`).
+    pub motion: Option<Motion>,
+}
+
+/// `[world.random_boxes]`: a seeded generator of axis-aligned boxes standing on the ground.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomBoxes {
+    /// Number of boxes.
+    pub count: usize,
+    /// Region (x, y) in which box centres are drawn, m.
+    pub region: BoundsSpec,
+    /// Smallest edge lengths (x, y, z), m.
+    pub size_min: [f64; 3],
+    /// Largest edge lengths (x, y, z), m.
+    pub size_max: [f64; 3],
+    /// No box comes closer than this to the mission's start or goal, m.
+    pub keep_clear: f64,
+    /// Seed of the generator (independent of the scenario seed, so sweeps keep the same room).
+    pub seed: u64,
+}
+
+/// `[world]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSpec {
+    /// Flight region, m. Leaving it ends the run as diverged.
+    pub bounds: BoundsSpec,
+    /// Region the planners sample, m (default: `bounds`).
+    pub planning_bounds: Option<BoundsSpec>,
+    /// Ground plane z = 0 present (default true).
+    #[serde(default = "yes")]
+    pub ground: bool,
+    /// Gravity g, m/s² (default 9.8, gym-pybullet-drones' value).
+    #[serde(default = "default_gravity")]
+    pub gravity: f64,
+    /// Obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+    /// Optional generated clutter.
+    pub random_boxes: Option<RandomBoxes>,
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_gravity() -> f64 {
+    9.8
+}
+
+/// `[mission]`: where the flight starts and ends.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MissionSpec {
+    /// Start position (hovering at rest), m.
+    pub start: [f64; 3],
+    /// Goal position, m (planned references).
+    pub goal: [f64; 3],
+    /// Goal reached within this distance, m.
+    pub goal_tolerance: f64,
+    /// … and below this speed, m/s.
+    pub goal_speed: f64,
+    /// Run ends after this simulated time, s.
+    pub time_limit: f64,
+    /// Ground contacts within this horizontal distance of start or goal are take-off / landing,
+    /// not collisions, m.
+    pub takeoff_zone_radius: f64,
+}
+
+impl Default for MissionSpec {
+    fn default() -> Self {
+        Self {
+            start: [0.0, 0.0, 1.0],
+            goal: [0.0, 0.0, 1.0],
+            goal_tolerance: 0.1,
+            goal_speed: 0.2,
+            time_limit: 60.0,
+            takeoff_zone_radius: 0.3,
+        }
+    }
+}
+
+/// `[reference]`: what the controller tracks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReferenceSpec {
+    /// Plan from `mission.start` to `mission.goal` with `[planner]` (default).
+    Planned,
+    /// The analytic figure-8 of SPEC §5; flies without a planner.
+    Figure8 {
+        /// Amplitude A, m.
+        amplitude: f64,
+        /// Period, s.
+        period: f64,
+        /// Height, m.
+        height: f64,
+        /// Centre (x, y), m.
+        #[serde(default)]
+        center: [f64; 2],
+        /// Hover before the curve, s (excluded from the metrics).
+        hover_time: f64,
+        /// Time on the curve, s.
+        flight_time: f64,
+    },
+}
+
+impl Default for ReferenceSpec {
+    fn default() -> Self {
+        Self::Planned
+    }
+}
+
+/// A whole scenario file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Short name used in outputs.
+    pub name: String,
+    /// Seed from which every random choice of a run flows.
+    pub seed: u64,
+    /// Built-in vehicle name (`cf2x`) or a vehicle TOML file relative to the scenario.
+    #[serde(default = "default_vehicle")]
+    pub vehicle: String,
+    /// The world.
+    pub world: WorldSpec,
+    /// Start, goal, limits.
+    #[serde(default)]
+    pub mission: MissionSpec,
+    /// What to track.
+    #[serde(default)]
+    pub reference: ReferenceSpec,
+    /// Global planner settings (`quadnav_plan::PlannerConfig`).
+    #[serde(default)]
+    pub planner: quadnav_plan::PlannerConfig,
+    /// Controller settings (`quadnav_control::ControllerConfig`).
+    #[serde(default)]
+    pub controller: quadnav_control::ControllerConfig,
+    /// Simulator settings (`quadnav_sim::PlantConfig`).
+    #[serde(default)]
+    pub sim: PlantConfig,
+}
+
+fn default_vehicle() -> String {
+    "cf2x".into()
+}
+
+/// A scenario parsed, validated and resolved.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Where it came from.
+    pub path: PathBuf,
+    /// The parsed file (after any `--vary` overrides).
+    pub file: ScenarioFile,
+    /// The resolved vehicle.
+    pub vehicle: Vehicle,
+    /// The resolved world.
+    pub world: World,
+    /// Planning region, m.
+    pub planning_bounds: Aabb,
+}
+
+impl Scenario {
+    /// Reads, validates and resolves the scenario at `path`.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io { file: file.clone(), source })?;
+        let value: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
+            file: file.clone(),
+            message: e.to_string().trim().to_string(),
+        })?;
+        Self::from_table(path, value)
+    }
+
+    /// Resolves an already parsed TOML table (used by `--vary`, which edits the table first).
+    pub fn from_table(path: &Path, value: toml::Table) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let parsed: ScenarioFile = ScenarioFile::deserialize(toml::Value::Table(value)).map_err(|e| ScenarioError::Parse {
+            file: file.clone(),
+            message: e.to_string().trim().to_string(),
+        })?;
+        Self::resolve(path, parsed)
+    }
+
+    /// Validates and resolves a parsed scenario.
+    pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Self, ScenarioError> {
+        let name = path.display().to_string();
+        let invalid = |source: CoreError| ScenarioError::Invalid { file: name.clone(), source };
+        let base = path.parent().unwrap_or(Path::new("."));
+        let vehicle = if file.vehicle == "cf2x" {
+            Vehicle::cf2x()
+        } else {
+            let vpath = base.join(&file.vehicle);
+            let text = std::fs::read_to_string(&vpath)
+                .map_err(|e| invalid(CoreError::invalid("vehicle", format!("cannot read `{}`: {e}", vpath.display()))))?;
+            Vehicle::from_toml_str(&text, &vpath.display().to_string()).map_err(invalid)?
+        };
+        let (world, planning_bounds) = build_world(&file, base).map_err(invalid)?;
+        validate_mission(&file, &world, &planning_bounds, &vehicle).map_err(invalid)?;
+        file.planner
+            .validate()
+            .map_err(|e| invalid(CoreError::invalid("planner", e.to_string())))?;
+        file.controller
+            .validate()
+            .map_err(|e| invalid(CoreError::invalid("controller", e.to_string())))?;
+        positive("sim.dt", file.sim.dt).map_err(invalid)?;
+        if file.sim.dt > 0.05 {
+            return Err(invalid(CoreError::invalid("sim.dt", format!("{} s is too coarse for the attitude dynamics (max 0.05)", file.sim.dt))));
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            file,
+            vehicle,
+            world,
+            planning_bounds,
+        })
+    }
+
+    /// The vehicle's initial state: at rest, level, at `mission.start`.
+    pub fn initial_state(&self) -> State {
+        match &self.file.reference {
+            ReferenceSpec::Figure8 { .. } => {
+                let f = self.figure8().unwrap_or_else(Figure8::spec);
+                State::at_rest(quadnav_core::Reference::sample(&f, 0.0).pos)
+            }
+            ReferenceSpec::Planned => State::at_rest(Vector3::from(self.file.mission.start)),
+        }
+    }
+
+    /// The analytic figure-8, when the scenario flies one.
+    pub fn figure8(&self) -> Option<Figure8> {
+        match self.file.reference {
+            ReferenceSpec::Figure8 { amplitude, period, height, center, hover_time, flight_time } => Some(Figure8 {
+                amplitude,
+                period,
+                height,
+                center,
+                hover_time,
+                flight_time,
+            }),
+            ReferenceSpec::Planned => None,
+        }
+    }
+}
+
+fn build_world(file: &ScenarioFile, base: &Path) -> Result<(World, Aabb), CoreError> {
+    let w = &file.world;
+    let mut obstacles = Vec::new();
+    for (i, o) in w.obstacles.iter().enumerate() {
+        let key = format!("world.obstacles[{i}]");
+        obstacles.extend(obstacle_from_spec(o, &key, base)?);
+    }
+    if let Some(rb) = &w.random_boxes {
+        obstacles.extend(random_boxes(rb, &file.mission)?);
+    }
+    let bounds: Aabb = w.bounds.into();
+    let world = World::new(bounds, w.ground, w.gravity, obstacles)?;
+    let planning: Aabb = w.planning_bounds.map(Aabb::from).unwrap_or(bounds);
+    finite3("world.planning_bounds.min", planning.min)?;
+    finite3("world.planning_bounds.max", planning.max)?;
+    for k in 0..3 {
+        if planning.min[k] >= planning.max[k] {
+            return Err(CoreError::invalid("world.planning_bounds", "min must be below max on every axis"));
+        }
+    }
+    Ok((world, planning))
+}
+
+fn obstacle_from_spec(o: &ObstacleSpec, key: &str, base: &Path) -> Result<Vec<Obstacle>, CoreError> {
+    finite3(&format!("{key}.rpy"), o.rpy)?;
+    match (&o.shape, &o.urdf) {
+        (Some(_), Some(_)) => return Err(CoreError::invalid(key, "give either `shape` or `urdf`, not both")),
+        (None, None) => return Err(CoreError::invalid(key, "needs `shape` (box, cylinder, sphere) or `urdf`")),
+        _ => {}
+    }
+    let motion = match (&o.position, &o.motion) {
+        (Some(_), Some(_)) => return Err(CoreError::invalid(key, "give either `position` or `motion`, not both")),
+        (None, None) => return Err(CoreError::invalid(key, "needs `position` (fixed) or `motion` (moving)")),
+        (Some(p), None) => Motion::Fixed { position: finite3(&format!("{key}.position"), *p)? },
+        (None, Some(m)) => m.clone(),
+    };
+    if let Some(urdf) = &o.urdf {
+        let Motion::Fixed { position } = motion else {
+            return Err(CoreError::invalid(format!("{key}.motion"), "URDF obstacles must be fixed (use `position`)"));
+        };
+        let placement = Isometry3::from_parts(
+            Translation3::from(Vector3::from(position)),
+            UnitQuaternion::from_euler_angles(o.rpy[0], o.rpy[1], o.rpy[2]),
+        );
+        return load_urdf(&base.join(urdf), &o.name, placement);
+    }
+    let need = |v: Option<f64>, what: &str| v.ok_or_else(|| CoreError::invalid(format!("{key}.{what}"), "missing"));
+    let shape = match o.shape {
+        Some(ShapeKind::Box) => Shape::Box { size: o.size.ok_or_else(|| CoreError::invalid(format!("{key}.size"), "missing"))? },
+        Some(ShapeKind::Cylinder) => Shape::Cylinder { radius: need(o.radius, "radius")?, height: need(o.height, "height")? },
+        Some(ShapeKind::Sphere) => Shape::Sphere { radius: need(o.radius, "radius")? },
+        None => unreachable_shape(key)?,
+    };
+    let unused = match o.shape {
+        Some(ShapeKind::Box) => [("radius", o.radius.is_some()), ("height", o.height.is_some())],
+        Some(ShapeKind::Cylinder) => [("size", o.size.is_some()), ("size", false)],
+        _ => [("size", o.size.is_some()), ("height", o.height.is_some())],
+    };
+    if let Some((k, _)) = unused.iter().find(|(_, set)| *set) {
+        return Err(CoreError::invalid(format!("{key}.{k}"), "does not apply to this shape"));
+    }
+    shape.validate(key)?;
+    Ok(vec![Obstacle { name: o.name.clone(), shape, rpy: o.rpy, motion }])
+}
+
+fn unreachable_shape(key: &str) -> Result<Shape, CoreError> {
+    Err(CoreError::invalid(key, "needs `shape`"))
+}
+
+fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>, CoreError> {
+    let key = "world.random_boxes";
+    for k in 0..3 {
+        positive(&format!("{key}.size_min[{k}]"), rb.size_min[k])?;
+        positive(&format!("{key}.size_max[{k}]"), rb.size_max[k])?;
+        if rb.size_min[k] > rb.size_max[k] {
+            return Err(CoreError::invalid(format!("{key}.size_max[{k}]"), "must be >= size_min"));
+        }
+    }
+    non_negative(&format!("{key}.keep_clear"), rb.keep_clear)?;
+    for k in 0..2 {
+        finite(&format!("{key}.region"), rb.region.min[k])?;
+        finite(&format!("{key}.region"), rb.region.max[k])?;
+        if rb.region.min[k] >= rb.region.max[k] {
+            return Err(CoreError::invalid(format!("{key}.region"), "min must be below max in x and y"));
+        }
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(rb.seed);
+    let clear = [Vector3::from(mission.start), Vector3::from(mission.goal)];
+    let mut out = Vec::with_capacity(rb.count);
+    let mut attempts = 0usize;
+    while out.len() < rb.count {
+        attempts += 1;
+        if attempts > 1000 * rb.count.max(1) {
+            return Err(CoreError::invalid(
+                format!("{key}.count"),
+                format!("could only place {} of {} boxes away from start and goal", out.len(), rb.count),
+            ));
+        }
+        let size = [0, 1, 2].map(|k| rng.gen_range(rb.size_min[k]..=rb.size_max[k]));
+        let x = rng.gen_range(rb.region.min[0]..rb.region.max[0]);
+        let y = rng.gen_range(rb.region.min[1]..rb.region.max[1]);
+        let aabb = Aabb::new([x - size[0] / 2.0, y - size[1] / 2.0, 0.0], [x + size[0] / 2.0, y + size[1] / 2.0, size[2]]);
+        if clear.iter().any(|p| aabb.distance_to_point(p) < rb.keep_clear) {
+            continue;
+        }
+        out.push(Obstacle::fixed(format!("box_{}", out.len() + 1), Shape::Box { size }, [x, y, size[2] / 2.0]));
+    }
+    Ok(out)
+}
+
+fn validate_mission(file: &ScenarioFile, world: &World, planning: &Aabb, vehicle: &Vehicle) -> Result<(), CoreError> {
+    let m = &file.mission;
+    finite3("mission.start", m.start)?;
+    finite3("mission.goal", m.goal)?;
+    positive("mission.goal_tolerance", m.goal_tolerance)?;
+    positive("mission.goal_speed", m.goal_speed)?;
+    positive("mission.time_limit", m.time_limit)?;
+    non_negative("mission.takeoff_zone_radius", m.takeoff_zone_radius)?;
+    if let ReferenceSpec::Figure8 { amplitude, period, height, center, hover_time, flight_time } = file.reference {
+        positive("reference.amplitude", amplitude)?;
+        positive("reference.period", period)?;
+        positive("reference.height", height)?;
+        finite("reference.center", center[0])?;
+        finite("reference.center", center[1])?;
+        non_negative("reference.hover_time", hover_time)?;
+        positive("reference.flight_time", flight_time)?;
+        return Ok(());
+    }
+    let points = [("mission.start", m.start), ("mission.goal", m.goal)];
+    for (key, p) in points {
+        let v = Vector3::from(p);
+        if !planning.contains(&v) {
+            return Err(CoreError::invalid(
+                key,
+                format!("{p:?} is outside the planning bounds min {:?} max {:?}", planning.min, planning.max),
+            ));
+        }
+        let state = State::at_rest(v);
+        for t in [0.0] {
+            if let Some(id) = world.contact(t, &state, vehicle) {
+                return Err(CoreError::invalid(key, format!("{p:?} is inside obstacle `{}`", world.name(id))));
+            }
+        }
+        let inflate = vehicle.collision_radius + file.planner.margin;
+        if let Some((i, _)) = world.static_aabbs(inflate).into_iter().find(|(_, b)| b.contains_strict(&v)) {
+            return Err(CoreError::invalid(
+                key,
+                format!(
+                    "{p:?} is within {inflate:.3} m (drone radius + planner.margin) of obstacle `{}`",
+                    world.obstacles()[i].name
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
