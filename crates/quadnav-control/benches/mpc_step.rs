@@ -1,1 +1,136 @@
-fn main() {}
+//! `mpc_step`: one MPC step (reference sampling, half-space update, data update, warm-started
+//! solve) on the corridor of SPEC §5 with its 7 obstacles (5 nearest in the QP) and on an empty
+//! world, for each backend. The drone follows the reference exactly (state = reference), so
+//! every step warm-starts from a relevant plan. Besides criterion's statistics, a plain timing
+//! loop prints the median and p99 over `SAMPLES` consecutive steps.
+
+use std::hint::black_box;
+use std::sync::Arc;
+use std::time::Instant;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::Vector3;
+use quadnav_control::{Backend, Mpc, MpcConfig};
+use quadnav_core::{Aabb, Figure8, Motion, Obstacle, RefPoint, Reference, Shape, State, Vehicle, World};
+
+/// Steps of the plain timing loop.
+const SAMPLES: usize = 2000;
+
+fn corridor() -> World {
+    let mut obs = vec![
+        Obstacle::fixed("wall_left", Shape::Box { size: [12.0, 0.1, 2.5] }, [6.0, 1.55, 1.25]),
+        Obstacle::fixed("wall_right", Shape::Box { size: [12.0, 0.1, 2.5] }, [6.0, -1.55, 1.25]),
+    ];
+    for (i, c) in [[3.0, -0.5], [6.0, 0.5], [9.0, 0.0]].iter().enumerate() {
+        obs.push(Obstacle::fixed(
+            format!("table_{}", i + 1),
+            Shape::Box { size: [1.2, 0.8, 0.75] },
+            [c[0], c[1], 0.375],
+        ));
+    }
+    for (i, (x, s0)) in [(4.5, 0.7), (7.5, 3.7)].iter().enumerate() {
+        obs.push(Obstacle {
+            name: format!("student_{}", i + 1),
+            shape: Shape::Cylinder { radius: 0.25, height: 1.8 },
+            rpy: [0.0; 3],
+            motion: Motion::PingPong {
+                from: [*x, -1.1, 0.9],
+                to: [*x, 1.1, 0.9],
+                speed: 0.6,
+                s0: *s0,
+            },
+        });
+    }
+    World::new(Aabb::new([0.0, -1.5, 0.0], [12.0, 1.5, 2.5]), true, 9.8, obs).expect("corridor is valid")
+}
+
+/// Straight line along the corridor at 0.5 m/s, 1 m up (over the tables, between the students).
+struct Line;
+
+impl Reference for Line {
+    fn sample(&self, t: f64) -> RefPoint {
+        let x = (0.5 + 0.5 * t).min(11.5);
+        RefPoint {
+            pos: Vector3::new(x, 0.0, 1.0),
+            vel: Vector3::new(if x < 11.5 { 0.5 } else { 0.0 }, 0.0, 0.0),
+            acc: Vector3::zeros(),
+            yaw: 0.0,
+        }
+    }
+    fn duration(&self) -> f64 {
+        22.0
+    }
+}
+
+/// A stepper over a window of the reference, wrapping around.
+struct Run {
+    mpc: Mpc,
+    reference: Box<dyn Reference>,
+    t: f64,
+    window: (f64, f64),
+}
+
+impl Run {
+    fn step(&mut self) {
+        let r = self.reference.sample(self.t);
+        let mut s = State::at_rest(r.pos);
+        s.vel_world = r.vel;
+        black_box(self.mpc.step(self.t, &s, self.reference.as_ref()).expect("step"));
+        self.t += self.mpc.dt();
+        if self.t > self.window.1 {
+            self.t = self.window.0;
+        }
+    }
+}
+
+fn run(backend: Backend, obstacles: bool) -> Run {
+    let cfg = MpcConfig { backend, ..MpcConfig::default() };
+    let (world, reference, window): (World, Box<dyn Reference>, _) = if obstacles {
+        (corridor(), Box::new(Line), (4.0, 18.0))
+    } else {
+        let w = World::new(Aabb::new([-3.0; 3], [3.0; 3]), false, 9.8, vec![]).expect("valid");
+        (w, Box::new(Figure8::spec()), (1.0, 31.0))
+    };
+    let mpc = Mpc::new(&cfg, &Vehicle::cf2x(), Arc::new(world)).expect("mpc builds");
+    Run { mpc, reference, t: window.0, window }
+}
+
+fn backends() -> Vec<Backend> {
+    let mut b = vec![Backend::Clarabel];
+    if cfg!(feature = "osqp") {
+        b.push(Backend::Osqp);
+    }
+    b
+}
+
+fn bench(c: &mut Criterion) {
+    for backend in backends() {
+        for obstacles in [true, false] {
+            let label = format!(
+                "mpc_step/{}/{}",
+                backend.as_str(),
+                if obstacles { "corridor" } else { "no_obstacles" }
+            );
+            let mut r = run(backend, obstacles);
+            let mut times: Vec<f64> = (0..SAMPLES)
+                .map(|_| {
+                    let clock = Instant::now();
+                    r.step();
+                    clock.elapsed().as_secs_f64() * 1e3
+                })
+                .collect();
+            times.sort_by(f64::total_cmp);
+            println!(
+                "{label}: timing loop over {SAMPLES} steps: median {:.3} ms, p99 {:.3} ms, max {:.3} ms, fallbacks {}",
+                times[SAMPLES / 2],
+                times[SAMPLES * 99 / 100],
+                times[SAMPLES - 1],
+                r.mpc.fallbacks()
+            );
+            c.bench_function(&label, |b| b.iter(|| r.step()));
+        }
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -115,7 +115,7 @@ impl Default for MpcConfig {
             max_obstacles: 5,
             obstacle_range: 3.0,
             obstacle_margin: 0.05,
-            slack_linear: 100.0,
+            slack_linear: 1000.0,
             slack_quadratic: 1000.0,
             max_iter: 2000,
             eps: 1e-4,
@@ -281,7 +281,10 @@ fn finite(key: &str, v: f64) -> Result<(), ControlError> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(ControlError::invalid(key, format!("must be finite, got {v}")))
+        Err(ControlError::invalid(
+            key,
+            format!("must be finite, got {v}"),
+        ))
     }
 }
 

@@ -1,1 +1,168 @@
+//! quadnav's controllers. Every one implements [`Controller`], so the closed loop and the
+//! metrics treat them alike:
+//!
+//! - [`MpcCascade`]: the paper's MPC (§III-B, SPEC §6) on the linear [p, v] model with soft
+//!   obstacle half-spaces, solved by a [`qp::QpBackend`] (clarabel; OSQP with the `osqp`
+//!   feature) at 48 Hz, over an attitude loop at 240 Hz;
+//! - [`DslPid`]: a port of gym-pybullet-drones' DSLPIDControl, the paper's baseline, in two modes
+//!   ([`PidMode::Position`] as the stock example flies it, [`PidMode::PositionVelocity`]).
+//!
+//! Build them from a scenario's `[controller]` table with [`build_controller`].
+//!
+//! ```
+//! use std::sync::Arc;
+//! use quadnav_control::{build_controller, ControllerConfig, ControllerKind};
+//! use quadnav_core::{nalgebra::Vector3, Aabb, Hover, State, Vehicle, World};
+//!
+//! let world = Arc::new(World::new(Aabb::new([-2.0; 3], [2.0; 3]), false, 9.8, vec![]).unwrap());
+//! let vehicle = Vehicle::cf2x();
+//! let mut c = build_controller(ControllerKind::Mpc, &ControllerConfig::default(), &vehicle, world).unwrap();
+//! let hover = Hover { pos: Vector3::new(0.0, 0.0, 1.0), duration: 1.0 };
+//! let cmd = c.update(0.0, &State::at_rest(hover.pos), &hover).unwrap();
+//! assert!(cmd.solve.is_some() && cmd.rpm.iter().all(|r| r.is_finite()));
+//! ```
 
+pub mod attitude;
+pub mod cascade;
+pub mod config;
+pub mod dslpid;
+pub mod error;
+pub mod mpc;
+pub mod qp;
+mod schedule;
+
+use std::str::FromStr;
+use std::sync::Arc;
+
+use nalgebra::Vector3;
+use quadnav_core::{Command, Reference, State, Vehicle, World};
+use serde::{Deserialize, Serialize};
+
+pub use cascade::MpcCascade;
+pub use config::{
+    AttitudeConfig, AttitudeLaw, Backend, ControllerConfig, MpcConfig, PidConfig, TerminalCost,
+};
+pub use dslpid::{DslPid, PidMode};
+pub use error::ControlError;
+pub use mpc::Mpc;
+
+/// A closed-loop controller, called once per plant step.
+pub trait Controller: Send {
+    /// Short name used in outputs (`mpc-clarabel`, `mpc-osqp`, `pid`, `pid-vel`).
+    fn name(&self) -> &str;
+    /// Forgets all internal state (integrators, plans, schedules).
+    fn reset(&mut self);
+    /// Outer (position) loop period, s (1/48 for all shipped controllers); the runner samples
+    /// metrics at this rate.
+    fn control_period(&self) -> f64;
+    /// Called once per plant step (1/240 s) with the measured state; the outer loop runs inside
+    /// whenever its period has elapsed (the returned `Command.solve` is `Some` then), the attitude
+    /// loop (if any) every call. Errors on non-finite input; never returns NaN RPMs.
+    fn update(
+        &mut self,
+        t: f64,
+        state: &State,
+        reference: &dyn Reference,
+    ) -> Result<Command, ControlError>;
+    /// Predicted positions over the horizon (m, world frame), for controllers that plan.
+    fn predicted_path(&self) -> Option<&[Vector3<f64>]> {
+        None
+    }
+    /// Number of obstacle half-spaces the current plan violates (slack > 1e-6), for controllers
+    /// that have them.
+    fn active_half_spaces(&self) -> Option<usize> {
+        None
+    }
+}
+
+/// Which controller to fly. Names: `mpc`, `pid`, `pid-vel`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum ControllerKind {
+    /// The MPC cascade.
+    #[serde(rename = "mpc")]
+    Mpc,
+    /// DSLPIDControl given the target position only.
+    #[serde(rename = "pid")]
+    Pid,
+    /// DSLPIDControl given target position and velocity.
+    #[serde(rename = "pid-vel")]
+    PidVel,
+}
+
+impl ControllerKind {
+    /// Every kind, in output order.
+    pub const ALL: [ControllerKind; 3] = [Self::Mpc, Self::Pid, Self::PidVel];
+
+    /// The name as written in files and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Mpc => "mpc",
+            Self::Pid => "pid",
+            Self::PidVel => "pid-vel",
+        }
+    }
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for ControllerKind {
+    type Err = ControlError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.as_str() == s)
+            .ok_or_else(|| {
+                ControlError::invalid(
+                    "controller",
+                    format!("unknown controller `{s}` (expected mpc, pid or pid-vel)"),
+                )
+            })
+    }
+}
+
+/// Builds the controller `kind` with settings `cfg` for `vehicle` in `world` (gravity and, for the
+/// MPC, obstacles come from the world).
+pub fn build_controller(
+    kind: ControllerKind,
+    cfg: &ControllerConfig,
+    vehicle: &Vehicle,
+    world: Arc<World>,
+) -> Result<Box<dyn Controller>, ControlError> {
+    cfg.validate()?;
+    let g = world.gravity();
+    Ok(match kind {
+        ControllerKind::Mpc => Box::new(MpcCascade::new(cfg, vehicle, world)?),
+        ControllerKind::Pid => Box::new(DslPid::new(PidMode::Position, &cfg.pid, vehicle, g)?),
+        ControllerKind::PidVel => Box::new(DslPid::new(
+            PidMode::PositionVelocity,
+            &cfg.pid,
+            vehicle,
+            g,
+        )?),
+    })
+}
+
+/// Rejects a non-finite time or state.
+pub(crate) fn check_inputs(t: f64, state: &State) -> Result<(), ControlError> {
+    if t.is_finite() && state.is_finite() {
+        Ok(())
+    } else {
+        Err(ControlError::NonFiniteState { t })
+    }
+}
+
+/// Rejects non-finite rotor speeds.
+pub(crate) fn check_rpm(rpm: &[f64], name: &str, t: f64) -> Result<(), ControlError> {
+    if rpm.iter().all(|r| r.is_finite()) {
+        Ok(())
+    } else {
+        Err(ControlError::NonFiniteCommand {
+            controller: name.to_string(),
+            t,
+        })
+    }
+}

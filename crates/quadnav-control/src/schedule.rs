@@ -34,7 +34,11 @@ impl Schedule {
             Some(next) => {
                 // Accumulate to avoid drift; resynchronise if the caller skipped periods.
                 let n = next + self.period;
-                self.next = Some(if n <= t + TIME_EPS { t + self.period } else { n });
+                self.next = Some(if n <= t + TIME_EPS {
+                    t + self.period
+                } else {
+                    n
+                });
                 true
             }
             None => {

@@ -84,7 +84,9 @@ pub(crate) fn drop_collinear(points: Vec<Vector3<f64>>) -> Vec<Vector3<f64>> {
         if out.len() >= 2 {
             let a = out[out.len() - 2];
             let b = out[out.len() - 1];
-            if (b - a).normalize().cross(&(p - b).normalize()).norm() < COLLINEAR_TOL && (b - a).dot(&(p - b)) > 0.0 {
+            if (b - a).normalize().cross(&(p - b).normalize()).norm() < COLLINEAR_TOL
+                && (b - a).dot(&(p - b)) > 0.0
+            {
                 out.pop();
             }
         }
@@ -106,7 +108,12 @@ impl Planner for GridAstar {
         "astar"
     }
 
-    fn plan(&self, problem: &PlanProblem, validity: &dyn Validity, _rng: &mut ChaCha8Rng) -> Result<Plan, PlanError> {
+    fn plan(
+        &self,
+        problem: &PlanProblem,
+        validity: &dyn Validity,
+        _rng: &mut ChaCha8Rng,
+    ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
         let grid = OccupancyGrid::build(&problem.bounds, self.resolution, validity)?;
@@ -134,9 +141,17 @@ impl Planner for GridAstar {
                 let mut pts = vec![problem.start];
                 pts.extend(cells.iter().map(|&c| grid.center(c)));
                 pts.push(problem.goal);
-                clock.finish(PlanStatus::Exact, drop_collinear(pts), expansions, expansions, validity)
+                clock.finish(
+                    PlanStatus::Exact,
+                    drop_collinear(pts),
+                    expansions,
+                    expansions,
+                    validity,
+                )
             }
-            Search::Failed(status) => clock.finish(status, Vec::new(), expansions, expansions, validity),
+            Search::Failed(status) => {
+                clock.finish(status, Vec::new(), expansions, expansions, validity)
+            }
         })
     }
 }

@@ -59,7 +59,13 @@ pub enum Algorithm {
 
 impl Algorithm {
     /// Every algorithm, in configuration order.
-    pub const ALL: [Algorithm; 5] = [Algorithm::Rrt, Algorithm::RrtConnect, Algorithm::RrtStar, Algorithm::Prm, Algorithm::Astar];
+    pub const ALL: [Algorithm; 5] = [
+        Algorithm::Rrt,
+        Algorithm::RrtConnect,
+        Algorithm::RrtStar,
+        Algorithm::Prm,
+        Algorithm::Astar,
+    ];
 
     /// The configuration name (`rrt`, `rrt_connect`, `rrt_star`, `prm`, `astar`).
     pub fn name(self) -> &'static str {
@@ -74,12 +80,15 @@ impl Algorithm {
 
     /// Parses a configuration name.
     pub fn from_name(name: &str) -> Result<Self, PlanError> {
-        Self::ALL.into_iter().find(|a| a.name() == name).ok_or_else(|| {
-            PlanError::config(
-                "planner.algorithm",
-                format!("must be one of rrt, rrt_connect, rrt_star, prm, astar, got `{name}`"),
-            )
-        })
+        Self::ALL
+            .into_iter()
+            .find(|a| a.name() == name)
+            .ok_or_else(|| {
+                PlanError::config(
+                    "planner.algorithm",
+                    format!("must be one of rrt, rrt_connect, rrt_star, prm, astar, got `{name}`"),
+                )
+            })
     }
 }
 
@@ -300,7 +309,10 @@ impl PlannerConfig {
     pub fn validate(&self) -> Result<(), PlanError> {
         non_negative("planner.margin", self.margin)?;
         if self.max_iterations == 0 {
-            return Err(PlanError::config("planner.max_iterations", "must be > 0, got 0"));
+            return Err(PlanError::config(
+                "planner.max_iterations",
+                "must be > 0, got 0",
+            ));
         }
         positive("planner.time_limit", self.time_limit)?;
         positive("planner.rrt.step", self.rrt.step)?;
@@ -308,27 +320,47 @@ impl PlannerConfig {
         positive("planner.rrt.goal_tolerance", self.rrt.goal_tolerance)?;
         positive("planner.rrt_connect.step", self.rrt_connect.step)?;
         positive("planner.rrt_star.step", self.rrt_star.step)?;
-        in_range("planner.rrt_star.goal_bias", self.rrt_star.goal_bias, 0.0, 1.0)?;
-        positive("planner.rrt_star.goal_tolerance", self.rrt_star.goal_tolerance)?;
+        in_range(
+            "planner.rrt_star.goal_bias",
+            self.rrt_star.goal_bias,
+            0.0,
+            1.0,
+        )?;
+        positive(
+            "planner.rrt_star.goal_tolerance",
+            self.rrt_star.goal_tolerance,
+        )?;
         positive("planner.rrt_star.gamma_scale", self.rrt_star.gamma_scale)?;
         if self.rrt_star.iterations == 0 {
-            return Err(PlanError::config("planner.rrt_star.iterations", "must be > 0, got 0"));
+            return Err(PlanError::config(
+                "planner.rrt_star.iterations",
+                "must be > 0, got 0",
+            ));
         }
         if self.prm.nodes == 0 {
             return Err(PlanError::config("planner.prm.nodes", "must be > 0, got 0"));
         }
         positive("planner.prm.connect_radius", self.prm.connect_radius)?;
         positive("planner.grid.resolution", self.grid.resolution)?;
-        positive("planner.smoothing.sample_spacing", self.smoothing.sample_spacing)?;
+        positive(
+            "planner.smoothing.sample_spacing",
+            self.smoothing.sample_spacing,
+        )?;
         if self.smoothing.sample_spacing > MAX_SAMPLE_SPACING {
             return Err(PlanError::config(
                 "planner.smoothing.sample_spacing",
-                format!("must be <= {MAX_SAMPLE_SPACING} m, got {}", self.smoothing.sample_spacing),
+                format!(
+                    "must be <= {MAX_SAMPLE_SPACING} m, got {}",
+                    self.smoothing.sample_spacing
+                ),
             ));
         }
         positive("planner.timing.max_speed", self.timing.max_speed)?;
         positive("planner.timing.max_accel", self.timing.max_accel)?;
-        positive("planner.timing.max_lateral_accel", self.timing.max_lateral_accel)?;
+        positive(
+            "planner.timing.max_lateral_accel",
+            self.timing.max_lateral_accel,
+        )?;
         Ok(())
     }
 }

@@ -88,6 +88,9 @@ pub(crate) fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), Pl
     if value.is_finite() && (lo..=hi).contains(&value) {
         Ok(())
     } else {
-        Err(PlanError::config(key, format!("must be in [{lo}, {hi}], got {value}")))
+        Err(PlanError::config(
+            key,
+            format!("must be in [{lo}, {hi}], got {value}"),
+        ))
     }
 }

@@ -24,10 +24,18 @@ pub struct OccupancyGrid {
 impl OccupancyGrid {
     /// Cells of edge `resolution` (m) from `bounds.min`, as many as fit inside `bounds` (at least
     /// one per axis), each marked occupied when `!validity.region_free(cell)`.
-    pub fn build(bounds: &Aabb, resolution: f64, validity: &dyn Validity) -> Result<Self, PlanError> {
+    pub fn build(
+        bounds: &Aabb,
+        resolution: f64,
+        validity: &dyn Validity,
+    ) -> Result<Self, PlanError> {
         crate::error::positive("planner.grid.resolution", resolution)?;
-        let dims = [0, 1, 2].map(|i| (((bounds.max[i] - bounds.min[i]) / resolution).floor() as usize).max(1));
-        let cells = dims.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d)).filter(|&c| c <= MAX_CELLS);
+        let dims = [0, 1, 2]
+            .map(|i| (((bounds.max[i] - bounds.min[i]) / resolution).floor() as usize).max(1));
+        let cells = dims
+            .iter()
+            .try_fold(1usize, |acc, &d| acc.checked_mul(d))
+            .filter(|&c| c <= MAX_CELLS);
         let Some(cells) = cells else {
             return Err(PlanError::config(
                 "planner.grid.resolution",
@@ -92,7 +100,9 @@ impl OccupancyGrid {
     /// Centre of cell `idx`, m.
     pub fn center(&self, idx: usize) -> Vector3<f64> {
         let c = self.coords(idx);
-        self.origin + Vector3::new(c[0] as f64 + 0.5, c[1] as f64 + 0.5, c[2] as f64 + 0.5) * self.resolution
+        self.origin
+            + Vector3::new(c[0] as f64 + 0.5, c[1] as f64 + 0.5, c[2] as f64 + 0.5)
+                * self.resolution
     }
 
     /// True when cell `idx` is occupied.
@@ -141,12 +151,41 @@ impl OccupancyGrid {
                         continue;
                     }
                     let d = (self.center(idx) - p).norm();
-                    if best.is_none_or(|(bd, _)| d < bd) && validity.segment_valid(p, &self.center(idx)) {
+                    if best.is_none_or(|(bd, _)| d < bd)
+                        && validity.segment_valid(p, &self.center(idx))
+                    {
                         best = Some((d, idx));
                     }
                 }
             }
         }
         best.map(|(_, i)| i)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::validity::{BoxValidity, NamedBox};
+
+    #[test]
+    fn free_cells_centres_are_valid_and_indices_round_trip() {
+        let bounds = Aabb::new([0.0, 0.0, 0.0], [2.0, 1.0, 1.0]);
+        let b = NamedBox {
+            name: "b".into(),
+            aabb: Aabb::new([0.8, 0.0, 0.0], [1.13, 0.6, 1.0]),
+        };
+        let v = BoxValidity::new(bounds, vec![b], 0.0);
+        let g = OccupancyGrid::build(&bounds, 0.1, &v).expect("small grid");
+        assert_eq!(g.dims(), [20, 10, 10]);
+        for idx in 0..g.len() {
+            assert_eq!(g.index(g.coords(idx)), idx);
+            if !g.is_occupied(idx) {
+                assert!(v.point_valid(&g.center(idx)));
+            }
+        }
+        // The cell [1.1, 1.2] touches the box's face at 1.13: occupied.
+        assert!(g.is_occupied(g.index([11, 0, 0])));
+        assert!(!g.is_occupied(g.index([12, 0, 0])));
     }
 }

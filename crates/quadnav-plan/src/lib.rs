@@ -13,8 +13,8 @@ pub mod config;
 pub mod error;
 pub mod grid;
 pub mod pchip;
-pub mod plot;
 pub mod planner;
+pub mod plot;
 pub mod prm;
 pub mod problem;
 pub mod rrt;
@@ -53,7 +53,9 @@ pub fn planner_for(algorithm: Algorithm, cfg: &PlannerConfig) -> Box<dyn Planner
             goal_bias: cfg.rrt.goal_bias,
             goal_tolerance: cfg.rrt.goal_tolerance,
         }),
-        Algorithm::RrtConnect => Box::new(RrtConnect { step: cfg.rrt_connect.step }),
+        Algorithm::RrtConnect => Box::new(RrtConnect {
+            step: cfg.rrt_connect.step,
+        }),
         Algorithm::RrtStar => Box::new(RrtStar {
             step: cfg.rrt_star.step,
             goal_bias: cfg.rrt_star.goal_bias,
@@ -66,7 +68,9 @@ pub fn planner_for(algorithm: Algorithm, cfg: &PlannerConfig) -> Box<dyn Planner
             connect_radius: cfg.prm.connect_radius,
             resolution: cfg.grid.resolution,
         }),
-        Algorithm::Astar => Box::new(GridAstar { resolution: cfg.grid.resolution }),
+        Algorithm::Astar => Box::new(GridAstar {
+            resolution: cfg.grid.resolution,
+        }),
     }
 }
 
@@ -136,7 +140,11 @@ pub fn plan_reference(
             time_s: plan.stats.time_s,
         });
     }
-    let short = if cfg.shortcut { shortcut(&plan.path, &validity) } else { plan.path.clone() };
+    let short = if cfg.shortcut {
+        shortcut(&plan.path, &validity)
+    } else {
+        plan.path.clone()
+    };
     let smoothed = smooth_safe(
         &short,
         &validity,
@@ -145,9 +153,18 @@ pub fn plan_reference(
         cfg.smoothing.max_rounds,
     )?;
     let reference = PathReference::new(&smoothed.path, &cfg.timing.limits())?;
-    let raw_boxes: Vec<Aabb> = world.static_aabbs(0.0).into_iter().map(|(_, b)| b).collect();
+    let raw_boxes: Vec<Aabb> = world
+        .static_aabbs(0.0)
+        .into_iter()
+        .map(|(_, b)| b)
+        .collect();
     let min_clearance = min_distance(&smoothed.path, &raw_boxes);
-    let min_clearance_inflated = smoothed.path.points.iter().map(|p| validity.clearance(p)).fold(f64::INFINITY, f64::min);
+    let min_clearance_inflated = smoothed
+        .path
+        .points
+        .iter()
+        .map(|p| validity.clearance(p))
+        .fold(f64::INFINITY, f64::min);
     Ok(PlanResult {
         algorithm: cfg.algorithm,
         plan,

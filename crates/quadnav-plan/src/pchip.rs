@@ -118,7 +118,11 @@ impl Pchip {
     /// Point at chord parameter `u` (clamped to the curve), m.
     pub fn eval(&self, u: f64) -> Vector3<f64> {
         let u = u.clamp(0.0, self.chord_length());
-        let k = self.u.partition_point(|&x| x <= u).saturating_sub(1).min(self.intervals() - 1);
+        let k = self
+            .u
+            .partition_point(|&x| x <= u)
+            .saturating_sub(1)
+            .min(self.intervals() - 1);
         let h = self.u[k + 1] - self.u[k];
         self.eval_in(k, (u - self.u[k]) / h)
     }
@@ -127,6 +131,41 @@ impl Pchip {
     pub fn sample_interval(&self, k: usize, spacing: f64) -> Vec<Vector3<f64>> {
         let h = self.u[k + 1] - self.u[k];
         let n = ((h / spacing).ceil() as usize).max(1);
-        (0..=n).map(|j| if j == n { self.p[k + 1] } else { self.eval_in(k, j as f64 / n as f64) }).collect()
+        (0..=n)
+            .map(|j| {
+                if j == n {
+                    self.p[k + 1]
+                } else {
+                    self.eval_in(k, j as f64 / n as f64)
+                }
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn collinear_knots_give_a_straight_line() {
+        let pts = [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1.0, 2.0, 0.5),
+            Vector3::new(3.0, 6.0, 1.5),
+        ];
+        let c = Pchip::new(&pts).expect("distinct");
+        for j in 0..=20 {
+            let u = c.chord_length() * j as f64 / 20.0;
+            let p = c.eval(u);
+            assert!((p - pts[2] * (u / c.chord_length())).norm() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn extremum_knot_has_zero_slope() {
+        let d = pchip_slopes(&[1.0, 1.0], &[0.0, 1.0, 0.0]);
+        assert_eq!(d[1], 0.0);
+        assert!(Pchip::new(&[Vector3::zeros(), Vector3::zeros()]).is_none());
     }
 }

@@ -69,7 +69,12 @@ pub trait Planner {
     fn name(&self) -> &'static str;
     /// Plans `problem` against `validity`. Errors only for bad input; running out of budget is a
     /// [`Plan`] with a failure status.
-    fn plan(&self, problem: &PlanProblem, validity: &dyn Validity, rng: &mut ChaCha8Rng) -> Result<Plan, PlanError>;
+    fn plan(
+        &self,
+        problem: &PlanProblem,
+        validity: &dyn Validity,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Plan, PlanError>;
 }
 
 /// Iterations between two looks at the clock.
@@ -107,10 +112,21 @@ impl Clock {
     }
 
     /// Wraps up an attempt.
-    pub(crate) fn finish(&self, status: PlanStatus, path: Vec<Vector3<f64>>, iterations: u64, nodes: u64, validity: &dyn Validity) -> Plan {
+    pub(crate) fn finish(
+        &self,
+        status: PlanStatus,
+        path: Vec<Vector3<f64>>,
+        iterations: u64,
+        nodes: u64,
+        validity: &dyn Validity,
+    ) -> Plan {
         Plan {
             status,
-            path: if status.is_solved() { Path::new(path) } else { Path::default() },
+            path: if status.is_solved() {
+                Path::new(path)
+            } else {
+                Path::default()
+            },
             stats: PlanStats {
                 iterations,
                 nodes,
@@ -167,7 +183,9 @@ impl Tree {
     }
 
     pub(crate) fn nearest(&self, p: &Vector3<f64>) -> usize {
-        self.kd.nearest_one::<SquaredEuclidean>(&[p.x, p.y, p.z]).item as usize
+        self.kd
+            .nearest_one::<SquaredEuclidean>(&[p.x, p.y, p.z])
+            .item as usize
     }
 
     /// Indices of the nodes within `radius` (m) of `p`, nearest first.

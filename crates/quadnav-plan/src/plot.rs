@@ -45,7 +45,14 @@ fn font_available() -> bool {
         FONT_CANDIDATES.iter().any(|path| {
             std::fs::read(path)
                 .ok()
-                .map(|bytes| register_font("sans-serif", FontStyle::Normal, Box::leak(bytes.into_boxed_slice())).is_ok())
+                .map(|bytes| {
+                    register_font(
+                        "sans-serif",
+                        FontStyle::Normal,
+                        Box::leak(bytes.into_boxed_slice()),
+                    )
+                    .is_ok()
+                })
                 .unwrap_or(false)
         })
     })
@@ -67,14 +74,29 @@ struct View {
     name: &'static str,
 }
 
-const TOP: View = View { h: 0, v: 1, depth: 2, name: "top (x-y)" };
-const SIDE: View = View { h: 0, v: 2, depth: 1, name: "side (x-z)" };
+const TOP: View = View {
+    h: 0,
+    v: 1,
+    depth: 2,
+    name: "top (x-y)",
+};
+const SIDE: View = View {
+    h: 0,
+    v: 2,
+    depth: 1,
+    name: "side (x-z)",
+};
 
 /// Draws `entries` (label, raw path, smoothed path), one row each, into the PNG `out`. The view
 /// spans the union of `bounds` (the planning bounds) and the world's flight bounds; obstacles
 /// wholly outside the planning bounds along a view's depth axis (e.g. walls in the side view) are
 /// left out of that view.
-pub fn draw_paths(world: &World, bounds: &Aabb, entries: &[(&str, &Path, &Path)], out: &std::path::Path) -> Result<(), PlanError> {
+pub fn draw_paths(
+    world: &World,
+    bounds: &Aabb,
+    entries: &[(&str, &Path, &Path)],
+    out: &std::path::Path,
+) -> Result<(), PlanError> {
     let err = plot_err(out);
     let rows = entries.len().max(1) as u32;
     let root = BitMapBackend::new(out, (WIDTH, ROW_HEIGHT * rows)).into_drawing_area();
@@ -84,8 +106,19 @@ pub fn draw_paths(world: &World, bounds: &Aabb, entries: &[(&str, &Path, &Path)]
     let cells = root.split_evenly((rows as usize, 2));
     for (r, (label, raw, smooth)) in entries.iter().enumerate() {
         for (c, view) in [TOP, SIDE].into_iter().enumerate() {
-            draw_view(&cells[2 * r + c], world, bounds, &extent, view, label, raw, smooth, text && r == 0 && c == 0, text)
-                .map_err(&err)?;
+            draw_view(
+                &cells[2 * r + c],
+                world,
+                bounds,
+                &extent,
+                view,
+                label,
+                raw,
+                smooth,
+                text && r == 0 && c == 0,
+                text,
+            )
+            .map_err(&err)?;
         }
     }
     root.present().map_err(|e| err(e.to_string()))?;
@@ -130,39 +163,72 @@ fn draw_view(
     // Planning bounds outline.
     let corners = |b: &Aabb| [(b.min[h], b.min[v]), (b.max[h], b.max[v])];
     chart
-        .draw_series(std::iter::once(Rectangle::new(corners(bounds), BLACK.mix(0.4))))
+        .draw_series(std::iter::once(Rectangle::new(
+            corners(bounds),
+            BLACK.mix(0.4),
+        )))
         .map_err(|e| e.to_string())?;
     let d = view.depth;
     let visible = |b: &Aabb| b.max[d] > bounds.min[d] && b.min[d] < bounds.max[d];
-    let statics: Vec<Aabb> = world.static_aabbs(0.0).into_iter().map(|(_, b)| b).filter(visible).collect();
+    let statics: Vec<Aabb> = world
+        .static_aabbs(0.0)
+        .into_iter()
+        .map(|(_, b)| b)
+        .filter(visible)
+        .collect();
     chart
-        .draw_series(statics.iter().map(|b| Rectangle::new(corners(b), STATIC_FILL.filled())))
+        .draw_series(
+            statics
+                .iter()
+                .map(|b| Rectangle::new(corners(b), STATIC_FILL.filled())),
+        )
         .map_err(|e| e.to_string())?;
     for i in world.moving_indices() {
         let b = world.obstacle_swept_aabb(i);
         if !visible(&b) {
             continue;
         }
-        chart.draw_series(std::iter::once(Rectangle::new(corners(&b), SWEPT_FILL.filled()))).map_err(|e| e.to_string())?;
-        chart.draw_series(hatch(b.min[h], b.max[h], b.min[v], b.max[v])).map_err(|e| e.to_string())?;
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                corners(&b),
+                SWEPT_FILL.filled(),
+            )))
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(hatch(b.min[h], b.max[h], b.min[v], b.max[v]))
+            .map_err(|e| e.to_string())?;
     }
     let xy = |p: &Path| p.points.iter().map(|q| (q[h], q[v])).collect::<Vec<_>>();
     let raw_series = chart
         .draw_series(LineSeries::new(xy(raw), RAW_COLOR.stroke_width(RAW_WIDTH)))
         .map_err(|e| e.to_string())?;
     if legend {
-        raw_series.label("raw").legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RAW_COLOR));
+        raw_series
+            .label("raw")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RAW_COLOR));
     }
     chart
-        .draw_series(xy(raw).into_iter().map(|p| Circle::new(p, 2, RAW_COLOR.filled())))
+        .draw_series(
+            xy(raw)
+                .into_iter()
+                .map(|p| Circle::new(p, 2, RAW_COLOR.filled())),
+        )
         .map_err(|e| e.to_string())?;
     let smooth_series = chart
-        .draw_series(LineSeries::new(xy(smooth), SMOOTH_COLOR.stroke_width(SMOOTH_WIDTH)))
+        .draw_series(LineSeries::new(
+            xy(smooth),
+            SMOOTH_COLOR.stroke_width(SMOOTH_WIDTH),
+        ))
         .map_err(|e| e.to_string())?;
     if legend {
         smooth_series
             .label("smoothed (delivered)")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], SMOOTH_COLOR.stroke_width(SMOOTH_WIDTH)));
+            .legend(|(x, y)| {
+                PathElement::new(
+                    [(x, y), (x + 20, y)],
+                    SMOOTH_COLOR.stroke_width(SMOOTH_WIDTH),
+                )
+            });
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.8))

@@ -29,7 +29,12 @@ impl Planner for Prm {
         "prm"
     }
 
-    fn plan(&self, problem: &PlanProblem, validity: &dyn Validity, rng: &mut ChaCha8Rng) -> Result<Plan, PlanError> {
+    fn plan(
+        &self,
+        problem: &PlanProblem,
+        validity: &dyn Validity,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
         let grid = OccupancyGrid::build(&problem.bounds, self.resolution, validity)?;

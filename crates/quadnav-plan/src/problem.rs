@@ -36,16 +36,25 @@ impl PlanProblem {
         if !(0..3).all(|i| b.min[i].is_finite() && b.max[i].is_finite() && b.min[i] < b.max[i]) {
             return Err(PlanError::config(
                 "bounds",
-                format!("min must be below max on every axis, got min {:?} max {:?}", b.min, b.max),
+                format!(
+                    "min must be below max on every axis, got min {:?} max {:?}",
+                    b.min, b.max
+                ),
             ));
         }
         if self.budget.max_iterations == 0 {
-            return Err(PlanError::config("planner.max_iterations", "must be > 0, got 0"));
+            return Err(PlanError::config(
+                "planner.max_iterations",
+                "must be > 0, got 0",
+            ));
         }
         crate::error::positive("planner.time_limit", self.budget.time_limit)?;
         for (which, p) in [("start", &self.start), ("goal", &self.goal)] {
             let problem = if !b.contains(p) && p.iter().all(|v| v.is_finite()) {
-                Some(format!("is outside the planning bounds [{:?}, {:?}]", b.min, b.max))
+                Some(format!(
+                    "is outside the planning bounds [{:?}, {:?}]",
+                    b.min, b.max
+                ))
             } else {
                 validity.why_invalid(p)
             };

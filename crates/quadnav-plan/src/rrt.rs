@@ -26,7 +26,12 @@ impl Planner for Rrt {
         "rrt"
     }
 
-    fn plan(&self, problem: &PlanProblem, validity: &dyn Validity, rng: &mut ChaCha8Rng) -> Result<Plan, PlanError> {
+    fn plan(
+        &self,
+        problem: &PlanProblem,
+        validity: &dyn Validity,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
         let goal = problem.goal;
@@ -60,7 +65,14 @@ impl Planner for Rrt {
 
 /// The tree path to node `i` (within the goal tolerance), closed to the exact goal when that last
 /// link is valid ([`PlanStatus::Exact`]), else left at node `i` ([`PlanStatus::Approximate`]).
-pub(crate) fn finish_at(clock: &Clock, tree: &Tree, i: usize, problem: &PlanProblem, validity: &dyn Validity, it: u64) -> Plan {
+pub(crate) fn finish_at(
+    clock: &Clock,
+    tree: &Tree,
+    i: usize,
+    problem: &PlanProblem,
+    validity: &dyn Validity,
+    it: u64,
+) -> Plan {
     let mut path = tree.path_to(i);
     let status = if tree.pos[i] == problem.goal {
         PlanStatus::Exact

@@ -19,7 +19,12 @@ pub struct RrtConnect {
 
 /// Greedy connect: steps `tree` from its node nearest `target` toward `target`. Returns the last
 /// node added and whether it reached `target`.
-fn connect(tree: &mut Tree, target: &Vector3<f64>, step: f64, validity: &dyn Validity) -> (Option<usize>, bool) {
+fn connect(
+    tree: &mut Tree,
+    target: &Vector3<f64>,
+    step: f64,
+    validity: &dyn Validity,
+) -> (Option<usize>, bool) {
     let mut cur = tree.nearest(target);
     if tree.pos[cur] == *target {
         return (Some(cur), true);
@@ -43,7 +48,12 @@ impl Planner for RrtConnect {
         "rrt_connect"
     }
 
-    fn plan(&self, problem: &PlanProblem, validity: &dyn Validity, rng: &mut ChaCha8Rng) -> Result<Plan, PlanError> {
+    fn plan(
+        &self,
+        problem: &PlanProblem,
+        validity: &dyn Validity,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
         let mut a = Tree::new(problem.start);

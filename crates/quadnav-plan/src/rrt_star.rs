@@ -60,7 +60,12 @@ impl Planner for RrtStar {
         "rrt_star"
     }
 
-    fn plan(&self, problem: &PlanProblem, validity: &dyn Validity, rng: &mut ChaCha8Rng) -> Result<Plan, PlanError> {
+    fn plan(
+        &self,
+        problem: &PlanProblem,
+        validity: &dyn Validity,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
         let goal = problem.goal;
@@ -71,7 +76,9 @@ impl Planner for RrtStar {
         let mut children: Vec<Vec<usize>> = vec![Vec::new()];
         // Nodes with a valid straight link to the goal.
         let mut goal_links: Vec<usize> = Vec::new();
-        if validity.segment_valid(&problem.start, &goal) && (problem.start - goal).norm() <= self.goal_tolerance {
+        if validity.segment_valid(&problem.start, &goal)
+            && (problem.start - goal).norm() <= self.goal_tolerance
+        {
             goal_links.push(0);
         }
         let mut it = 0;
@@ -82,7 +89,11 @@ impl Planner for RrtStar {
                 break;
             }
             it += 1;
-            let sample = if rng.gen::<f64>() < self.goal_bias { goal } else { sample_uniform(&problem.bounds, rng) };
+            let sample = if rng.gen::<f64>() < self.goal_bias {
+                goal
+            } else {
+                sample_uniform(&problem.bounds, rng)
+            };
             let near = tree.nearest(&sample);
             let new = steer(&tree.pos[near], &sample, self.step);
             if new == tree.pos[near] || !validity.segment_valid(&tree.pos[near], &new) {

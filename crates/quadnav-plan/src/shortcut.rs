@@ -1,51 +1,102 @@
-//! Path simplification (OMPL's path simplifier role): deterministic greedy shortcutting. A pass
-//! densifies the path (a waypoint every [`SHORTCUT_SPACING`]) so that shortcuts may start and end
-//! mid-segment, then from each kept waypoint jumps to the farthest later waypoint reachable by
-//! one valid straight segment. Passes repeat while they shorten the path by more than
-//! [`MIN_GAIN`], at most [`MAX_PASSES`] times.
+//! Path simplification (OMPL's path simplifier role), deterministic. A pass densifies the path (a
+//! candidate waypoint every [`SHORTCUT_SPACING`], so shortcuts may start and end mid-segment) and
+//! keeps the shortest chain of candidates, in path order, whose straight links are valid (dynamic
+//! programming over the visibility of the candidates: O(n²) exact segment checks). Passes repeat
+//! while they shorten the path by more than [`MIN_GAIN`], at most [`MAX_PASSES`] times. After each
+//! pass the corners are relaxed: each interior waypoint moves toward the midpoint of its
+//! neighbours (which always shortens its two links) by the largest of 1, 1/2, 1/4, ... that keeps
+//! both links valid, so corners slide along obstacle edges toward the taut path.
 
+use nalgebra::Vector3;
 use quadnav_core::Path;
 
 use crate::smooth::densify;
 use crate::validity::Validity;
 
-/// Spacing of the candidate waypoints of a pass, m.
+/// Spacing of the candidate waypoints of a pass, m (widened so a pass has at most
+/// [`MAX_CANDIDATES`]).
 pub const SHORTCUT_SPACING: f64 = 0.2;
+/// Most candidates in one pass (bounds the O(n²) checks).
+pub const MAX_CANDIDATES: usize = 300;
 /// Most passes.
-pub const MAX_PASSES: usize = 4;
+pub const MAX_PASSES: usize = 10;
 /// A pass that gains less than this fraction of the length ends the shortcutting.
-pub const MIN_GAIN: f64 = 1e-3;
+pub const MIN_GAIN: f64 = 1e-5;
 
-/// One greedy pass over the waypoints as given.
-fn greedy(p: &[quadnav_core::nalgebra::Vector3<f64>], validity: &dyn Validity) -> Path {
-    let mut out = vec![p[0]];
-    let mut i = 0;
-    while i + 1 < p.len() {
-        // The next waypoint is always reachable (a segment of the input path).
-        let j = (i + 2..p.len()).rev().find(|&j| validity.segment_valid(&p[i], &p[j])).unwrap_or(i + 1);
-        out.push(p[j]);
-        i = j;
+/// Relaxation sweeps after each pass.
+pub const RELAX_SWEEPS: usize = 20;
+/// Step fractions tried by the relaxation.
+const RELAX_STEPS: [f64; 4] = [1.0, 0.5, 0.25, 0.125];
+
+/// Moves interior waypoints toward their neighbours' midpoints while both links stay valid.
+fn relax(p: &mut [Vector3<f64>], validity: &dyn Validity) {
+    for _ in 0..RELAX_SWEEPS {
+        let mut moved = false;
+        for i in 1..p.len().saturating_sub(1) {
+            let target = 0.5 * (p[i - 1] + p[i + 1]);
+            for f in RELAX_STEPS {
+                let cand = p[i] + (target - p[i]) * f;
+                if cand != p[i]
+                    && validity.segment_valid(&p[i - 1], &cand)
+                    && validity.segment_valid(&cand, &p[i + 1])
+                {
+                    p[i] = cand;
+                    moved = true;
+                    break;
+                }
+            }
+        }
+        if !moved {
+            break;
+        }
     }
+}
+
+/// The shortest valid chain through the candidates `p` in order (consecutive candidates are
+/// assumed linked validly, as segments of the input path).
+fn shortest_chain(p: &[Vector3<f64>], validity: &dyn Validity) -> Path {
+    let n = p.len();
+    let mut cost = vec![f64::INFINITY; n];
+    let mut prev = vec![0; n];
+    cost[0] = 0.0;
+    for j in 1..n {
+        cost[j] = cost[j - 1] + (p[j] - p[j - 1]).norm();
+        prev[j] = j - 1;
+        for i in 0..j - 1 {
+            let c = cost[i] + (p[j] - p[i]).norm();
+            if c < cost[j] && validity.segment_valid(&p[i], &p[j]) {
+                cost[j] = c;
+                prev[j] = i;
+            }
+        }
+    }
+    let mut out = vec![p[n - 1]];
+    let mut k = n - 1;
+    while k != 0 {
+        k = prev[k];
+        out.push(p[k]);
+    }
+    out.reverse();
     Path::new(out)
 }
 
 /// The shortcut path: same ends, never longer, every segment valid when `path`'s were.
-/// Deterministic (no randomness).
 pub fn shortcut(path: &Path, validity: &dyn Validity) -> Path {
     if path.points.len() <= 2 {
         return path.clone();
     }
-    let mut best = greedy(&path.points, validity);
+    let mut best = path.clone();
     for _ in 0..MAX_PASSES {
-        let next = greedy(&densify(&best.points, SHORTCUT_SPACING), validity);
+        let spacing = SHORTCUT_SPACING.max(best.length() / MAX_CANDIDATES as f64);
+        let mut next = shortest_chain(&densify(&best.points, spacing), validity);
+        relax(&mut next.points, validity);
         let gain = best.length() - next.length();
+        if gain > 0.0 {
+            best = next;
+        }
         if gain <= MIN_GAIN * best.length() {
-            if gain > 0.0 {
-                best = next;
-            }
             break;
         }
-        best = next;
     }
     best
 }

@@ -50,7 +50,13 @@ pub fn densify(points: &[Vector3<f64>], spacing: f64) -> Vec<Vector3<f64>> {
     let mut out = vec![points[0]];
     for w in points.windows(2) {
         let n = (((w[1] - w[0]).norm() / spacing).ceil() as usize).max(1);
-        out.extend((1..=n).map(|j| if j == n { w[1] } else { w[0] + (w[1] - w[0]) * (j as f64 / n as f64) }));
+        out.extend((1..=n).map(|j| {
+            if j == n {
+                w[1]
+            } else {
+                w[0] + (w[1] - w[0]) * (j as f64 / n as f64)
+            }
+        }));
     }
     out
 }
@@ -61,7 +67,11 @@ fn polyline_valid(pts: &[Vector3<f64>], validity: &dyn Validity) -> bool {
 }
 
 /// Samples the curve; returns the samples and the indices of the clipping intervals.
-fn sample_and_check(curve: &Pchip, spacing: f64, validity: &dyn Validity) -> (Vec<Vector3<f64>>, Vec<usize>) {
+fn sample_and_check(
+    curve: &Pchip,
+    spacing: f64,
+    validity: &dyn Validity,
+) -> (Vec<Vector3<f64>>, Vec<usize>) {
     let mut samples = vec![curve.knots()[0]];
     let mut bad = Vec::new();
     for k in 0..curve.intervals() {
@@ -77,13 +87,24 @@ fn sample_and_check(curve: &Pchip, spacing: f64, validity: &dyn Validity) -> (Ve
 /// Smooths `raw` (whose straight segments must be valid) as the module doc says. With
 /// `enabled = false` the densified straight path is delivered. Errors when `raw` has fewer than
 /// two distinct points or its own segments are invalid.
-pub fn smooth_safe(raw: &Path, validity: &dyn Validity, enabled: bool, spacing: f64, max_rounds: usize) -> Result<Smoothed, PlanError> {
+pub fn smooth_safe(
+    raw: &Path,
+    validity: &dyn Validity,
+    enabled: bool,
+    spacing: f64,
+    max_rounds: usize,
+) -> Result<Smoothed, PlanError> {
     let mut knots = dedup(&raw.points);
     if knots.len() < 2 {
-        return Err(PlanError::Path(format!("needs two distinct points to smooth, got {}", knots.len())));
+        return Err(PlanError::Path(format!(
+            "needs two distinct points to smooth, got {}",
+            knots.len()
+        )));
     }
     if !polyline_valid(&knots, validity) {
-        return Err(PlanError::Path("the raw path to smooth is itself invalid".into()));
+        return Err(PlanError::Path(
+            "the raw path to smooth is itself invalid".into(),
+        ));
     }
     let straight = |knots: Vec<Vector3<f64>>, naive_clipped, naive, inserted, outcome| Smoothed {
         path: Path::new(densify(&knots, spacing)),
@@ -100,13 +121,19 @@ pub fn smooth_safe(raw: &Path, validity: &dyn Validity, enabled: bool, spacing: 
     let mut naive = 0;
     let mut inserted = 0;
     for round in 0..=max_rounds {
-        let Some(curve) = Pchip::new(&knots) else { break };
+        let Some(curve) = Pchip::new(&knots) else {
+            break;
+        };
         let (samples, bad) = sample_and_check(&curve, spacing, validity);
         if round == 0 {
             naive = bad.len();
         }
         if bad.is_empty() {
-            let outcome = if round == 0 { SmoothingOutcome::Smooth } else { SmoothingOutcome::Subdivided };
+            let outcome = if round == 0 {
+                SmoothingOutcome::Smooth
+            } else {
+                SmoothingOutcome::Subdivided
+            };
             return Ok(Smoothed {
                 path: Path::new(samples),
                 knots,
@@ -126,5 +153,11 @@ pub fn smooth_safe(raw: &Path, validity: &dyn Validity, enabled: bool, spacing: 
             inserted += 1;
         }
     }
-    Ok(straight(raw_knots, naive > 0, naive, inserted, SmoothingOutcome::StraightFallback))
+    Ok(straight(
+        raw_knots,
+        naive > 0,
+        naive,
+        inserted,
+        SmoothingOutcome::StraightFallback,
+    ))
 }

@@ -72,14 +72,20 @@ impl PathReference {
         let pos = dedup(&path.points);
         let n = pos.len();
         if n < 2 {
-            return Err(PlanError::Path(format!("needs two distinct points to time-parametrize, got {n}")));
+            return Err(PlanError::Path(format!(
+                "needs two distinct points to time-parametrize, got {n}"
+            )));
         }
         let ds: Vec<f64> = pos.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
         let mut s = vec![0.0];
         for d in &ds {
             s.push(s[s.len() - 1] + d);
         }
-        let seg_dir: Vec<Vector3<f64>> = pos.windows(2).zip(&ds).map(|(w, d)| (w[1] - w[0]) / *d).collect();
+        let seg_dir: Vec<Vector3<f64>> = pos
+            .windows(2)
+            .zip(&ds)
+            .map(|(w, d)| (w[1] - w[0]) / *d)
+            .collect();
         let tangent: Vec<Vector3<f64>> = (0..n)
             .map(|i| {
                 let t = seg_dir[i.saturating_sub(1)] + seg_dir[i.min(n - 2)];
@@ -126,7 +132,9 @@ impl PathReference {
         for i in (0..n - 1).rev() {
             v[i] = v[i].min((v[i + 1] * v[i + 1] + 2.0 * limits.max_accel * ds[i]).sqrt());
         }
-        let a: Vec<f64> = (0..n - 1).map(|i| (v[i + 1] * v[i + 1] - v[i] * v[i]) / (2.0 * ds[i])).collect();
+        let a: Vec<f64> = (0..n - 1)
+            .map(|i| (v[i + 1] * v[i + 1] - v[i] * v[i]) / (2.0 * ds[i]))
+            .collect();
         let mut t = vec![0.0];
         for i in 0..n - 1 {
             // Constant acceleration on the segment: Δt = 2 Δs / (v_i + v_{i+1}) (> 0: only the two
@@ -138,7 +146,11 @@ impl PathReference {
             let mut prev: Option<f64> = None;
             for i in 0..n {
                 let h = tangent[i];
-                let y = if h.xy().norm() > MIN_HORIZONTAL_TANGENT { Some(h.y.atan2(h.x)) } else { prev };
+                let y = if h.xy().norm() > MIN_HORIZONTAL_TANGENT {
+                    Some(h.y.atan2(h.x))
+                } else {
+                    prev
+                };
                 let y = match (y, prev) {
                     (Some(y), Some(p)) => p + wrap_pi(y - p),
                     (y, _) => y.unwrap_or(0.0),
@@ -186,7 +198,10 @@ impl PathReference {
     }
 
     fn segment(&self, t: f64) -> usize {
-        self.t.partition_point(|&x| x <= t).saturating_sub(1).min(self.a.len() - 1)
+        self.t
+            .partition_point(|&x| x <= t)
+            .saturating_sub(1)
+            .min(self.a.len() - 1)
     }
 }
 
@@ -199,10 +214,16 @@ impl Reference for PathReference {
     fn sample(&self, t: f64) -> RefPoint {
         let last = self.pos.len() - 1;
         if t <= 0.0 {
-            return RefPoint { yaw: self.yaw[0], ..RefPoint::at_rest(self.pos[0]) };
+            return RefPoint {
+                yaw: self.yaw[0],
+                ..RefPoint::at_rest(self.pos[0])
+            };
         }
         if t >= self.t[last] {
-            return RefPoint { yaw: self.yaw[last], ..RefPoint::at_rest(self.pos[last]) };
+            return RefPoint {
+                yaw: self.yaw[last],
+                ..RefPoint::at_rest(self.pos[last])
+            };
         }
         let k = self.segment(t);
         let tau = t - self.t[k];
@@ -212,7 +233,11 @@ impl Reference for PathReference {
         let speed = self.v[k] + self.a[k] * tau;
         let lerp = |x: &Vector3<f64>, y: &Vector3<f64>| x + (y - x) * f;
         let tangent = lerp(&self.tangent[k], &self.tangent[k + 1]);
-        let tangent = if tangent.norm() > 0.0 { tangent.normalize() } else { self.tangent[k] };
+        let tangent = if tangent.norm() > 0.0 {
+            tangent.normalize()
+        } else {
+            self.tangent[k]
+        };
         let curvature = lerp(&self.curvature[k], &self.curvature[k + 1]);
         RefPoint {
             pos: lerp(&self.pos[k], &self.pos[k + 1]),

@@ -98,7 +98,9 @@ impl Validity for BoxValidity {
     fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
         self.count();
         // The bounds are convex: both ends inside means the segment is inside.
-        self.bounds.contains(a) && self.bounds.contains(b) && self.boxes.iter().all(|o| !o.aabb.intersects_segment(a, b))
+        self.bounds.contains(a)
+            && self.bounds.contains(b)
+            && self.boxes.iter().all(|o| !o.aabb.intersects_segment(a, b))
     }
 
     fn region_free(&self, region: &Aabb) -> bool {
@@ -116,19 +118,50 @@ impl Validity for BoxValidity {
                 self.bounds.min, self.bounds.max
             ));
         }
-        self.boxes.iter().find(|b| b.aabb.contains_strict(p)).map(|b| {
-            format!(
-                "is inside obstacle `{}` inflated by {:.3} m (drone radius + margin)",
-                b.name, self.inflation
-            )
-        })
+        self.boxes
+            .iter()
+            .find(|b| b.aabb.contains_strict(p))
+            .map(|b| {
+                format!(
+                    "is inside obstacle `{}` inflated by {:.3} m (drone radius + margin)",
+                    b.name, self.inflation
+                )
+            })
     }
 
     fn clearance(&self, p: &Vector3<f64>) -> f64 {
-        self.boxes.iter().map(|b| b.aabb.distance_to_point(p)).fold(f64::INFINITY, f64::min)
+        self.boxes
+            .iter()
+            .map(|b| b.aabb.distance_to_point(p))
+            .fold(f64::INFINITY, f64::min)
     }
 
     fn checks(&self) -> u64 {
         self.checks.get()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checks_are_exact_counted_and_bounded() {
+        let bounds = Aabb::new([0.0, 0.0, 0.0], [4.0, 4.0, 4.0]);
+        let b = NamedBox {
+            name: "table".into(),
+            aabb: Aabb::new([1.0, 1.0, 0.0], [2.0, 2.0, 1.0]),
+        };
+        let v = BoxValidity::new(bounds, vec![b], 0.16);
+        let p = |x, y, z| Vector3::new(x, y, z);
+        assert!(!v.segment_valid(&p(0.5, 1.5, 0.5), &p(2.5, 1.5, 0.5)));
+        // Passes 1 mm beside the corner: valid (no sampling could be that fine by accident).
+        assert!(v.segment_valid(&p(1.0, 3.001, 0.5), &p(3.001, 1.0, 0.5)));
+        assert!(!v.segment_valid(&p(3.0, 3.0, 3.0), &p(3.0, 3.0, 4.5)));
+        assert!(!v.point_valid(&p(-0.1, 1.0, 1.0)));
+        assert_eq!(v.checks(), 4);
+        let why = v.why_invalid(&p(1.5, 1.5, 0.5)).expect("inside");
+        assert!(why.contains("`table`") && why.contains("0.160"), "{why}");
+        assert_eq!(v.clearance(&p(3.0, 1.5, 0.5)), 1.0);
     }
 }

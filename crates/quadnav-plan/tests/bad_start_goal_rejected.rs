@@ -8,14 +8,25 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 fn err_for(start: Vector3<f64>, goal: Vector3<f64>) -> PlanError {
-    plan_reference(&common::corridor(), &PlannerConfig::default(), common::bounds(), common::DRONE_RADIUS, start, goal, &mut ChaCha8Rng::seed_from_u64(0))
-        .expect_err("must be rejected")
+    plan_reference(
+        &common::corridor(),
+        &PlannerConfig::default(),
+        common::bounds(),
+        common::DRONE_RADIUS,
+        start,
+        goal,
+        &mut ChaCha8Rng::seed_from_u64(0),
+    )
+    .expect_err("must be rejected")
 }
 
 #[test]
 fn start_inside_a_table_is_rejected() {
     let e = err_for(Vector3::new(3.0, -0.5, 0.5), common::goal());
-    assert!(matches!(e, PlanError::BadEndpoint { which: "start", .. }), "{e}");
+    assert!(
+        matches!(e, PlanError::BadEndpoint { which: "start", .. }),
+        "{e}"
+    );
     assert!(e.to_string().contains("table_1"), "{e}");
 }
 
@@ -48,18 +59,37 @@ fn every_planner_rejects_before_planning() {
         ..common::problem()
     };
     for alg in Algorithm::ALL {
-        let r = planner_for(alg, &PlannerConfig::default()).plan(&problem, &v, &mut ChaCha8Rng::seed_from_u64(0));
-        assert!(matches!(r, Err(PlanError::BadEndpoint { which: "start", .. })), "{}", alg.name());
+        let r = planner_for(alg, &PlannerConfig::default()).plan(
+            &problem,
+            &v,
+            &mut ChaCha8Rng::seed_from_u64(0),
+        );
+        assert!(
+            matches!(r, Err(PlanError::BadEndpoint { which: "start", .. })),
+            "{}",
+            alg.name()
+        );
     }
 }
 
 #[test]
 fn bad_config_is_rejected_with_its_key() {
     let cfg = PlannerConfig {
-        rrt: quadnav_plan::config::RrtConfig { step: 0.0, ..Default::default() },
+        rrt: quadnav_plan::config::RrtConfig {
+            step: 0.0,
+            ..Default::default()
+        },
         ..PlannerConfig::default()
     };
-    let e = plan_reference(&common::corridor(), &cfg, common::bounds(), common::DRONE_RADIUS, common::start(), common::goal(), &mut ChaCha8Rng::seed_from_u64(0))
-        .expect_err("bad step");
+    let e = plan_reference(
+        &common::corridor(),
+        &cfg,
+        common::bounds(),
+        common::DRONE_RADIUS,
+        common::start(),
+        common::goal(),
+        &mut ChaCha8Rng::seed_from_u64(0),
+    )
+    .expect_err("bad step");
     assert_eq!(e.to_string(), "planner.rrt.step must be > 0, got 0");
 }

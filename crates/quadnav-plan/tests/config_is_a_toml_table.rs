@@ -23,7 +23,8 @@ fn config_reads_from_toml() {
     assert_eq!(cfg.timing.yaw, YawMode::Heading);
     assert_eq!(cfg.rrt, PlannerConfig::default().rrt);
     cfg.validate().expect("valid");
-    let round: PlannerConfig = toml::from_str(&toml::to_string(&cfg).expect("serializes")).expect("parses back");
+    let round: PlannerConfig =
+        toml::from_str(&toml::to_string(&cfg).expect("serializes")).expect("parses back");
     assert_eq!(round, cfg);
 }
 
@@ -31,11 +32,21 @@ fn config_reads_from_toml() {
 fn unknown_keys_and_bad_values_are_errors() {
     let e = toml::from_str::<PlannerConfig>("[rrt]\nstpe = 0.3\n").expect_err("unknown key");
     assert!(e.to_string().contains("stpe"), "{e}");
-    let e = toml::from_str::<PlannerConfig>("algorithm = \"dijkstra\"\n").expect_err("unknown algorithm");
+    let e = toml::from_str::<PlannerConfig>("algorithm = \"dijkstra\"\n")
+        .expect_err("unknown algorithm");
     assert!(e.to_string().contains("dijkstra"), "{e}");
     let cfg: PlannerConfig = toml::from_str("[rrt]\ngoal_bias = 1.5\n").expect("parses");
-    assert_eq!(cfg.validate().expect_err("out of range").to_string(), "planner.rrt.goal_bias must be in [0, 1], got 1.5");
+    assert_eq!(
+        cfg.validate().expect_err("out of range").to_string(),
+        "planner.rrt.goal_bias must be in [0, 1], got 1.5"
+    );
     let cfg: PlannerConfig = toml::from_str("[timing]\nmax_accel = -1.0\n").expect("parses");
-    assert!(cfg.validate().expect_err("negative").to_string().starts_with("planner.timing.max_accel"));
-    PlannerConfig::default().validate().expect("defaults are valid");
+    assert!(cfg
+        .validate()
+        .expect_err("negative")
+        .to_string()
+        .starts_with("planner.timing.max_accel"));
+    PlannerConfig::default()
+        .validate()
+        .expect("defaults are valid");
 }

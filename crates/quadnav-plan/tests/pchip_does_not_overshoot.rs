@@ -6,8 +6,11 @@ use quadnav_core::nalgebra::Vector3;
 use quadnav_plan::Pchip;
 
 fn waypoints() -> impl Strategy<Value = Vec<Vector3<f64>>> {
-    prop::collection::vec((-5.0..5.0f64, -5.0..5.0f64, -5.0..5.0f64), 2..12)
-        .prop_map(|v| v.into_iter().map(|(x, y, z)| Vector3::new(x, y, z)).collect())
+    prop::collection::vec((-5.0..5.0f64, -5.0..5.0f64, -5.0..5.0f64), 2..12).prop_map(|v| {
+        v.into_iter()
+            .map(|(x, y, z)| Vector3::new(x, y, z))
+            .collect()
+    })
 }
 
 proptest! {

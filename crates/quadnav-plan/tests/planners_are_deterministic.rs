@@ -13,14 +13,22 @@ fn planners_are_deterministic() {
     let cfg = PlannerConfig::default();
     for alg in Algorithm::ALL {
         let p = planner_for(alg, &cfg);
-        let a = p.plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(7)).expect("valid");
-        let b = p.plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(7)).expect("valid");
+        let a = p
+            .plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(7))
+            .expect("valid");
+        let b = p
+            .plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(7))
+            .expect("valid");
         assert_eq!(a.path, b.path, "{}", alg.name());
         assert_eq!(a.stats.iterations, b.stats.iterations, "{}", alg.name());
     }
     let rrt = planner_for(Algorithm::Rrt, &cfg);
-    let a = rrt.plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(1)).expect("valid");
-    let b = rrt.plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(2)).expect("valid");
+    let a = rrt
+        .plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(1))
+        .expect("valid");
+    let b = rrt
+        .plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(2))
+        .expect("valid");
     assert_ne!(a.path, b.path, "different seeds explore differently");
 }
 
@@ -29,8 +37,16 @@ fn plan_reference_is_deterministic() {
     let world = common::partition_corridor();
     let cfg = PlannerConfig::default();
     let run = || {
-        plan_reference(&world, &cfg, common::bounds(), common::DRONE_RADIUS, common::start(), common::goal(), &mut ChaCha8Rng::seed_from_u64(42))
-            .expect("solvable")
+        plan_reference(
+            &world,
+            &cfg,
+            common::bounds(),
+            common::DRONE_RADIUS,
+            common::start(),
+            common::goal(),
+            &mut ChaCha8Rng::seed_from_u64(42),
+        )
+        .expect("solvable")
     };
     let (a, b) = (run(), run());
     assert_eq!(a.smoothed.path, b.smoothed.path);

@@ -16,11 +16,22 @@ fn reference_starts_and_ends_at_rest() {
     let world = common::corridor();
     for yaw in [YawMode::Constant, YawMode::Heading] {
         let cfg = PlannerConfig {
-            timing: TimingConfig { yaw, ..TimingConfig::default() },
+            timing: TimingConfig {
+                yaw,
+                ..TimingConfig::default()
+            },
             ..PlannerConfig::default()
         };
-        let r = plan_reference(&world, &cfg, common::bounds(), common::DRONE_RADIUS, common::start(), common::goal(), &mut ChaCha8Rng::seed_from_u64(5))
-            .expect("solvable");
+        let r = plan_reference(
+            &world,
+            &cfg,
+            common::bounds(),
+            common::DRONE_RADIUS,
+            common::start(),
+            common::goal(),
+            &mut ChaCha8Rng::seed_from_u64(5),
+        )
+        .expect("solvable");
         let rf = &r.reference;
         let t_end = rf.duration();
         let lim = &cfg.timing;
@@ -49,12 +60,19 @@ fn reference_starts_and_ends_at_rest() {
             assert!(speed <= lim.max_speed + 1e-9, "t {t}: speed {speed}");
             assert!(rf.tangential_accel(t).abs() <= lim.max_accel + 1e-9);
             let fd = (rf.sample(t + DT).pos - rf.sample(t - DT).pos) / (2.0 * DT);
-            assert!((fd - p.vel).norm() < 0.05, "t {t}: fd {fd:?} vs vel {:?}", p.vel);
+            assert!(
+                (fd - p.vel).norm() < 0.05,
+                "t {t}: fd {fd:?} vs vel {:?}",
+                p.vel
+            );
             if yaw == YawMode::Constant {
                 assert_eq!(p.yaw, 0.0);
             }
         }
-        assert!(peak > 0.9 * lim.max_speed, "cruises near the limit, peak {peak}");
+        assert!(
+            peak > 0.9 * lim.max_speed,
+            "cruises near the limit, peak {peak}"
+        );
     }
 }
 

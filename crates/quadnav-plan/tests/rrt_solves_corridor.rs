@@ -11,7 +11,9 @@ fn check(world: &quadnav_core::World, seeds: u64) {
     let planner = quadnav_plan::planner_for(Algorithm::Rrt, &cfg);
     let v = common::validity(world);
     for seed in 0..seeds {
-        let plan = planner.plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(seed)).expect("valid problem");
+        let plan = planner
+            .plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(seed))
+            .expect("valid problem");
         assert_eq!(plan.status, PlanStatus::Exact, "seed {seed}");
         let p = &plan.path.points;
         assert_eq!(p[0], common::start());

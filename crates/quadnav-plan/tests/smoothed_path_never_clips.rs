@@ -5,7 +5,10 @@ mod common;
 
 use quadnav_core::nalgebra::Vector3;
 use quadnav_core::{Aabb, Path};
-use quadnav_plan::{plan_reference, smooth_safe, BoxValidity, NamedBox, Pchip, PlannerConfig, SmoothingOutcome, Validity};
+use quadnav_plan::{
+    plan_reference, smooth_safe, BoxValidity, NamedBox, Pchip, PlannerConfig, SmoothingOutcome,
+    Validity,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -13,7 +16,9 @@ const SPACING: f64 = 0.02;
 const ROUNDS: usize = 6;
 
 fn delivered_is_valid(path: &Path, v: &dyn Validity) -> bool {
-    path.points.windows(2).all(|w| v.segment_valid(&w[0], &w[1]))
+    path.points
+        .windows(2)
+        .all(|w| v.segment_valid(&w[0], &w[1]))
 }
 
 #[test]
@@ -21,7 +26,14 @@ fn naive_pchip_clips_but_delivered_path_does_not() {
     // A box just below-right of the diagonal (0,0)→(2,2); the path enters the diagonal heading
     // +x and leaves it heading +y, so PCHIP bows toward the box.
     let b = Aabb::new([1.1, 0.3, 0.0], [1.6, 0.9, 2.0]);
-    let v = BoxValidity::new(Aabb::new([-3.0, -3.0, 0.0], [5.0, 5.0, 2.0]), vec![NamedBox { name: "box".into(), aabb: b }], 0.0);
+    let v = BoxValidity::new(
+        Aabb::new([-3.0, -3.0, 0.0], [5.0, 5.0, 2.0]),
+        vec![NamedBox {
+            name: "box".into(),
+            aabb: b,
+        }],
+        0.0,
+    );
     let raw = Path::new(vec![
         Vector3::new(-2.0, 0.0, 1.0),
         Vector3::new(0.0, 0.0, 1.0),
@@ -31,7 +43,8 @@ fn naive_pchip_clips_but_delivered_path_does_not() {
     assert!(delivered_is_valid(&raw, &v), "the raw path is valid");
     // The naive curve clips.
     let naive = Pchip::new(&raw.points).expect("distinct points");
-    let clips = (0..=1000).any(|j| b.contains_strict(&naive.eval(naive.chord_length() * j as f64 / 1000.0)));
+    let clips = (0..=1000)
+        .any(|j| b.contains_strict(&naive.eval(naive.chord_length() * j as f64 / 1000.0)));
     assert!(clips, "the naive PCHIP curve enters the box");
     let s = smooth_safe(&raw, &v, true, SPACING, ROUNDS).expect("smoothable");
     assert!(s.naive_clipped);
@@ -46,7 +59,14 @@ fn naive_pchip_clips_but_delivered_path_does_not() {
 #[test]
 fn zero_rounds_fall_back_to_straight_segments() {
     let b = Aabb::new([1.1, 0.3, 0.0], [1.6, 0.9, 2.0]);
-    let v = BoxValidity::new(Aabb::new([-3.0, -3.0, 0.0], [5.0, 5.0, 2.0]), vec![NamedBox { name: "box".into(), aabb: b }], 0.0);
+    let v = BoxValidity::new(
+        Aabb::new([-3.0, -3.0, 0.0], [5.0, 5.0, 2.0]),
+        vec![NamedBox {
+            name: "box".into(),
+            aabb: b,
+        }],
+        0.0,
+    );
     let raw = Path::new(vec![
         Vector3::new(-2.0, 0.0, 1.0),
         Vector3::new(0.0, 0.0, 1.0),
@@ -62,15 +82,32 @@ fn zero_rounds_fall_back_to_straight_segments() {
 fn corridor_paths_are_delivered_without_clipping() {
     let world = common::corridor();
     let v = common::validity(&world);
-    let mut clipped = 0;
-    for seed in 0..30 {
-        let cfg = PlannerConfig::default();
-        let r = plan_reference(&world, &cfg, common::bounds(), common::DRONE_RADIUS, common::start(), common::goal(), &mut ChaCha8Rng::seed_from_u64(seed))
+    for shortcut in [true, false] {
+        let cfg = PlannerConfig {
+            shortcut,
+            ..PlannerConfig::default()
+        };
+        let mut clipped = 0;
+        for seed in 0..30 {
+            let r = plan_reference(
+                &world,
+                &cfg,
+                common::bounds(),
+                common::DRONE_RADIUS,
+                common::start(),
+                common::goal(),
+                &mut ChaCha8Rng::seed_from_u64(seed),
+            )
             .expect("corridor is solvable");
-        assert!(delivered_is_valid(&r.smoothed.path, &v), "seed {seed}");
-        assert!(r.min_clearance_inflated >= 0.0);
-        assert!(r.min_clearance >= r.inflation - 1e-9, "seed {seed}: clearance {}", r.min_clearance);
-        clipped += usize::from(r.smoothed.naive_clipped);
+            assert!(delivered_is_valid(&r.smoothed.path, &v), "seed {seed}");
+            assert!(r.min_clearance_inflated >= 0.0);
+            assert!(
+                r.min_clearance >= r.inflation - 1e-9,
+                "seed {seed}: clearance {}",
+                r.min_clearance
+            );
+            clipped += usize::from(r.smoothed.naive_clipped);
+        }
+        eprintln!("shortcut {shortcut}: naive PCHIP clipped on {clipped} of 30 corridor seeds");
     }
-    eprintln!("naive PCHIP clipped on {clipped} of 30 corridor seeds");
 }

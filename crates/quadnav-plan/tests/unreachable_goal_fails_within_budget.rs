@@ -4,7 +4,9 @@ mod common;
 
 use std::time::Instant;
 
-use quadnav_plan::{plan_reference, planner_for, Algorithm, Budget, PlanError, PlanProblem, PlannerConfig};
+use quadnav_plan::{
+    plan_reference, planner_for, Algorithm, Budget, PlanError, PlanProblem, PlannerConfig,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -26,12 +28,25 @@ fn unreachable_goal_fails_within_budget() {
     };
     for alg in Algorithm::ALL {
         let t0 = Instant::now();
-        let plan = planner_for(alg, &cfg).plan(&problem, &v, &mut ChaCha8Rng::seed_from_u64(3)).expect("valid problem");
+        let plan = planner_for(alg, &cfg)
+            .plan(&problem, &v, &mut ChaCha8Rng::seed_from_u64(3))
+            .expect("valid problem");
         let wall = t0.elapsed().as_secs_f64();
-        assert!(!plan.status.is_solved(), "{}: {:?}", alg.name(), plan.status);
+        assert!(
+            !plan.status.is_solved(),
+            "{}: {:?}",
+            alg.name(),
+            plan.status
+        );
         assert!(plan.path.is_empty());
         assert!(wall < TIME_LIMIT + SLACK, "{} took {wall} s", alg.name());
-        eprintln!("{}: {:?} after {} iterations, {:.3} s", alg.name(), plan.status, plan.stats.iterations, plan.stats.time_s);
+        eprintln!(
+            "{}: {:?} after {} iterations, {:.3} s",
+            alg.name(),
+            plan.status,
+            plan.stats.iterations,
+            plan.stats.time_s
+        );
     }
 }
 
@@ -61,8 +76,16 @@ fn plan_reference_reports_no_path() {
         time_limit: TIME_LIMIT,
         ..PlannerConfig::default()
     };
-    let err = plan_reference(&world, &cfg, common::bounds(), common::DRONE_RADIUS, common::start(), common::goal(), &mut ChaCha8Rng::seed_from_u64(0))
-        .expect_err("no path");
+    let err = plan_reference(
+        &world,
+        &cfg,
+        common::bounds(),
+        common::DRONE_RADIUS,
+        common::start(),
+        common::goal(),
+        &mut ChaCha8Rng::seed_from_u64(0),
+    )
+    .expect_err("no path");
     assert!(matches!(err, PlanError::NoPath { .. }), "{err}");
     assert!(err.to_string().contains("rrt"), "{err}");
 }

@@ -142,7 +142,7 @@ pub fn compare_command(scn: &Scenario, controllers: &[ControllerKind], out: &Pat
     let mut eps = Vec::new();
     for &c in controllers {
         let opts = RunOptions { controller: c, seed, randomize_phases: false, keep_samples: true };
-        let ep = run_episode(scn, &opts).with_context(|| format!("running {} with {}", scn.path.display(), c.name()))?;
+        let ep = run_episode(scn, &opts).with_context(|| format!("running {} with {}", scn.path.display(), c.as_str()))?;
         eps.push(ep);
     }
     let dir = prepare_dir(out, force)?;
@@ -553,7 +553,7 @@ pub fn sweep_command(
         .collect();
     write_json(&dir.join("summary.json"), &serde_json::json!({
         "scenario": path.display().to_string(),
-        "controller": controller.name(),
+        "controller": controller.as_str(),
         "episodes_per_combination": seeds,
         "wall_time_s": wall,
         "combinations": summaries,

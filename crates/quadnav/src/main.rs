@@ -154,7 +154,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         }
         Command::Run { scenario, controller, seed, out, force } => {
             let scn = cli::load(&scenario)?;
-            let out = out.unwrap_or_else(|| default_out(&scenario, controller.name()));
+            let out = out.unwrap_or_else(|| default_out(&scenario, controller.as_str()));
             cli::run_command(&scn, controller, seed.unwrap_or(scn.file.seed), &out, force)
         }
         Command::Compare { scenario, controllers, out, force } => {

@@ -209,7 +209,6 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     let mut metric_samples: Vec<Sample> = Vec::new();
     let mut collisions = Vec::new();
     let mut fallbacks = 0usize;
-    let mut in_contact = false;
     let mut last_solve: (f64, Option<SolveStatus>) = (f64::NAN, None);
     let mut outcome = None;
     let flight_clock = std::time::Instant::now();
@@ -275,22 +274,18 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         match world.contact(t_next, &after, vehicle) {
             Some(ObstacleId::Ground)
                 if [start, goal].iter().any(|p| (after.pos_world.xy() - p.xy()).norm() < mission.takeoff_zone_radius) =>
-            {
-                in_contact = false;
-            }
+            {}
+            // The run stops at the first contact event (SPEC §1), so each run has at most one.
             Some(id) => {
-                if !in_contact {
-                    collisions.push(CollisionEvent {
-                        t: t_next,
-                        obstacle: world.name(id).to_string(),
-                        pos: after.pos_world.into(),
-                    });
-                }
-                in_contact = true;
+                collisions.push(CollisionEvent {
+                    t: t_next,
+                    obstacle: world.name(id).to_string(),
+                    pos: after.pos_world.into(),
+                });
                 outcome = Some(Outcome::Collision { obstacle: world.name(id).to_string(), t: t_next });
                 break;
             }
-            None => in_contact = false,
+            None => {}
         }
     }
     let flight_wall_s = flight_clock.elapsed().as_secs_f64();

@@ -112,24 +112,31 @@ pub struct Mpc {
 
 impl Mpc {
     /// Builds the QP once for `vehicle` in `world` (gravity from the world).
-    pub fn new(cfg: &MpcConfig, vehicle: &Vehicle, world: Arc<World>) -> Result<Self, ControlError> {
+    pub fn new(
+        cfg: &MpcConfig,
+        vehicle: &Vehicle,
+        world: Arc<World>,
+    ) -> Result<Self, ControlError> {
         cfg.validate("controller.mpc")?;
         let dt = cfg.dt();
         let g = world.gravity();
         let model = Model::new(dt, g, vehicle.mass);
         let q_diag = cfg.q;
-        let Q = Matrix6::from_diagonal(&Vector6::from(q_diag));
-        let R = Matrix3::from_diagonal(&Vector3::from(cfg.r));
+        let q_mat = Matrix6::from_diagonal(&Vector6::from(q_diag));
+        let r_mat = Matrix3::from_diagonal(&Vector3::from(cfg.r));
         let p_term = match cfg.terminal {
-            TerminalCost::Riccati => model.riccati(&Q, &R)?,
-            TerminalCost::Q => Q,
+            TerminalCost::Riccati => model.riccati(&q_mat, &r_mat)?,
+            TerminalCost::Q => q_mat,
         };
         let lay = Layout {
             n: cfg.horizon,
             m: cfg.max_obstacles.min(world.obstacles().len()),
         };
         // The drone's collision cylinder fits in a sphere of this radius.
-        let inflate = vehicle.collision_radius.hypot(0.5 * vehicle.collision_height) + cfg.obstacle_margin;
+        let inflate = vehicle
+            .collision_radius
+            .hypot(0.5 * vehicle.collision_height)
+            + cfg.obstacle_margin;
         let (problem, hs_nz) = build_problem(&lay, &model, &q_diag, &p_term, cfg);
         let backend = make_backend(
             cfg.backend,
@@ -389,7 +396,9 @@ impl Mpc {
             for i in 0..lay.m {
                 let idx = (k - 1) * lay.m + i;
                 let hs = match self.selected[i] {
-                    Some(o) => halfspaces::half_space(&self.world, o, tk, &self.lin[k], self.inflate),
+                    Some(o) => {
+                        halfspaces::half_space(&self.world, o, tk, &self.lin[k], self.inflate)
+                    }
                     None => HalfSpace::UNUSED,
                 };
                 let nz = self.hs_nz[idx];
@@ -407,7 +416,6 @@ impl Mpc {
         self.a_dirty = true;
     }
 }
-
 
 /// Builds the QP (pattern and the data that never change) and the A-value indices of the
 /// half-space normals.

@@ -47,7 +47,11 @@ impl Model {
 
     /// Solution P of the discrete algebraic Riccati equation
     /// P = Q + AᵀPA − AᵀPB (R + BᵀPB)⁻¹ BᵀPA, by fixed-point iteration from P = Q.
-    pub fn riccati(&self, Q: &Matrix6<f64>, R: &Matrix3<f64>) -> Result<Matrix6<f64>, ControlError> {
+    pub fn riccati(
+        &self,
+        Q: &Matrix6<f64>,
+        R: &Matrix3<f64>,
+    ) -> Result<Matrix6<f64>, ControlError> {
         let (A, B) = (&self.A, &self.B);
         let mut P = *Q;
         for _ in 0..RICCATI_MAX_ITER {
@@ -81,7 +85,12 @@ mod tests {
         let R = Matrix3::from_diagonal(&nalgebra::Vector3::new(10.0, 1.0, 1.0));
         let P = m.riccati(&Q, &R).expect("converges");
         let (A, B) = (m.A, m.B);
-        let K = (R + B.transpose() * P * B).try_inverse().expect("invertible") * B.transpose() * P * A;
+        let K = (R + B.transpose() * P * B)
+            .try_inverse()
+            .expect("invertible")
+            * B.transpose()
+            * P
+            * A;
         let res = Q + A.transpose() * P * A - A.transpose() * P * B * K - P;
         assert!(res.abs().max() < 1e-6 * P.abs().max(), "{res}");
         // The closed loop A − BK is stable.

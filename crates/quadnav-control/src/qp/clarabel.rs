@@ -7,8 +7,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus,
-    SupportedConeT,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
 use super::{QpBackend, QpProblem, QpSettings, QpStatus, RowKind};
@@ -112,7 +111,6 @@ impl ClarabelBackend {
                     .verbose(false)
                     .presolve_enable(false)
                     .input_sparse_dropzeros(false)
-                    .chordal_decomposition_enable(false)
                     .max_iter(settings.max_iter.min(CLARABEL_MAX_ITER))
                     .build()
                     .map_err(err)?;

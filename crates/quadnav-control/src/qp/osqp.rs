@@ -55,7 +55,13 @@ impl OsqpBackend {
             .u
             .iter()
             .zip(&problem.kinds)
-            .map(|(v, k)| if *k == RowKind::Lower { OSQP_INFTY } else { clip_inf(*v) })
+            .map(|(v, k)| {
+                if *k == RowKind::Lower {
+                    OSQP_INFTY
+                } else {
+                    clip_inf(*v)
+                }
+            })
             .collect();
         let p = Problem::new(csc(&problem.p), &problem.q, csc(&problem.a), &l, &u, &s).map_err(
             |e| ControlError::Backend {

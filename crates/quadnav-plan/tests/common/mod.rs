@@ -22,7 +22,9 @@ pub fn goal() -> Vector3<f64> {
 }
 
 fn walls() -> Vec<Obstacle> {
-    let wall = Shape::Box { size: [12.0, 0.1, 2.5] };
+    let wall = Shape::Box {
+        size: [12.0, 0.1, 2.5],
+    };
     vec![
         Obstacle::fixed("wall_left", wall, [6.0, 1.55, 1.25]),
         Obstacle::fixed("wall_right", wall, [6.0, -1.55, 1.25]),
@@ -36,8 +38,13 @@ fn flight_bounds() -> Aabb {
 /// The corridor of SPEC §5: walls, three tables and the two students (moving, ignored by the
 /// global planner).
 pub fn corridor() -> World {
-    let table = Shape::Box { size: [1.2, 0.8, 0.75] };
-    let student = Shape::Cylinder { radius: 0.25, height: 1.8 };
+    let table = Shape::Box {
+        size: [1.2, 0.8, 0.75],
+    };
+    let student = Shape::Cylinder {
+        radius: 0.25,
+        height: 1.8,
+    };
     let mut obs = walls();
     obs.push(Obstacle::fixed("table_1", table, [3.0, -0.5, 0.375]));
     obs.push(Obstacle::fixed("table_2", table, [6.0, 0.5, 0.375]));
@@ -67,10 +74,16 @@ pub fn partition_corridor() -> World {
     let mut obs = walls();
     let width = 3.0 - GAP;
     for (k, x) in [2.0, 4.0, 6.0, 8.0, 10.0].into_iter().enumerate() {
-        let y = if k % 2 == 0 { -1.5 + width / 2.0 } else { 1.5 - width / 2.0 };
+        let y = if k % 2 == 0 {
+            -1.5 + width / 2.0
+        } else {
+            1.5 - width / 2.0
+        };
         obs.push(Obstacle::fixed(
             format!("partition_{}", k + 1),
-            Shape::Box { size: [0.1, width, 2.5] },
+            Shape::Box {
+                size: [0.1, width, 2.5],
+            },
             [x, y, 1.25],
         ));
     }
@@ -80,13 +93,23 @@ pub fn partition_corridor() -> World {
 /// The corridor with a full wall across at x = 6: the goal cannot be reached.
 pub fn blocked_corridor() -> World {
     let mut obs = walls();
-    obs.push(Obstacle::fixed("barrier", Shape::Box { size: [0.2, 3.2, 2.5] }, [6.0, 0.0, 1.25]));
+    obs.push(Obstacle::fixed(
+        "barrier",
+        Shape::Box {
+            size: [0.2, 3.2, 2.5],
+        },
+        [6.0, 0.0, 1.25],
+    ));
     World::new(flight_bounds(), true, 9.8, obs).expect("blocked world is valid")
 }
 
 /// The validity checker the default configuration builds for `world`.
 pub fn validity(world: &World) -> BoxValidity {
-    BoxValidity::from_world(world, bounds(), DRONE_RADIUS + PlannerConfig::default().margin)
+    BoxValidity::from_world(
+        world,
+        bounds(),
+        DRONE_RADIUS + PlannerConfig::default().margin,
+    )
 }
 
 /// The corridor start-to-goal problem with the default budget.

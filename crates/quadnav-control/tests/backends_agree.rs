@@ -1,0 +1,151 @@
+//! Clarabel and OSQP give the same solution on the same QPs: MPC problems recorded along a flight
+//! past an obstacle (half-spaces active) are solved from scratch by both backends, and the
+//! closed loop flies the figure-8 alike with either.
+#![cfg(feature = "osqp")]
+mod common;
+
+use std::sync::Arc;
+
+use common::*;
+use quadnav_control::qp::{make_backend, QpProblem, QpSettings, QpStatus};
+use quadnav_control::{Backend, Controller, ControllerConfig, ControllerKind, MpcCascade};
+use quadnav_core::nalgebra::Vector3;
+use quadnav_core::{Aabb, Figure8, Hover, Obstacle, Reference, Shape, State, Vehicle, World};
+use quadnav_sim::{Plant, PlantConfig};
+
+/// QPs seen by the MPC while it holds a point just behind a pillar it started in front of.
+fn recorded_qps() -> Vec<QpProblem> {
+    let pillar = Obstacle::fixed(
+        "pillar",
+        Shape::Cylinder {
+            radius: 0.25,
+            height: 3.0,
+        },
+        [0.5, 0.05, 1.5],
+    );
+    let box_ = Obstacle::fixed(
+        "box",
+        Shape::Box {
+            size: [0.4, 0.4, 0.4],
+        },
+        [0.6, -0.6, 1.0],
+    );
+    let world = Arc::new(
+        World::new(
+            Aabb::new([-2.0, -2.0, 0.0], [3.0, 2.0, 3.0]),
+            false,
+            G,
+            vec![pillar, box_],
+        )
+        .expect("valid"),
+    );
+    let vehicle = Vehicle::cf2x();
+    let mut c = MpcCascade::new(&ControllerConfig::default(), &vehicle, world).expect("builds");
+    let goal = Hover {
+        pos: Vector3::new(1.2, 0.0, 1.0),
+        duration: 10.0,
+    };
+    let mut plant = Plant::new(
+        vehicle,
+        G,
+        PlantConfig::default(),
+        State::at_rest(Vector3::new(-0.2, 0.0, 1.0)),
+    );
+    let mut qps = Vec::new();
+    for i in 0..(4.0 / DT) as usize {
+        let cmd = c
+            .update(i as f64 * DT, &plant.state(), &goal)
+            .expect("update");
+        if cmd.solve.is_some() && i % 20 == 0 {
+            qps.push(c.mpc().problem().clone());
+        }
+        plant.step(&cmd.rpm);
+    }
+    assert!(c.mpc().fallbacks() == 0);
+    qps
+}
+
+fn solve(backend: Backend, qp: &QpProblem, eps: f64) -> Vec<f64> {
+    let mut b = make_backend(
+        backend,
+        qp,
+        &QpSettings {
+            max_iter: 20_000,
+            eps,
+        },
+    )
+    .expect("setup");
+    let (status, _) = b.solve();
+    assert_eq!(status, QpStatus::Solved, "{backend:?}");
+    b.x().to_vec()
+}
+
+#[test]
+fn same_qps_same_solutions() {
+    let qps = recorded_qps();
+    assert!(qps.len() >= 8);
+    let n_h = ControllerConfig::default().mpc.horizon;
+    let u0 = 6 * (n_h + 1);
+    let mut worst_u = 0.0f64;
+    let mut worst_p = 0.0f64;
+    for qp in &qps {
+        let a = solve(Backend::Clarabel, qp, 1e-4);
+        let b = solve(Backend::Osqp, qp, 1e-6);
+        let du = (0..3)
+            .map(|j| (a[u0 + j] - b[u0 + j]).abs())
+            .fold(0.0, f64::max);
+        let dp = (0..=n_h)
+            .flat_map(|k| (0..3).map(move |j| 6 * k + j))
+            .map(|i| (a[i] - b[i]).abs())
+            .fold(0.0, f64::max);
+        worst_u = worst_u.max(du);
+        worst_p = worst_p.max(dp);
+    }
+    println!(
+        "{} QPs: worst |Δu_0| {worst_u:.2e}, worst |Δp_k| {worst_p:.2e} m",
+        qps.len()
+    );
+    assert!(worst_u < 1e-3, "u_0 differs by {worst_u}");
+    assert!(worst_p < 1e-3, "plan differs by {worst_p} m");
+    // With the shipped OSQP tolerance (1e-4) and a cold start (the MPC warm-starts) the first
+    // input agrees to a few hundredths (N / rad).
+    let worst_default = qps
+        .iter()
+        .map(|qp| {
+            let a = solve(Backend::Clarabel, qp, 1e-4);
+            let b = solve(Backend::Osqp, qp, 1e-4);
+            (0..3)
+                .map(|j| (a[u0 + j] - b[u0 + j]).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    println!("default OSQP eps: worst |Δu_0| {worst_default:.2e}");
+    assert!(
+        worst_default < 5e-2,
+        "u_0 differs by {worst_default} at eps 1e-4"
+    );
+}
+
+#[test]
+fn figure8_flies_alike_with_either_backend() {
+    let f8 = Figure8::spec();
+    let mut rmse = Vec::new();
+    for backend in [Backend::Clarabel, Backend::Osqp] {
+        let mut cfg = ControllerConfig::default();
+        cfg.mpc.backend = backend;
+        let mut c = controller_with(ControllerKind::Mpc, &cfg, empty_world());
+        assert_eq!(c.name(), format!("mpc-{}", backend.as_str()));
+        let f = fly(
+            c.as_mut(),
+            &f8,
+            State::at_rest(f8.sample(0.0).pos),
+            f8.duration(),
+        );
+        rmse.push(f.rmse(f8.hover_time, f8.duration()));
+    }
+    println!(
+        "figure-8 RMSE: clarabel {:.4} m, osqp {:.4} m",
+        rmse[0], rmse[1]
+    );
+    assert!((rmse[0] - rmse[1]).abs() < 2e-3, "{rmse:?}");
+}
