@@ -11,27 +11,46 @@ use std::time::Instant;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 use quadnav_control::{Backend, Mpc, MpcConfig};
-use quadnav_core::{Aabb, Figure8, Motion, Obstacle, RefPoint, Reference, Shape, State, Vehicle, World};
+use quadnav_core::{
+    Aabb, Figure8, Motion, Obstacle, RefPoint, Reference, Shape, State, Vehicle, World,
+};
 
 /// Steps of the plain timing loop.
 const SAMPLES: usize = 2000;
 
 fn corridor() -> World {
     let mut obs = vec![
-        Obstacle::fixed("wall_left", Shape::Box { size: [12.0, 0.1, 2.5] }, [6.0, 1.55, 1.25]),
-        Obstacle::fixed("wall_right", Shape::Box { size: [12.0, 0.1, 2.5] }, [6.0, -1.55, 1.25]),
+        Obstacle::fixed(
+            "wall_left",
+            Shape::Box {
+                size: [12.0, 0.1, 2.5],
+            },
+            [6.0, 1.55, 1.25],
+        ),
+        Obstacle::fixed(
+            "wall_right",
+            Shape::Box {
+                size: [12.0, 0.1, 2.5],
+            },
+            [6.0, -1.55, 1.25],
+        ),
     ];
     for (i, c) in [[3.0, -0.5], [6.0, 0.5], [9.0, 0.0]].iter().enumerate() {
         obs.push(Obstacle::fixed(
             format!("table_{}", i + 1),
-            Shape::Box { size: [1.2, 0.8, 0.75] },
+            Shape::Box {
+                size: [1.2, 0.8, 0.75],
+            },
             [c[0], c[1], 0.375],
         ));
     }
     for (i, (x, s0)) in [(4.5, 0.7), (7.5, 3.7)].iter().enumerate() {
         obs.push(Obstacle {
             name: format!("student_{}", i + 1),
-            shape: Shape::Cylinder { radius: 0.25, height: 1.8 },
+            shape: Shape::Cylinder {
+                radius: 0.25,
+                height: 1.8,
+            },
             rpy: [0.0; 3],
             motion: Motion::PingPong {
                 from: [*x, -1.1, 0.9],
@@ -41,7 +60,13 @@ fn corridor() -> World {
             },
         });
     }
-    World::new(Aabb::new([0.0, -1.5, 0.0], [12.0, 1.5, 2.5]), true, 9.8, obs).expect("corridor is valid")
+    World::new(
+        Aabb::new([0.0, -1.5, 0.0], [12.0, 1.5, 2.5]),
+        true,
+        9.8,
+        obs,
+    )
+    .expect("corridor is valid")
 }
 
 /// Straight line along the corridor at 0.5 m/s, 1 m up (over the tables, between the students).
@@ -75,7 +100,11 @@ impl Run {
         let r = self.reference.sample(self.t);
         let mut s = State::at_rest(r.pos);
         s.vel_world = r.vel;
-        black_box(self.mpc.step(self.t, &s, self.reference.as_ref()).expect("step"));
+        black_box(
+            self.mpc
+                .step(self.t, &s, self.reference.as_ref())
+                .expect("step"),
+        );
         self.t += self.mpc.dt();
         if self.t > self.window.1 {
             self.t = self.window.0;
@@ -84,7 +113,10 @@ impl Run {
 }
 
 fn run(backend: Backend, obstacles: bool) -> Run {
-    let cfg = MpcConfig { backend, ..MpcConfig::default() };
+    let cfg = MpcConfig {
+        backend,
+        ..MpcConfig::default()
+    };
     let (world, reference, window): (World, Box<dyn Reference>, _) = if obstacles {
         (corridor(), Box::new(Line), (4.0, 18.0))
     } else {
@@ -92,7 +124,12 @@ fn run(backend: Backend, obstacles: bool) -> Run {
         (w, Box::new(Figure8::spec()), (1.0, 31.0))
     };
     let mpc = Mpc::new(&cfg, &Vehicle::cf2x(), Arc::new(world)).expect("mpc builds");
-    Run { mpc, reference, t: window.0, window }
+    Run {
+        mpc,
+        reference,
+        t: window.0,
+        window,
+    }
 }
 
 fn backends() -> Vec<Backend> {
@@ -109,7 +146,11 @@ fn bench(c: &mut Criterion) {
             let label = format!(
                 "mpc_step/{}/{}",
                 backend.as_str(),
-                if obstacles { "corridor" } else { "no_obstacles" }
+                if obstacles {
+                    "corridor"
+                } else {
+                    "no_obstacles"
+                }
             );
             let mut r = run(backend, obstacles);
             let mut times: Vec<f64> = (0..SAMPLES)

@@ -140,6 +140,7 @@ pub struct DslPid {
     kf: f64,
     weight: f64,
     period: f64,
+    hover_rpm: f64,
     schedule: Schedule,
     integral_pos_e: Vector3<f64>,
     attitude: DslAttitude,
@@ -166,6 +167,7 @@ impl DslPid {
             kf: vehicle.kf,
             weight: vehicle.weight(gravity),
             period: 1.0 / cfg.rate_hz,
+            hover_rpm: hover,
             schedule: Schedule::new(1.0 / cfg.rate_hz),
             integral_pos_e: Vector3::zeros(),
             attitude: DslAttitude::default(),
@@ -226,6 +228,8 @@ impl Controller for DslPid {
         self.schedule.reset();
         self.integral_pos_e = Vector3::zeros();
         self.attitude.reset();
+        self.rpm = [self.hover_rpm; N_ROTORS];
+        self.target = AttitudeTarget::default();
     }
 
     fn control_period(&self) -> f64 {

@@ -72,24 +72,25 @@ pub fn load_urdf(
         let base = placement * link_pose(&link.name)?;
         let several = link.collision.len() > 1;
         for (k, c) in link.collision.iter().enumerate() {
-            let shape =
-                match &c.geometry {
-                    urdf_rs::Geometry::Box { size } => Shape::Box {
-                        size: [size[0], size[1], size[2]],
-                    },
-                    urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
-                        radius: *radius,
-                        height: *length,
-                    },
-                    urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius: *radius },
-                    other => return Err(err(
+            let shape = match &c.geometry {
+                urdf_rs::Geometry::Box { size } => Shape::Box {
+                    size: [size[0], size[1], size[2]],
+                },
+                urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
+                    radius: *radius,
+                    height: *length,
+                },
+                urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius: *radius },
+                other => {
+                    return Err(err(
                         Some(&link.name),
                         format!(
                             "collision geometry {} is not supported (box, cylinder and sphere are)",
                             geometry_name(other)
                         ),
-                    )),
-                };
+                    ))
+                }
+            };
             shape
                 .validate("geometry")
                 .map_err(|e| err(Some(&link.name), e.to_string()))?;

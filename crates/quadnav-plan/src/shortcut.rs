@@ -4,8 +4,8 @@
 //! programming over the visibility of the candidates: O(n²) exact segment checks). Passes repeat
 //! while they shorten the path by more than [`MIN_GAIN`], at most [`MAX_PASSES`] times. After each
 //! pass the corners are relaxed: each interior waypoint moves toward the midpoint of its
-//! neighbours (which always shortens its two links) by the largest of 1, 1/2, 1/4, ... that keeps
-//! both links valid, so corners slide along obstacle edges toward the taut path.
+//! neighbours, wholly or along one axis, by the largest of 1, 1/2, 1/4, 1/8 of the way that keeps
+//! both links valid and shortens them, so corners slide along obstacle edges toward the taut path.
 
 use nalgebra::Vector3;
 use quadnav_core::Path;
@@ -24,25 +24,40 @@ pub const MAX_PASSES: usize = 10;
 pub const MIN_GAIN: f64 = 1e-5;
 
 /// Relaxation sweeps after each pass.
-pub const RELAX_SWEEPS: usize = 20;
+pub const RELAX_SWEEPS: usize = 50;
+/// A relaxation move must shorten the two links by more than this, m.
+const RELAX_MIN_GAIN: f64 = 1e-6;
 /// Step fractions tried by the relaxation.
 const RELAX_STEPS: [f64; 4] = [1.0, 0.5, 0.25, 0.125];
 
-/// Moves interior waypoints toward their neighbours' midpoints while both links stay valid.
+/// Moves interior waypoints toward their neighbours' midpoints (whole, or one axis at a time so
+/// a corner can slide along an obstacle edge) while both links stay valid and get shorter.
 fn relax(p: &mut [Vector3<f64>], validity: &dyn Validity) {
+    let local =
+        |a: &Vector3<f64>, x: &Vector3<f64>, b: &Vector3<f64>| (x - a).norm() + (b - x).norm();
     for _ in 0..RELAX_SWEEPS {
         let mut moved = false;
         for i in 1..p.len().saturating_sub(1) {
-            let target = 0.5 * (p[i - 1] + p[i + 1]);
-            for f in RELAX_STEPS {
-                let cand = p[i] + (target - p[i]) * f;
-                if cand != p[i]
-                    && validity.segment_valid(&p[i - 1], &cand)
-                    && validity.segment_valid(&cand, &p[i + 1])
-                {
-                    p[i] = cand;
-                    moved = true;
-                    break;
+            let (a, b) = (p[i - 1], p[i + 1]);
+            let target = 0.5 * (a + b);
+            let full = target - p[i];
+            let dirs = [
+                full,
+                Vector3::x() * full.x,
+                Vector3::y() * full.y,
+                Vector3::z() * full.z,
+            ];
+            'dirs: for dir in dirs {
+                for f in RELAX_STEPS {
+                    let cand = p[i] + dir * f;
+                    if local(&a, &cand, &b) < local(&a, &p[i], &b) - RELAX_MIN_GAIN
+                        && validity.segment_valid(&a, &cand)
+                        && validity.segment_valid(&cand, &b)
+                    {
+                        p[i] = cand;
+                        moved = true;
+                        break 'dirs;
+                    }
                 }
             }
         }

@@ -12,9 +12,17 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("episode");
     group.sample_size(10);
     for name in ["corridor", "figure8"] {
-        let scn = Scenario::load(&root.join(format!("{name}.toml"))).expect("shipped scenario loads");
-        let opts = RunOptions { controller: ControllerKind::Mpc, seed: scn.file.seed, randomize_phases: false, keep_samples: false };
-        group.bench_function(name, |b| b.iter(|| run_episode(&scn, &opts).expect("episode runs")));
+        let scn =
+            Scenario::load(&root.join(format!("{name}.toml"))).expect("shipped scenario loads");
+        let opts = RunOptions {
+            controller: ControllerKind::Mpc,
+            seed: scn.file.seed,
+            randomize_phases: false,
+            keep_samples: false,
+        };
+        group.bench_function(name, |b| {
+            b.iter(|| run_episode(&scn, &opts).expect("episode runs"))
+        });
     }
     group.finish();
 }

@@ -18,7 +18,9 @@ use crate::scenario::{Scenario, ScenarioError};
 /// Exit code for an error: 2 for bad or impossible input (scenario, configuration, unreachable
 /// goal), 1 for anything else (I/O, plotting).
 pub fn exit_code(e: &anyhow::Error) -> u8 {
-    if e.chain().any(|c| c.is::<ScenarioError>() || c.is::<RunError>()) {
+    if e.chain()
+        .any(|c| c.is::<ScenarioError>() || c.is::<RunError>())
+    {
         2
     } else {
         1
@@ -42,7 +44,13 @@ fn shape_text(s: &Shape) -> String {
 pub fn check_summary(scn: &Scenario) -> String {
     let w = &scn.world;
     let mut s = String::new();
-    let _ = writeln!(s, "{}: ok — scenario `{}`, seed {}", scn.path.display(), scn.file.name, scn.file.seed);
+    let _ = writeln!(
+        s,
+        "{}: ok — scenario `{}`, seed {}",
+        scn.path.display(),
+        scn.file.name,
+        scn.file.seed
+    );
     let _ = writeln!(
         s,
         "vehicle   {} (m {} kg, hover {:.1} RPM, max {:.1} RPM, max thrust {:.3} N)",
@@ -54,19 +62,50 @@ pub fn check_summary(scn: &Scenario) -> String {
     );
     let b = w.bounds();
     let p = scn.planning_bounds;
-    let _ = writeln!(s, "bounds    {:?} .. {:?} m; planning {:?} .. {:?} m; ground {}; g {} m/s²", b.min, b.max, p.min, p.max, w.has_ground(), w.gravity());
+    let _ = writeln!(
+        s,
+        "bounds    {:?} .. {:?} m; planning {:?} .. {:?} m; ground {}; g {} m/s²",
+        b.min,
+        b.max,
+        p.min,
+        p.max,
+        w.has_ground(),
+        w.gravity()
+    );
     let moving = w.moving_indices().len();
-    let _ = writeln!(s, "obstacles {} ({} static, {} moving)", w.obstacles().len(), w.obstacles().len() - moving, moving);
+    let _ = writeln!(
+        s,
+        "obstacles {} ({} static, {} moving)",
+        w.obstacles().len(),
+        w.obstacles().len() - moving,
+        moving
+    );
     for (i, o) in w.obstacles().iter().enumerate() {
         let motion = match &o.motion {
-            quadnav_core::Motion::Fixed { position } => format!("at ({:.2}, {:.2}, {:.2})", position[0], position[1], position[2]),
-            quadnav_core::Motion::PingPong { from, to, speed, s0 } => format!(
+            quadnav_core::Motion::Fixed { position } => format!(
+                "at ({:.2}, {:.2}, {:.2})",
+                position[0], position[1], position[2]
+            ),
+            quadnav_core::Motion::PingPong {
+                from,
+                to,
+                speed,
+                s0,
+            } => format!(
                 "ping-pong ({:.2}, {:.2}) <-> ({:.2}, {:.2}) at {speed} m/s, s0 {s0} m",
                 from[0], from[1], to[0], to[1]
             ),
-            quadnav_core::Motion::Loop { points, speed, .. } => format!("loop of {} points at {speed} m/s", points.len()),
+            quadnav_core::Motion::Loop { points, speed, .. } => {
+                format!("loop of {} points at {speed} m/s", points.len())
+            }
         };
-        let _ = writeln!(s, "  {:<2} {:<14} {:<30} {motion}", i + 1, o.name, shape_text(&o.shape));
+        let _ = writeln!(
+            s,
+            "  {:<2} {:<14} {:<30} {motion}",
+            i + 1,
+            o.name,
+            shape_text(&o.shape)
+        );
     }
     match scn.figure8() {
         Some(f) => {
@@ -108,26 +147,54 @@ pub fn write_run_folder(scn: &Scenario, ep: &Episode, seed: u64, dir: &Path) -> 
     let resolved = toml::to_string(&scn.file).context("serialising the resolved scenario")?;
     std::fs::write(dir.join("scenario.toml"), resolved).context("writing scenario.toml")?;
     write_json(&dir.join("world.json"), &report::world_json(scn, &ep.world))?;
-    write_json(&dir.join("metrics.json"), &report::metrics_json(scn, ep, seed))?;
+    write_json(
+        &dir.join("metrics.json"),
+        &report::metrics_json(scn, ep, seed),
+    )?;
     report::write_trajectory(ep, &dir.join("trajectory.csv")).context("writing trajectory.csv")?;
     let title = format!("{} — {}", scn.file.name, ep.controller);
-    crate::plot::tracking(&ep.samples, &format!("{title}: tracking per axis"), &dir.join("tracking.png"))
-        .map_err(anyhow::Error::msg)
-        .context("drawing tracking.png")?;
-    crate::plot::xy(&[(ep.controller.as_str(), &ep.samples)], &format!("{title}: XY reference vs flown"), &dir.join("xy.png"))
-        .map_err(anyhow::Error::msg)
-        .context("drawing xy.png")?;
+    crate::plot::tracking(
+        &ep.samples,
+        &format!("{title}: tracking per axis"),
+        &dir.join("tracking.png"),
+    )
+    .map_err(anyhow::Error::msg)
+    .context("drawing tracking.png")?;
+    crate::plot::xy(
+        &[(ep.controller.as_str(), &ep.samples)],
+        &format!("{title}: XY reference vs flown"),
+        &dir.join("xy.png"),
+    )
+    .map_err(anyhow::Error::msg)
+    .context("drawing xy.png")?;
     if let Some(plan) = &ep.plan {
         crate::plot::register_font();
         let entries = [(plan.algorithm.name(), &plan.plan.path, &plan.smoothed.path)];
-        quadnav_plan::plot::draw_paths(&ep.world, &scn.planning_bounds, &entries, &dir.join("plan.png")).context("drawing plan.png")?;
+        quadnav_plan::plot::draw_paths(
+            &ep.world,
+            &scn.planning_bounds,
+            &entries,
+            &dir.join("plan.png"),
+        )
+        .context("drawing plan.png")?;
     }
     Ok(())
 }
 
 /// `quadnav run`.
-pub fn run_command(scn: &Scenario, controller: ControllerKind, seed: u64, out: &Path, force: bool) -> Result<()> {
-    let opts = RunOptions { controller, seed, randomize_phases: false, keep_samples: true };
+pub fn run_command(
+    scn: &Scenario,
+    controller: ControllerKind,
+    seed: u64,
+    out: &Path,
+    force: bool,
+) -> Result<()> {
+    let opts = RunOptions {
+        controller,
+        seed,
+        randomize_phases: false,
+        keep_samples: true,
+    };
     let ep = run_episode(scn, &opts).with_context(|| format!("running {}", scn.path.display()))?;
     let dir = prepare_dir(out, force)?;
     write_run_folder(scn, &ep, seed, &dir)?;
@@ -137,12 +204,23 @@ pub fn run_command(scn: &Scenario, controller: ControllerKind, seed: u64, out: &
 }
 
 /// `quadnav compare`: the paper's Table I (Markdown) and the XY plot of every controller (Fig. 7).
-pub fn compare_command(scn: &Scenario, controllers: &[ControllerKind], out: &Path, force: bool) -> Result<()> {
+pub fn compare_command(
+    scn: &Scenario,
+    controllers: &[ControllerKind],
+    out: &Path,
+    force: bool,
+) -> Result<()> {
     let seed = scn.file.seed;
     let mut eps = Vec::new();
     for &c in controllers {
-        let opts = RunOptions { controller: c, seed, randomize_phases: false, keep_samples: true };
-        let ep = run_episode(scn, &opts).with_context(|| format!("running {} with {}", scn.path.display(), c.as_str()))?;
+        let opts = RunOptions {
+            controller: c,
+            seed,
+            randomize_phases: false,
+            keep_samples: true,
+        };
+        let ep = run_episode(scn, &opts)
+            .with_context(|| format!("running {} with {}", scn.path.display(), c.as_str()))?;
         eps.push(ep);
     }
     let dir = prepare_dir(out, force)?;
@@ -153,10 +231,17 @@ pub fn compare_command(scn: &Scenario, controllers: &[ControllerKind], out: &Pat
     }
     let table = table_one(&eps);
     std::fs::write(dir.join("table.md"), &table).context("writing table.md")?;
-    let runs: Vec<(&str, &[crate::Sample])> = eps.iter().map(|e| (e.controller.as_str(), e.samples.as_slice())).collect();
-    crate::plot::xy(&runs, &format!("{}: XY reference vs flown", scn.file.name), &dir.join("xy.png"))
-        .map_err(anyhow::Error::msg)
-        .context("drawing xy.png")?;
+    let runs: Vec<(&str, &[crate::Sample])> = eps
+        .iter()
+        .map(|e| (e.controller.as_str(), e.samples.as_slice()))
+        .collect();
+    crate::plot::xy(
+        &runs,
+        &format!("{}: XY reference vs flown", scn.file.name),
+        &dir.join("xy.png"),
+    )
+    .map_err(anyhow::Error::msg)
+    .context("drawing xy.png")?;
     println!("{table}");
     println!("folder {}", dir.display());
     Ok(())
@@ -171,19 +256,48 @@ pub fn table_one(eps: &[Episode]) -> String {
     }
     let gain = eps.len() >= 2;
     if gain {
-        let _ = write!(s, " Gain ({} vs {}) |", eps[0].controller, eps[1].controller);
+        let _ = write!(
+            s,
+            " Gain ({} vs {}) |",
+            eps[0].controller, eps[1].controller
+        );
     }
     let _ = writeln!(s);
-    let _ = writeln!(s, "|---|{}{}", "---|".repeat(eps.len()), if gain { "---|" } else { "" });
+    let _ = writeln!(
+        s,
+        "|---|{}{}",
+        "---|".repeat(eps.len()),
+        if gain { "---|" } else { "" }
+    );
     type Row = (&'static str, fn(&Episode) -> f64, &'static str);
     let rows: [Row; 7] = [
         ("Tracking RMSE [m]", |e| e.metrics.rmse_m, "ratio"),
         ("Tracking MSE [m²]", |e| e.metrics.mse_m2, "ratio"),
-        ("Smoothness, roll/pitch [rad]", |e| e.metrics.smoothness_rp_rad, "percent"),
-        ("Smoothness, roll/pitch/thrust÷mg", |e| e.metrics.smoothness_rpt, "percent"),
-        ("Compute time, mean [ms]", |e| e.metrics.solve_time.mean_ms, "none"),
-        ("Compute time, p99 [ms]", |e| e.metrics.solve_time.p99_ms, "none"),
-        ("Control effort [RPM²]", |e| e.metrics.control_effort_rpm2, "ratio"),
+        (
+            "Smoothness, roll/pitch [rad]",
+            |e| e.metrics.smoothness_rp_rad,
+            "percent",
+        ),
+        (
+            "Smoothness, roll/pitch/thrust÷mg",
+            |e| e.metrics.smoothness_rpt,
+            "percent",
+        ),
+        (
+            "Compute time, mean [ms]",
+            |e| e.metrics.solve_time.mean_ms,
+            "none",
+        ),
+        (
+            "Compute time, p99 [ms]",
+            |e| e.metrics.solve_time.p99_ms,
+            "none",
+        ),
+        (
+            "Control effort [RPM²]",
+            |e| e.metrics.control_effort_rpm2,
+            "ratio",
+        ),
     ];
     for (name, f, kind) in rows {
         let _ = write!(s, "| {name} |");
@@ -222,7 +336,12 @@ pub fn table_one(eps: &[Episode]) -> String {
         let _ = write!(s, " – |");
     }
     let _ = writeln!(s);
-    let _ = writeln!(s, "\nSmoothness: {}; {}.", crate::metrics::SMOOTHNESS_DEFINITIONS[0], crate::metrics::SMOOTHNESS_DEFINITIONS[1]);
+    let _ = writeln!(
+        s,
+        "\nSmoothness: {}; {}.",
+        crate::metrics::SMOOTHNESS_DEFINITIONS[0],
+        crate::metrics::SMOOTHNESS_DEFINITIONS[1]
+    );
     s
 }
 
@@ -257,7 +376,10 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
     if values.is_empty() || vals.trim().is_empty() {
         anyhow::bail!("--vary `{text}`: no values");
     }
-    Ok(Vary { key: key.to_string(), values })
+    Ok(Vary {
+        key: key.to_string(),
+        values,
+    })
 }
 
 /// Sets `key` (dotted) in a TOML table, creating intermediate tables.
@@ -265,7 +387,9 @@ pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result
     let parts: Vec<&str> = key.split('.').collect();
     let mut cur = table;
     for p in &parts[..parts.len() - 1] {
-        let entry = cur.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         cur = entry
             .as_table_mut()
             .with_context(|| format!("--vary `{key}`: `{p}` is not a table in the scenario"))?;
@@ -355,7 +479,13 @@ pub fn wilson95(k: usize, n: usize) -> [f64; 2] {
     [(centre - half).max(0.0), (centre + half).min(1.0)]
 }
 
-fn row_of(combo: usize, params: &str, episode: u64, seed: u64, res: Result<Episode, RunError>) -> SweepRow {
+fn row_of(
+    combo: usize,
+    params: &str,
+    episode: u64,
+    seed: u64,
+    res: Result<Episode, RunError>,
+) -> SweepRow {
     let nan = f64::NAN;
     match res {
         Ok(ep) => SweepRow {
@@ -402,25 +532,48 @@ fn row_of(combo: usize, params: &str, episode: u64, seed: u64, res: Result<Episo
 
 fn summarise(params: &str, x: Option<f64>, rows: &[&SweepRow]) -> SweepSummary {
     let n = rows.len();
-    let ok: Vec<&&SweepRow> = rows.iter().filter(|r| r.outcome == "reached goal" || r.outcome == "completed").collect();
-    let mut rmse: Vec<f64> = ok.iter().map(|r| r.rmse_m).filter(|v| v.is_finite()).collect();
+    let ok: Vec<&&SweepRow> = rows
+        .iter()
+        .filter(|r| r.outcome == "reached goal" || r.outcome == "completed")
+        .collect();
+    let mut rmse: Vec<f64> = ok
+        .iter()
+        .map(|r| r.rmse_m)
+        .filter(|v| v.is_finite())
+        .collect();
     rmse.sort_by(f64::total_cmp);
-    let mut med: Vec<f64> = rows.iter().map(|r| r.solve_median_ms).filter(|v| v.is_finite()).collect();
+    let mut med: Vec<f64> = rows
+        .iter()
+        .map(|r| r.solve_median_ms)
+        .filter(|v| v.is_finite())
+        .collect();
     med.sort_by(f64::total_cmp);
     SweepSummary {
         params: params.to_string(),
         x,
         episodes: n,
         successes: ok.len(),
-        success_rate: if n == 0 { 0.0 } else { ok.len() as f64 / n as f64 },
+        success_rate: if n == 0 {
+            0.0
+        } else {
+            ok.len() as f64 / n as f64
+        },
         success_ci95: wilson95(ok.len(), n),
         collision_episodes: rows.iter().filter(|r| r.collisions > 0).count(),
         errors: rows.iter().filter(|r| r.outcome == "error").count(),
         rmse_median_m: percentile(&rmse, 50.0),
         rmse_p95_m: percentile(&rmse, 95.0),
         solve_median_ms: percentile(&med, 50.0),
-        solve_p99_max_ms: rows.iter().map(|r| r.solve_p99_ms).filter(|v| v.is_finite()).fold(0.0, f64::max),
-        min_clearance_m: rows.iter().map(|r| r.min_clearance_m).filter(|v| v.is_finite()).fold(f64::INFINITY, f64::min),
+        solve_p99_max_ms: rows
+            .iter()
+            .map(|r| r.solve_p99_ms)
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max),
+        min_clearance_m: rows
+            .iter()
+            .map(|r| r.min_clearance_m)
+            .filter(|v| v.is_finite())
+            .fold(f64::INFINITY, f64::min),
     }
 }
 
@@ -432,7 +585,8 @@ pub fn sweep_rows(
     controller: ControllerKind,
     progress: Option<&indicatif::ProgressBar>,
 ) -> Result<(Vec<SweepRow>, Vec<(String, Option<f64>)>)> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let base: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
         file: path.display().to_string(),
         message: e.to_string().trim().to_string(),
@@ -458,13 +612,22 @@ pub fn sweep_rows(
         for (k, v) in c {
             set_key(&mut table, k, v.clone())?;
         }
-        let label = c.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(";");
-        let x = c.first().and_then(|(_, v)| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)));
-        let scn = Scenario::from_table(path, table).with_context(|| format!("scenario with {label}"))?;
+        let label = c
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect::<Vec<_>>()
+            .join(";");
+        let x = c
+            .first()
+            .and_then(|(_, v)| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)));
+        let scn =
+            Scenario::from_table(path, table).with_context(|| format!("scenario with {label}"))?;
         scenarios.push(scn);
         labels.push((label, x));
     }
-    let jobs: Vec<(usize, u64)> = (0..scenarios.len()).flat_map(|c| (0..seeds).map(move |i| (c, i))).collect();
+    let jobs: Vec<(usize, u64)> = (0..scenarios.len())
+        .flat_map(|c| (0..seeds).map(move |i| (c, i)))
+        .collect();
     if let Some(pb) = progress {
         pb.set_length(jobs.len() as u64);
     }
@@ -473,7 +636,12 @@ pub fn sweep_rows(
         .map(|&(c, i)| {
             let scn = &scenarios[c];
             let seed = episode_seed(scn.file.seed, i);
-            let opts = RunOptions { controller, seed, randomize_phases: true, keep_samples: false };
+            let opts = RunOptions {
+                controller,
+                seed,
+                randomize_phases: true,
+                keep_samples: false,
+            };
             let row = row_of(c, &labels[c].0, i, seed, run_episode(scn, &opts));
             if let Some(pb) = progress {
                 pb.inc(1);
@@ -513,7 +681,8 @@ pub fn sweep_command(
         Some(pb)
     };
     let clock = std::time::Instant::now();
-    let (rows, labels) = pool.install(|| sweep_rows(path, seeds, &vary, controller, pb.as_ref()))?;
+    let (rows, labels) =
+        pool.install(|| sweep_rows(path, seeds, &vary, controller, pb.as_ref()))?;
     if let Some(pb) = &pb {
         pb.finish_and_clear();
     }
@@ -551,13 +720,16 @@ pub fn sweep_command(
             summarise(label, *x, &rs)
         })
         .collect();
-    write_json(&dir.join("summary.json"), &serde_json::json!({
-        "scenario": path.display().to_string(),
-        "controller": controller.as_str(),
-        "episodes_per_combination": seeds,
-        "wall_time_s": wall,
-        "combinations": summaries,
-    }))?;
+    write_json(
+        &dir.join("summary.json"),
+        &serde_json::json!({
+            "scenario": path.display().to_string(),
+            "controller": controller.as_str(),
+            "episodes_per_combination": seeds,
+            "wall_time_s": wall,
+            "combinations": summaries,
+        }),
+    )?;
     if !vary.is_empty() {
         crate::plot::sweep(&summaries, &vary[0].key, &dir.join("sweep.png"))
             .map_err(anyhow::Error::msg)
@@ -568,7 +740,11 @@ pub fn sweep_command(
     for s in &summaries {
         println!(
             "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} |",
-            if s.params.is_empty() { "(scenario)" } else { &s.params },
+            if s.params.is_empty() {
+                "(scenario)"
+            } else {
+                &s.params
+            },
             s.episodes,
             100.0 * s.success_rate,
             100.0 * s.success_ci95[0],
@@ -582,7 +758,11 @@ pub fn sweep_command(
             s.min_clearance_m
         );
     }
-    println!("{} episodes in {wall:.1} s; folder {}", rows.len(), dir.display());
+    println!(
+        "{} episodes in {wall:.1} s; folder {}",
+        rows.len(),
+        dir.display()
+    );
     Ok(())
 }
 
@@ -627,10 +807,19 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 /// `quadnav plan`: N plans per planner; table, CSV, JSON and the paths drawn over the world.
-pub fn plan_command(scn: &Scenario, planners: Option<&str>, runs: u64, out: &Path, force: bool) -> Result<()> {
+pub fn plan_command(
+    scn: &Scenario,
+    planners: Option<&str>,
+    runs: u64,
+    out: &Path,
+    force: bool,
+) -> Result<()> {
     use quadnav_plan::{plan_reference, Algorithm, BoxValidity, Validity};
     if scn.figure8().is_some() {
-        anyhow::bail!("{}: the reference is an analytic figure-8; there is nothing to plan", scn.path.display());
+        anyhow::bail!(
+            "{}: the reference is an analytic figure-8; there is nothing to plan",
+            scn.path.display()
+        );
     }
     let algorithms: Vec<Algorithm> = match planners {
         None => vec![scn.file.planner.algorithm],
@@ -652,14 +841,25 @@ pub fn plan_command(scn: &Scenario, planners: Option<&str>, runs: u64, out: &Pat
     for &alg in &algorithms {
         let mut cfg = scn.file.planner.clone();
         cfg.algorithm = alg;
-        let validity = BoxValidity::from_world(&scn.world, scn.planning_bounds, radius + cfg.margin);
-        let (mut times, mut iters, mut checks, mut raw, mut short, mut smooth) = (vec![], vec![], vec![], vec![], vec![], vec![]);
-        let (mut ok, mut clipped, mut bad, mut min_c, mut first_error) = (0u64, 0u64, 0u64, f64::INFINITY, String::new());
+        let validity =
+            BoxValidity::from_world(&scn.world, scn.planning_bounds, radius + cfg.margin);
+        let (mut times, mut iters, mut checks, mut raw, mut short, mut smooth) =
+            (vec![], vec![], vec![], vec![], vec![], vec![]);
+        let (mut ok, mut clipped, mut bad, mut min_c, mut first_error) =
+            (0u64, 0u64, 0u64, f64::INFINITY, String::new());
         let mut first = None;
         for i in 0..runs {
             let seed = episode_seed(scn.file.seed, i);
             let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
-            match plan_reference(&scn.world, &cfg, scn.planning_bounds, radius, start, goal, &mut rng) {
+            match plan_reference(
+                &scn.world,
+                &cfg,
+                scn.planning_bounds,
+                radius,
+                start,
+                goal,
+                &mut rng,
+            ) {
                 Ok(p) => {
                     ok += 1;
                     times.push(p.plan.stats.time_s * 1e3);
@@ -671,7 +871,10 @@ pub fn plan_command(scn: &Scenario, planners: Option<&str>, runs: u64, out: &Pat
                     min_c = min_c.min(p.min_clearance);
                     clipped += u64::from(p.smoothed.naive_clipped);
                     let pts = &p.smoothed.path.points;
-                    bad += u64::from(pts.windows(2).any(|w| !validity.segment_valid(&w[0], &w[1])));
+                    bad += u64::from(
+                        pts.windows(2)
+                            .any(|w| !validity.segment_valid(&w[0], &w[1])),
+                    );
                     if first.is_none() {
                         first = Some(p);
                     }
@@ -719,22 +922,46 @@ pub fn plan_command(scn: &Scenario, planners: Option<&str>, runs: u64, out: &Pat
         let _ = writeln!(
             csv,
             "{},{},{},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{:.4},{:.4},{},{}",
-            r.planner, r.runs, r.successes, r.success_rate, r.time_median_ms, r.time_p95_ms, r.iterations_median,
-            r.validity_checks_median, r.raw_length_m, r.shortcut_length_m, r.smoothed_length_m, r.min_clearance_m,
-            r.naive_clipped, r.delivered_clipping
+            r.planner,
+            r.runs,
+            r.successes,
+            r.success_rate,
+            r.time_median_ms,
+            r.time_p95_ms,
+            r.iterations_median,
+            r.validity_checks_median,
+            r.raw_length_m,
+            r.shortcut_length_m,
+            r.smoothed_length_m,
+            r.min_clearance_m,
+            r.naive_clipped,
+            r.delivered_clipping
         );
     }
     std::fs::write(dir.join("planners.csv"), csv).context("writing planners.csv")?;
     write_json(&dir.join("planners.json"), &rows)?;
     if !firsts.is_empty() {
         crate::plot::register_font();
-        let entries: Vec<(&str, &quadnav_core::Path, &quadnav_core::Path)> =
-            firsts.iter().map(|(n, p)| (*n, &p.plan.path, &p.smoothed.path)).collect();
-        quadnav_plan::plot::draw_paths(&scn.world, &scn.planning_bounds, &entries, &dir.join("paths.png")).context("drawing paths.png")?;
+        let entries: Vec<(&str, &quadnav_core::Path, &quadnav_core::Path)> = firsts
+            .iter()
+            .map(|(n, p)| (*n, &p.plan.path, &p.smoothed.path))
+            .collect();
+        quadnav_plan::plot::draw_paths(
+            &scn.world,
+            &scn.planning_bounds,
+            &entries,
+            &dir.join("paths.png"),
+        )
+        .context("drawing paths.png")?;
     }
     print!("{table}");
     for r in rows.iter().filter(|r| !r.first_error.is_empty()) {
-        println!("{}: {} failed; first error: {}", r.planner, r.runs - r.successes, r.first_error);
+        println!(
+            "{}: {} failed; first error: {}",
+            r.planner,
+            r.runs - r.successes,
+            r.first_error
+        );
     }
     println!("folder {}", dir.display());
     if rows.iter().all(|r| r.successes == 0) {

@@ -113,7 +113,9 @@ enum Command {
 }
 
 fn default_out(scenario: &Path, suffix: &str) -> PathBuf {
-    let stem = scenario.file_stem().map_or("scenario".into(), |s| s.to_string_lossy().into_owned());
+    let stem = scenario
+        .file_stem()
+        .map_or("scenario".into(), |s| s.to_string_lossy().into_owned());
     PathBuf::from("runs").join(format!("{stem}-{suffix}"))
 }
 
@@ -135,36 +137,70 @@ fn dispatch(cli: Cli) -> Result<()> {
             print!("{}", cli::check_summary(&scn));
             Ok(())
         }
-        Command::World { scenario, json, out } => {
+        Command::World {
+            scenario,
+            json,
+            out,
+        } => {
             let scn = cli::load(&scenario)?;
             if !json {
                 anyhow::bail!("`world` writes JSON only: pass --json");
             }
-            let text = serde_json::to_string_pretty(&quadnav::report::world_json(&scn, &scn.world))?;
+            let text =
+                serde_json::to_string_pretty(&quadnav::report::world_json(&scn, &scn.world))?;
             match out {
-                Some(p) => std::fs::write(&p, text + "\n").with_context(|| format!("writing {}", p.display()))?,
+                Some(p) => std::fs::write(&p, text + "\n")
+                    .with_context(|| format!("writing {}", p.display()))?,
                 None => println!("{text}"),
             }
             Ok(())
         }
-        Command::Plan { scenario, planner, runs, out, force } => {
+        Command::Plan {
+            scenario,
+            planner,
+            runs,
+            out,
+            force,
+        } => {
             let scn = cli::load(&scenario)?;
             let out = out.unwrap_or_else(|| default_out(&scenario, "plan"));
             cli::plan_command(&scn, planner.as_deref(), runs, &out, force)
         }
-        Command::Run { scenario, controller, seed, out, force } => {
+        Command::Run {
+            scenario,
+            controller,
+            seed,
+            out,
+            force,
+        } => {
             let scn = cli::load(&scenario)?;
             let out = out.unwrap_or_else(|| default_out(&scenario, controller.as_str()));
             cli::run_command(&scn, controller, seed.unwrap_or(scn.file.seed), &out, force)
         }
-        Command::Compare { scenario, controllers, out, force } => {
+        Command::Compare {
+            scenario,
+            controllers,
+            out,
+            force,
+        } => {
             let scn = cli::load(&scenario)?;
             let out = out.unwrap_or_else(|| default_out(&scenario, "compare"));
             cli::compare_command(&scn, &controllers, &out, force)
         }
-        Command::Sweep { scenario, seeds, vary, controller, threads, out, force, quiet } => {
+        Command::Sweep {
+            scenario,
+            seeds,
+            vary,
+            controller,
+            threads,
+            out,
+            force,
+            quiet,
+        } => {
             let out = out.unwrap_or_else(|| default_out(&scenario, "sweep"));
-            cli::sweep_command(&scenario, seeds, &vary, controller, threads, &out, force, quiet)
+            cli::sweep_command(
+                &scenario, seeds, &vary, controller, threads, &out, force, quiet,
+            )
         }
     }
 }

@@ -79,7 +79,11 @@ impl TimeStats {
         let ms = |x: f64| x * 1e3;
         Self {
             count: v.len(),
-            mean_ms: if v.is_empty() { 0.0 } else { ms(v.iter().sum::<f64>() / v.len() as f64) },
+            mean_ms: if v.is_empty() {
+                0.0
+            } else {
+                ms(v.iter().sum::<f64>() / v.len() as f64)
+            },
             median_ms: ms(percentile(&v, 50.0)),
             p99_ms: ms(percentile(&v, 99.0)),
             max_ms: ms(v.last().copied().unwrap_or(0.0)),
@@ -157,9 +161,16 @@ impl Metrics {
             let d = [0, 1, 2].map(|i| s.ref_pos[i] - s.pos[i]);
             (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
         };
-        let mse = if n == 0 { 0.0 } else { m.iter().map(|s| err(s).powi(2)).sum::<f64>() / n as f64 };
+        let mse = if n == 0 {
+            0.0
+        } else {
+            m.iter().map(|s| err(s).powi(2)).sum::<f64>() / n as f64
+        };
         let max_error = m.iter().map(|s| err(s)).fold(0.0, f64::max);
-        let effort = m.iter().map(|s| s.rpm.iter().map(|r| r * r).sum::<f64>()).sum();
+        let effort = m
+            .iter()
+            .map(|s| s.rpm.iter().map(|r| r * r).sum::<f64>())
+            .sum();
         let (mut rp, mut rpt) = (0.0, 0.0);
         for w in m.windows(2) {
             let dr = (w[1].cmd_roll - w[0].cmd_roll).abs();
@@ -169,7 +180,11 @@ impl Metrics {
             rpt += dr + dp + dt;
         }
         let pairs = n.saturating_sub(1).max(1) as f64;
-        let solve: Vec<f64> = samples.iter().map(|s| s.solve_time).filter(|x| x.is_finite()).collect();
+        let solve: Vec<f64> = samples
+            .iter()
+            .map(|s| s.solve_time)
+            .filter(|x| x.is_finite())
+            .collect();
         let (min_c, min_o) = samples
             .iter()
             .filter(|s| s.clearance.is_finite())
@@ -185,7 +200,10 @@ impl Metrics {
             .sum();
         Self {
             steps: n,
-            window_s: [m.first().map_or(0.0, |s| s.t), m.last().map_or(0.0, |s| s.t)],
+            window_s: [
+                m.first().map_or(0.0, |s| s.t),
+                m.last().map_or(0.0, |s| s.t),
+            ],
             rmse_m: mse.sqrt(),
             mse_m2: mse,
             max_error_m: max_error,
@@ -230,7 +248,11 @@ mod tests {
 
     #[test]
     fn metrics_follow_their_definitions() {
-        let s = vec![sample(0.0, 3.0, 0.0), sample(0.5, 4.0, 0.1), sample(1.0, 0.0, 0.0)];
+        let s = vec![
+            sample(0.0, 3.0, 0.0),
+            sample(0.5, 4.0, 0.1),
+            sample(1.0, 0.0, 0.0),
+        ];
         let m = Metrics::compute(&s, 0.2646, 1.0 / 48.0, 0, 0, |_| "x".into());
         assert!((m.mse_m2 - 25.0 / 3.0).abs() < 1e-12);
         assert!((m.rmse_m - (25.0f64 / 3.0).sqrt()).abs() < 1e-12);

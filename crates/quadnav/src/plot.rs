@@ -62,21 +62,35 @@ pub fn tracking(samples: &[Sample], title: &str, out: &Path) -> PlotResult {
     for (axis, area) in areas.iter().enumerate() {
         if axis < 3 {
             let name = ["x", "y", "z"][axis];
-            let (lo, hi) = range(samples.iter().flat_map(|s| [s.ref_pos[axis], s.pos[axis]]), 0.1);
+            let (lo, hi) = range(
+                samples.iter().flat_map(|s| [s.ref_pos[axis], s.pos[axis]]),
+                0.1,
+            );
             let mut chart = ChartBuilder::on(area)
                 .margin(8)
                 .x_label_area_size(30)
                 .y_label_area_size(60)
                 .build_cartesian_2d(0.0..t_max, lo..hi)
                 .map_err(err)?;
-            chart.configure_mesh().x_desc("t [s]").y_desc(format!("{name} [m]")).draw().map_err(err)?;
             chart
-                .draw_series(LineSeries::new(samples.iter().map(|s| (s.t, s.ref_pos[axis])), BLACK.stroke_width(2)))
+                .configure_mesh()
+                .x_desc("t [s]")
+                .y_desc(format!("{name} [m]"))
+                .draw()
+                .map_err(err)?;
+            chart
+                .draw_series(LineSeries::new(
+                    samples.iter().map(|s| (s.t, s.ref_pos[axis])),
+                    BLACK.stroke_width(2),
+                ))
                 .map_err(err)?
                 .label("reference")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
             chart
-                .draw_series(LineSeries::new(samples.iter().map(|s| (s.t, s.pos[axis])), PALETTE[0].stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    samples.iter().map(|s| (s.t, s.pos[axis])),
+                    PALETTE[0].stroke_width(2),
+                ))
                 .map_err(err)?
                 .label("flown")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[0]));
@@ -102,8 +116,15 @@ pub fn tracking(samples: &[Sample], title: &str, out: &Path) -> PlotResult {
                 .y_label_area_size(60)
                 .build_cartesian_2d(0.0..t_max, 0.0..hi)
                 .map_err(err)?;
-            chart.configure_mesh().x_desc("t [s]").y_desc("|error| [m]").draw().map_err(err)?;
-            chart.draw_series(LineSeries::new(e, PALETTE[1].stroke_width(2))).map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("t [s]")
+                .y_desc("|error| [m]")
+                .draw()
+                .map_err(err)?;
+            chart
+                .draw_series(LineSeries::new(e, PALETTE[1].stroke_width(2)))
+                .map_err(err)?;
         }
     }
     root.present().map_err(err)
@@ -117,8 +138,14 @@ pub fn xy(runs: &[(&str, &[Sample])], title: &str, out: &Path) -> PlotResult {
     root.fill(&WHITE).map_err(err)?;
     let measured = |s: &&Sample| s.measured;
     let all = || runs.iter().flat_map(|(_, s)| s.iter().filter(measured));
-    let (x0, x1) = range(all().map(|s| s.pos[0]).chain(all().map(|s| s.ref_pos[0])), 0.08);
-    let (y0, y1) = range(all().map(|s| s.pos[1]).chain(all().map(|s| s.ref_pos[1])), 0.08);
+    let (x0, x1) = range(
+        all().map(|s| s.pos[0]).chain(all().map(|s| s.ref_pos[0])),
+        0.08,
+    );
+    let (y0, y1) = range(
+        all().map(|s| s.pos[1]).chain(all().map(|s| s.ref_pos[1])),
+        0.08,
+    );
     // Equal scale on both axes.
     let span = (x1 - x0).max((y1 - y0) * 1.25);
     let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
@@ -127,13 +154,23 @@ pub fn xy(runs: &[(&str, &[Sample])], title: &str, out: &Path) -> PlotResult {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(cx - span / 2.0..cx + span / 2.0, cy - span / 2.5..cy + span / 2.5)
+        .build_cartesian_2d(
+            cx - span / 2.0..cx + span / 2.0,
+            cy - span / 2.5..cy + span / 2.5,
+        )
         .map_err(err)?;
-    chart.configure_mesh().x_desc("x [m]").y_desc("y [m]").draw().map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .draw()
+        .map_err(err)?;
     if let Some((_, s)) = runs.first() {
         chart
             .draw_series(LineSeries::new(
-                s.iter().filter(measured).map(|s| (s.ref_pos[0], s.ref_pos[1])),
+                s.iter()
+                    .filter(measured)
+                    .map(|s| (s.ref_pos[0], s.ref_pos[1])),
                 BLACK.stroke_width(3),
             ))
             .map_err(err)?
@@ -143,7 +180,10 @@ pub fn xy(runs: &[(&str, &[Sample])], title: &str, out: &Path) -> PlotResult {
     for (i, (name, s)) in runs.iter().enumerate() {
         let c = PALETTE[i % PALETTE.len()];
         chart
-            .draw_series(LineSeries::new(s.iter().filter(measured).map(|s| (s.pos[0], s.pos[1])), c.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                s.iter().filter(measured).map(|s| (s.pos[0], s.pos[1])),
+                c.stroke_width(2),
+            ))
             .map_err(err)?
             .label(*name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
@@ -170,7 +210,9 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
     let (x0, x1) = range(xs(), 0.08);
     let root = BitMapBackend::new(out, (1000, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(&format!("sweep over {key}"), ("sans-serif", 24)).map_err(err)?;
+    let root = root
+        .titled(&format!("sweep over {key}"), ("sans-serif", 24))
+        .map_err(err)?;
     let (top, bottom) = root.split_vertically(380);
     let mut c = ChartBuilder::on(&top)
         .margin(10)
@@ -178,32 +220,65 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
         .y_label_area_size(60)
         .build_cartesian_2d(x0..x1, 0.0..1.05)
         .map_err(err)?;
-    c.configure_mesh().x_desc(key).y_desc("success rate").draw().map_err(err)?;
+    c.configure_mesh()
+        .x_desc(key)
+        .y_desc("success rate")
+        .draw()
+        .map_err(err)?;
     c.draw_series(pts.iter().filter_map(|s| {
         let x = s.x?;
-        Some(PathElement::new(vec![(x, s.success_ci95[0]), (x, s.success_ci95[1])], PALETTE[0].stroke_width(2)))
+        Some(PathElement::new(
+            vec![(x, s.success_ci95[0]), (x, s.success_ci95[1])],
+            PALETTE[0].stroke_width(2),
+        ))
     }))
     .map_err(err)?;
-    c.draw_series(LineSeries::new(pts.iter().filter_map(|s| Some((s.x?, s.success_rate))), PALETTE[0].stroke_width(2)))
-        .map_err(err)?;
-    c.draw_series(pts.iter().filter_map(|s| Some(Circle::new((s.x?, s.success_rate), 5, PALETTE[0].filled()))))
-        .map_err(err)?;
-    let (_, r1) = range(pts.iter().flat_map(|s| [s.rmse_median_m, s.rmse_p95_m]).chain([0.0]), 0.1);
+    c.draw_series(LineSeries::new(
+        pts.iter().filter_map(|s| Some((s.x?, s.success_rate))),
+        PALETTE[0].stroke_width(2),
+    ))
+    .map_err(err)?;
+    c.draw_series(
+        pts.iter()
+            .filter_map(|s| Some(Circle::new((s.x?, s.success_rate), 5, PALETTE[0].filled()))),
+    )
+    .map_err(err)?;
+    let (_, r1) = range(
+        pts.iter()
+            .flat_map(|s| [s.rmse_median_m, s.rmse_p95_m])
+            .chain([0.0]),
+        0.1,
+    );
     let mut c = ChartBuilder::on(&bottom)
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(60)
         .build_cartesian_2d(x0..x1, 0.0..r1)
         .map_err(err)?;
-    c.configure_mesh().x_desc(key).y_desc("RMSE [m]").draw().map_err(err)?;
-    c.draw_series(LineSeries::new(pts.iter().filter_map(|s| Some((s.x?, s.rmse_median_m))), PALETTE[1].stroke_width(2)))
-        .map_err(err)?
-        .label("median")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
-    c.draw_series(LineSeries::new(pts.iter().filter_map(|s| Some((s.x?, s.rmse_p95_m))), PALETTE[2].stroke_width(2)))
-        .map_err(err)?
-        .label("p95")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[2].stroke_width(2)));
-    c.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).label_font(("sans-serif", 14)).draw().map_err(err)?;
+    c.configure_mesh()
+        .x_desc(key)
+        .y_desc("RMSE [m]")
+        .draw()
+        .map_err(err)?;
+    c.draw_series(LineSeries::new(
+        pts.iter().filter_map(|s| Some((s.x?, s.rmse_median_m))),
+        PALETTE[1].stroke_width(2),
+    ))
+    .map_err(err)?
+    .label("median")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
+    c.draw_series(LineSeries::new(
+        pts.iter().filter_map(|s| Some((s.x?, s.rmse_p95_m))),
+        PALETTE[2].stroke_width(2),
+    ))
+    .map_err(err)?
+    .label("p95")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[2].stroke_width(2)));
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(err)?;
     root.present().map_err(err)
 }

@@ -172,18 +172,41 @@ pub fn write_trajectory(ep: &Episode, path: &Path) -> std::io::Result<()> {
     for s in &ep.samples {
         let mut line = String::with_capacity(320);
         let _ = write!(line, "{:.6}", s.t);
-        for v in s.ref_pos.iter().chain(&s.ref_vel).chain(&s.pos).chain(&s.vel).chain(&s.rpy) {
+        for v in s
+            .ref_pos
+            .iter()
+            .chain(&s.ref_vel)
+            .chain(&s.pos)
+            .chain(&s.vel)
+            .chain(&s.rpy)
+        {
             let _ = write!(line, ",{v:.6}");
         }
-        let _ = write!(line, ",{:.6},{:.6},{:.6},{:.6}", s.cmd_roll, s.cmd_pitch, s.cmd_yaw, s.cmd_thrust);
+        let _ = write!(
+            line,
+            ",{:.6},{:.6},{:.6},{:.6}",
+            s.cmd_roll, s.cmd_pitch, s.cmd_yaw, s.cmd_thrust
+        );
         for r in s.rpm {
             let _ = write!(line, ",{r:.2}");
         }
-        let solve = if s.solve_time.is_finite() { format!("{:.4}", s.solve_time * 1e3) } else { String::new() };
+        let solve = if s.solve_time.is_finite() {
+            format!("{:.4}", s.solve_time * 1e3)
+        } else {
+            String::new()
+        };
         let status = s.solve_status.map_or("", |st| st.as_str());
-        let clearance = if s.clearance.is_finite() { format!("{:.4}", s.clearance) } else { String::new() };
+        let clearance = if s.clearance.is_finite() {
+            format!("{:.4}", s.clearance)
+        } else {
+            String::new()
+        };
         let nearest = s.nearest.map_or("", |id| ep.world.name(id));
-        let _ = write!(line, ",{solve},{status},{clearance},{nearest},{}", u8::from(s.measured));
+        let _ = write!(
+            line,
+            ",{solve},{status},{clearance},{nearest},{}",
+            u8::from(s.measured)
+        );
         writeln!(f, "{line}")?;
     }
     f.flush()
@@ -215,10 +238,25 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
         Outcome::Diverged { reason, t } => format!("{reason} at t = {t:.2} s"),
     };
     let _ = writeln!(s, "outcome    {} {detail}", ep.outcome.label());
-    let _ = writeln!(s, "---------------------------------------------------------------");
-    let _ = writeln!(s, "tracking RMSE          {:>12.4} m   (MSE {:.5} m², max {:.3} m)", m.rmse_m, m.mse_m2, m.max_error_m);
-    let _ = writeln!(s, "control effort         {:>12.3e} RPM²", m.control_effort_rpm2);
-    let _ = writeln!(s, "smoothness roll/pitch  {:>12.5} rad  (3-channel incl. thrust/mg: {:.5})", m.smoothness_rp_rad, m.smoothness_rpt);
+    let _ = writeln!(
+        s,
+        "---------------------------------------------------------------"
+    );
+    let _ = writeln!(
+        s,
+        "tracking RMSE          {:>12.4} m   (MSE {:.5} m², max {:.3} m)",
+        m.rmse_m, m.mse_m2, m.max_error_m
+    );
+    let _ = writeln!(
+        s,
+        "control effort         {:>12.3e} RPM²",
+        m.control_effort_rpm2
+    );
+    let _ = writeln!(
+        s,
+        "smoothness roll/pitch  {:>12.5} rad  (3-channel incl. thrust/mg: {:.5})",
+        m.smoothness_rp_rad, m.smoothness_rpt
+    );
     let st = &m.solve_time;
     let _ = writeln!(
         s,

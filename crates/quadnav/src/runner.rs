@@ -66,7 +66,10 @@ impl Outcome {
 
     /// True for the successful endings.
     pub fn is_success(&self) -> bool {
-        matches!(self, Outcome::ReachedGoal { .. } | Outcome::Completed { .. })
+        matches!(
+            self,
+            Outcome::ReachedGoal { .. } | Outcome::Completed { .. }
+        )
     }
 }
 
@@ -149,7 +152,9 @@ fn world_with_phases(world: &World, seed: u64) -> Result<World, quadnav_core::Co
                 Motion::Loop { points, s0, .. } => {
                     let n = points.len();
                     let total: f64 = (0..n)
-                        .map(|i| (Vector3::from(points[(i + 1) % n]) - Vector3::from(points[i])).norm())
+                        .map(|i| {
+                            (Vector3::from(points[(i + 1) % n]) - Vector3::from(points[i])).norm()
+                        })
                         .sum();
                     *s0 = rng.gen_range(0.0..total.max(f64::MIN_POSITIVE));
                 }
@@ -158,7 +163,12 @@ fn world_with_phases(world: &World, seed: u64) -> Result<World, quadnav_core::Co
             o
         })
         .collect();
-    World::new(world.bounds(), world.has_ground(), world.gravity(), obstacles)
+    World::new(
+        world.bounds(),
+        world.has_ground(),
+        world.gravity(),
+        obstacles,
+    )
 }
 
 /// Plans (for planned references) and flies one episode.
@@ -171,27 +181,42 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     let vehicle = &scn.vehicle;
     let mission = &scn.file.mission;
     let plan_clock = std::time::Instant::now();
-    let (reference, plan, window): (Arc<dyn Reference>, Option<PlanResult>, (f64, f64)) = match scn.figure8() {
-        Some(f) => (Arc::new(f), None, (f.hover_time, f.hover_time + f.flight_time)),
-        None => {
-            let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-            let plan = plan_reference(
-                &world,
-                &scn.file.planner,
-                scn.planning_bounds,
-                vehicle.collision_radius,
-                Vector3::from(mission.start),
-                Vector3::from(mission.goal),
-                &mut rng,
-            )?;
-            let r: Arc<dyn Reference> = Arc::new(plan.reference.clone());
-            (r, Some(plan), (0.0, f64::INFINITY))
-        }
-    };
+    let (reference, plan, window): (Arc<dyn Reference>, Option<PlanResult>, (f64, f64)) =
+        match scn.figure8() {
+            Some(f) => (
+                Arc::new(f),
+                None,
+                (f.hover_time, f.hover_time + f.flight_time),
+            ),
+            None => {
+                let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+                let plan = plan_reference(
+                    &world,
+                    &scn.file.planner,
+                    scn.planning_bounds,
+                    vehicle.collision_radius,
+                    Vector3::from(mission.start),
+                    Vector3::from(mission.goal),
+                    &mut rng,
+                )?;
+                let r: Arc<dyn Reference> = Arc::new(plan.reference.clone());
+                (r, Some(plan), (0.0, f64::INFINITY))
+            }
+        };
     let plan_wall_s = plan_clock.elapsed().as_secs_f64();
 
-    let mut controller = build_controller(opts.controller, &scn.file.controller, vehicle, world.clone())?;
-    let mut plant = Plant::new(vehicle.clone(), world.gravity(), scn.file.sim, scn.initial_state());
+    let mut controller = build_controller(
+        opts.controller,
+        &scn.file.controller,
+        vehicle,
+        world.clone(),
+    )?;
+    let mut plant = Plant::new(
+        vehicle.clone(),
+        world.gravity(),
+        scn.file.sim,
+        scn.initial_state(),
+    );
     let dt = plant.dt();
     let period = controller.control_period();
     let sample_every = ((period / dt).round() as usize).max(1);
@@ -205,7 +230,11 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     let flight_bounds = world.bounds().inflated(0.5);
     let weight = vehicle.weight(world.gravity());
 
-    let mut samples: Vec<Sample> = Vec::with_capacity(if opts.keep_samples { n_steps / sample_every + 2 } else { 0 });
+    let mut samples: Vec<Sample> = Vec::with_capacity(if opts.keep_samples {
+        n_steps / sample_every + 2
+    } else {
+        0
+    });
     let mut metric_samples: Vec<Sample> = Vec::new();
     let mut collisions = Vec::new();
     let mut fallbacks = 0usize;
@@ -223,7 +252,10 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         let cmd = match controller.update(t, &state, reference.as_ref()) {
             Ok(c) => c,
             Err(e) => {
-                outcome = Some(Outcome::Diverged { reason: format!("controller: {e}"), t });
+                outcome = Some(Outcome::Diverged {
+                    reason: format!("controller: {e}"),
+                    t,
+                });
                 break;
             }
         };
@@ -261,7 +293,10 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
                 samples.push(sample);
             }
         }
-        if scn.figure8().is_none() && (state.pos_world - goal).norm() < mission.goal_tolerance && state.vel_world.norm() < mission.goal_speed {
+        if scn.figure8().is_none()
+            && (state.pos_world - goal).norm() < mission.goal_tolerance
+            && state.vel_world.norm() < mission.goal_speed
+        {
             outcome = Some(Outcome::ReachedGoal { t });
             break;
         }
@@ -273,8 +308,9 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         let t_next = t + dt;
         match world.contact(t_next, &after, vehicle) {
             Some(ObstacleId::Ground)
-                if [start, goal].iter().any(|p| (after.pos_world.xy() - p.xy()).norm() < mission.takeoff_zone_radius) =>
-            {}
+                if [start, goal].iter().any(|p| {
+                    (after.pos_world.xy() - p.xy()).norm() < mission.takeoff_zone_radius
+                }) => {}
             // The run stops at the first contact event (SPEC §1), so each run has at most one.
             Some(id) => {
                 collisions.push(CollisionEvent {
@@ -282,7 +318,10 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
                     obstacle: world.name(id).to_string(),
                     pos: after.pos_world.into(),
                 });
-                outcome = Some(Outcome::Collision { obstacle: world.name(id).to_string(), t: t_next });
+                outcome = Some(Outcome::Collision {
+                    obstacle: world.name(id).to_string(),
+                    t: t_next,
+                });
                 break;
             }
             None => {}
@@ -294,7 +333,14 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     } else {
         Outcome::TimeLimit { t: time_limit }
     });
-    let metrics = Metrics::compute(&metric_samples, weight, period, collisions.len(), fallbacks, |id| world.name(id).to_string());
+    let metrics = Metrics::compute(
+        &metric_samples,
+        weight,
+        period,
+        collisions.len(),
+        fallbacks,
+        |id| world.name(id).to_string(),
+    );
     Ok(Episode {
         outcome,
         metrics,
@@ -311,11 +357,17 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
 
 fn diverged(state: &State, bounds: &quadnav_core::Aabb, t: f64) -> Option<Outcome> {
     if !state.is_finite() {
-        return Some(Outcome::Diverged { reason: "state is not finite".into(), t });
+        return Some(Outcome::Diverged {
+            reason: "state is not finite".into(),
+            t,
+        });
     }
     if !bounds.contains(&state.pos_world) {
         return Some(Outcome::Diverged {
-            reason: format!("left the flight bounds at {:?}", <[f64; 3]>::from(state.pos_world)),
+            reason: format!(
+                "left the flight bounds at {:?}",
+                <[f64; 3]>::from(state.pos_world)
+            ),
             t,
         });
     }

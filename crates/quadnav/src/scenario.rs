@@ -259,7 +259,10 @@ impl Scenario {
     /// Reads, validates and resolves the scenario at `path`.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io { file: file.clone(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            file: file.clone(),
+            source,
+        })?;
         let value: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
             file: file.clone(),
             message: e.to_string().trim().to_string(),
@@ -270,24 +273,34 @@ impl Scenario {
     /// Resolves an already parsed TOML table (used by `--vary`, which edits the table first).
     pub fn from_table(path: &Path, value: toml::Table) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let parsed: ScenarioFile = ScenarioFile::deserialize(toml::Value::Table(value)).map_err(|e| ScenarioError::Parse {
-            file: file.clone(),
-            message: e.to_string().trim().to_string(),
-        })?;
+        let parsed: ScenarioFile =
+            ScenarioFile::deserialize(toml::Value::Table(value)).map_err(|e| {
+                ScenarioError::Parse {
+                    file: file.clone(),
+                    message: e.to_string().trim().to_string(),
+                }
+            })?;
         Self::resolve(path, parsed)
     }
 
     /// Validates and resolves a parsed scenario.
     pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Self, ScenarioError> {
         let name = path.display().to_string();
-        let invalid = |source: CoreError| ScenarioError::Invalid { file: name.clone(), source };
+        let invalid = |source: CoreError| ScenarioError::Invalid {
+            file: name.clone(),
+            source,
+        };
         let base = path.parent().unwrap_or(Path::new("."));
         let vehicle = if file.vehicle == "cf2x" {
             Vehicle::cf2x()
         } else {
             let vpath = base.join(&file.vehicle);
-            let text = std::fs::read_to_string(&vpath)
-                .map_err(|e| invalid(CoreError::invalid("vehicle", format!("cannot read `{}`: {e}", vpath.display()))))?;
+            let text = std::fs::read_to_string(&vpath).map_err(|e| {
+                invalid(CoreError::invalid(
+                    "vehicle",
+                    format!("cannot read `{}`: {e}", vpath.display()),
+                ))
+            })?;
             Vehicle::from_toml_str(&text, &vpath.display().to_string()).map_err(invalid)?
         };
         let (world, planning_bounds) = build_world(&file, base).map_err(invalid)?;
@@ -300,7 +313,13 @@ impl Scenario {
             .map_err(|e| invalid(CoreError::invalid("controller", e.to_string())))?;
         positive("sim.dt", file.sim.dt).map_err(invalid)?;
         if file.sim.dt > 0.05 {
-            return Err(invalid(CoreError::invalid("sim.dt", format!("{} s is too coarse for the attitude dynamics (max 0.05)", file.sim.dt))));
+            return Err(invalid(CoreError::invalid(
+                "sim.dt",
+                format!(
+                    "{} s is too coarse for the attitude dynamics (max 0.05)",
+                    file.sim.dt
+                ),
+            )));
         }
         Ok(Self {
             path: path.to_path_buf(),
@@ -325,7 +344,14 @@ impl Scenario {
     /// The analytic figure-8, when the scenario flies one.
     pub fn figure8(&self) -> Option<Figure8> {
         match self.file.reference {
-            ReferenceSpec::Figure8 { amplitude, period, height, center, hover_time, flight_time } => Some(Figure8 {
+            ReferenceSpec::Figure8 {
+                amplitude,
+                period,
+                height,
+                center,
+                hover_time,
+                flight_time,
+            } => Some(Figure8 {
                 amplitude,
                 period,
                 height,
@@ -355,28 +381,60 @@ fn build_world(file: &ScenarioFile, base: &Path) -> Result<(World, Aabb), CoreEr
     finite3("world.planning_bounds.max", planning.max)?;
     for k in 0..3 {
         if planning.min[k] >= planning.max[k] {
-            return Err(CoreError::invalid("world.planning_bounds", "min must be below max on every axis"));
+            return Err(CoreError::invalid(
+                "world.planning_bounds",
+                "min must be below max on every axis",
+            ));
         }
     }
     Ok((world, planning))
 }
 
-fn obstacle_from_spec(o: &ObstacleSpec, key: &str, base: &Path) -> Result<Vec<Obstacle>, CoreError> {
+fn obstacle_from_spec(
+    o: &ObstacleSpec,
+    key: &str,
+    base: &Path,
+) -> Result<Vec<Obstacle>, CoreError> {
     finite3(&format!("{key}.rpy"), o.rpy)?;
     match (&o.shape, &o.urdf) {
-        (Some(_), Some(_)) => return Err(CoreError::invalid(key, "give either `shape` or `urdf`, not both")),
-        (None, None) => return Err(CoreError::invalid(key, "needs `shape` (box, cylinder, sphere) or `urdf`")),
+        (Some(_), Some(_)) => {
+            return Err(CoreError::invalid(
+                key,
+                "give either `shape` or `urdf`, not both",
+            ))
+        }
+        (None, None) => {
+            return Err(CoreError::invalid(
+                key,
+                "needs `shape` (box, cylinder, sphere) or `urdf`",
+            ))
+        }
         _ => {}
     }
     let motion = match (&o.position, &o.motion) {
-        (Some(_), Some(_)) => return Err(CoreError::invalid(key, "give either `position` or `motion`, not both")),
-        (None, None) => return Err(CoreError::invalid(key, "needs `position` (fixed) or `motion` (moving)")),
-        (Some(p), None) => Motion::Fixed { position: finite3(&format!("{key}.position"), *p)? },
+        (Some(_), Some(_)) => {
+            return Err(CoreError::invalid(
+                key,
+                "give either `position` or `motion`, not both",
+            ))
+        }
+        (None, None) => {
+            return Err(CoreError::invalid(
+                key,
+                "needs `position` (fixed) or `motion` (moving)",
+            ))
+        }
+        (Some(p), None) => Motion::Fixed {
+            position: finite3(&format!("{key}.position"), *p)?,
+        },
         (None, Some(m)) => m.clone(),
     };
     if let Some(urdf) = &o.urdf {
         let Motion::Fixed { position } = motion else {
-            return Err(CoreError::invalid(format!("{key}.motion"), "URDF obstacles must be fixed (use `position`)"));
+            return Err(CoreError::invalid(
+                format!("{key}.motion"),
+                "URDF obstacles must be fixed (use `position`)",
+            ));
         };
         let placement = Isometry3::from_parts(
             Translation3::from(Vector3::from(position)),
@@ -384,23 +442,45 @@ fn obstacle_from_spec(o: &ObstacleSpec, key: &str, base: &Path) -> Result<Vec<Ob
         );
         return load_urdf(&base.join(urdf), &o.name, placement);
     }
-    let need = |v: Option<f64>, what: &str| v.ok_or_else(|| CoreError::invalid(format!("{key}.{what}"), "missing"));
+    let need = |v: Option<f64>, what: &str| {
+        v.ok_or_else(|| CoreError::invalid(format!("{key}.{what}"), "missing"))
+    };
     let shape = match o.shape {
-        Some(ShapeKind::Box) => Shape::Box { size: o.size.ok_or_else(|| CoreError::invalid(format!("{key}.size"), "missing"))? },
-        Some(ShapeKind::Cylinder) => Shape::Cylinder { radius: need(o.radius, "radius")?, height: need(o.height, "height")? },
-        Some(ShapeKind::Sphere) => Shape::Sphere { radius: need(o.radius, "radius")? },
+        Some(ShapeKind::Box) => Shape::Box {
+            size: o
+                .size
+                .ok_or_else(|| CoreError::invalid(format!("{key}.size"), "missing"))?,
+        },
+        Some(ShapeKind::Cylinder) => Shape::Cylinder {
+            radius: need(o.radius, "radius")?,
+            height: need(o.height, "height")?,
+        },
+        Some(ShapeKind::Sphere) => Shape::Sphere {
+            radius: need(o.radius, "radius")?,
+        },
         None => unreachable_shape(key)?,
     };
     let unused = match o.shape {
-        Some(ShapeKind::Box) => [("radius", o.radius.is_some()), ("height", o.height.is_some())],
+        Some(ShapeKind::Box) => [
+            ("radius", o.radius.is_some()),
+            ("height", o.height.is_some()),
+        ],
         Some(ShapeKind::Cylinder) => [("size", o.size.is_some()), ("size", false)],
         _ => [("size", o.size.is_some()), ("height", o.height.is_some())],
     };
     if let Some((k, _)) = unused.iter().find(|(_, set)| *set) {
-        return Err(CoreError::invalid(format!("{key}.{k}"), "does not apply to this shape"));
+        return Err(CoreError::invalid(
+            format!("{key}.{k}"),
+            "does not apply to this shape",
+        ));
     }
     shape.validate(key)?;
-    Ok(vec![Obstacle { name: o.name.clone(), shape, rpy: o.rpy, motion }])
+    Ok(vec![Obstacle {
+        name: o.name.clone(),
+        shape,
+        rpy: o.rpy,
+        motion,
+    }])
 }
 
 fn unreachable_shape(key: &str) -> Result<Shape, CoreError> {
@@ -413,7 +493,10 @@ fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>
         positive(&format!("{key}.size_min[{k}]"), rb.size_min[k])?;
         positive(&format!("{key}.size_max[{k}]"), rb.size_max[k])?;
         if rb.size_min[k] > rb.size_max[k] {
-            return Err(CoreError::invalid(format!("{key}.size_max[{k}]"), "must be >= size_min"));
+            return Err(CoreError::invalid(
+                format!("{key}.size_max[{k}]"),
+                "must be >= size_min",
+            ));
         }
     }
     non_negative(&format!("{key}.keep_clear"), rb.keep_clear)?;
@@ -421,7 +504,10 @@ fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>
         finite(&format!("{key}.region"), rb.region.min[k])?;
         finite(&format!("{key}.region"), rb.region.max[k])?;
         if rb.region.min[k] >= rb.region.max[k] {
-            return Err(CoreError::invalid(format!("{key}.region"), "min must be below max in x and y"));
+            return Err(CoreError::invalid(
+                format!("{key}.region"),
+                "min must be below max in x and y",
+            ));
         }
     }
     let mut rng = ChaCha8Rng::seed_from_u64(rb.seed);
@@ -433,22 +519,41 @@ fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>
         if attempts > 1000 * rb.count.max(1) {
             return Err(CoreError::invalid(
                 format!("{key}.count"),
-                format!("could only place {} of {} boxes away from start and goal", out.len(), rb.count),
+                format!(
+                    "could only place {} of {} boxes away from start and goal",
+                    out.len(),
+                    rb.count
+                ),
             ));
         }
         let size = [0, 1, 2].map(|k| rng.gen_range(rb.size_min[k]..=rb.size_max[k]));
         let x = rng.gen_range(rb.region.min[0]..rb.region.max[0]);
         let y = rng.gen_range(rb.region.min[1]..rb.region.max[1]);
-        let aabb = Aabb::new([x - size[0] / 2.0, y - size[1] / 2.0, 0.0], [x + size[0] / 2.0, y + size[1] / 2.0, size[2]]);
-        if clear.iter().any(|p| aabb.distance_to_point(p) < rb.keep_clear) {
+        let aabb = Aabb::new(
+            [x - size[0] / 2.0, y - size[1] / 2.0, 0.0],
+            [x + size[0] / 2.0, y + size[1] / 2.0, size[2]],
+        );
+        if clear
+            .iter()
+            .any(|p| aabb.distance_to_point(p) < rb.keep_clear)
+        {
             continue;
         }
-        out.push(Obstacle::fixed(format!("box_{}", out.len() + 1), Shape::Box { size }, [x, y, size[2] / 2.0]));
+        out.push(Obstacle::fixed(
+            format!("box_{}", out.len() + 1),
+            Shape::Box { size },
+            [x, y, size[2] / 2.0],
+        ));
     }
     Ok(out)
 }
 
-fn validate_mission(file: &ScenarioFile, world: &World, planning: &Aabb, vehicle: &Vehicle) -> Result<(), CoreError> {
+fn validate_mission(
+    file: &ScenarioFile,
+    world: &World,
+    planning: &Aabb,
+    vehicle: &Vehicle,
+) -> Result<(), CoreError> {
     let m = &file.mission;
     finite3("mission.start", m.start)?;
     finite3("mission.goal", m.goal)?;
@@ -456,7 +561,15 @@ fn validate_mission(file: &ScenarioFile, world: &World, planning: &Aabb, vehicle
     positive("mission.goal_speed", m.goal_speed)?;
     positive("mission.time_limit", m.time_limit)?;
     non_negative("mission.takeoff_zone_radius", m.takeoff_zone_radius)?;
-    if let ReferenceSpec::Figure8 { amplitude, period, height, center, hover_time, flight_time } = file.reference {
+    if let ReferenceSpec::Figure8 {
+        amplitude,
+        period,
+        height,
+        center,
+        hover_time,
+        flight_time,
+    } = file.reference
+    {
         positive("reference.amplitude", amplitude)?;
         positive("reference.period", period)?;
         positive("reference.height", height)?;
@@ -472,17 +585,27 @@ fn validate_mission(file: &ScenarioFile, world: &World, planning: &Aabb, vehicle
         if !planning.contains(&v) {
             return Err(CoreError::invalid(
                 key,
-                format!("{p:?} is outside the planning bounds min {:?} max {:?}", planning.min, planning.max),
+                format!(
+                    "{p:?} is outside the planning bounds min {:?} max {:?}",
+                    planning.min, planning.max
+                ),
             ));
         }
         let state = State::at_rest(v);
         for t in [0.0] {
             if let Some(id) = world.contact(t, &state, vehicle) {
-                return Err(CoreError::invalid(key, format!("{p:?} is inside obstacle `{}`", world.name(id))));
+                return Err(CoreError::invalid(
+                    key,
+                    format!("{p:?} is inside obstacle `{}`", world.name(id)),
+                ));
             }
         }
         let inflate = vehicle.collision_radius + file.planner.margin;
-        if let Some((i, _)) = world.static_aabbs(inflate).into_iter().find(|(_, b)| b.contains_strict(&v)) {
+        if let Some((i, _)) = world
+            .static_aabbs(inflate)
+            .into_iter()
+            .find(|(_, b)| b.contains_strict(&v))
+        {
             return Err(CoreError::invalid(
                 key,
                 format!(

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 /// Runs `quadnav <cmd> <file>` and returns (exit code, stderr).
@@ -18,19 +20,32 @@ fn quadnav(cmd: &str, file: &PathBuf) -> (i32, String) {
         .arg("--force")
         .output()
         .expect("binary runs");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 fn rejected(case: &str, must_mention: &[&str]) {
     let file = data(&format!("bad/{case}.toml"));
-    let out = Command::new(env!("CARGO_BIN_EXE_quadnav")).arg("check").arg(&file).output().expect("binary runs");
+    let out = Command::new(env!("CARGO_BIN_EXE_quadnav"))
+        .arg("check")
+        .arg(&file)
+        .output()
+        .expect("binary runs");
     let code = out.status.code().unwrap_or(-1);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(code, 2, "{case}: exit code {code}, stderr: {err}");
     assert!(!err.contains("panicked"), "{case} panicked: {err}");
-    assert!(err.contains(&format!("{case}.toml")), "{case}: message does not name the file: {err}");
+    assert!(
+        err.contains(&format!("{case}.toml")),
+        "{case}: message does not name the file: {err}"
+    );
     for m in must_mention {
-        assert!(err.contains(m), "{case}: message does not mention `{m}`: {err}");
+        assert!(
+            err.contains(m),
+            "{case}: message does not mention `{m}`: {err}"
+        );
     }
 }
 
@@ -52,7 +67,11 @@ case!(negative_size, "size[1]", "> 0");
 case!(start_inside_obstacle, "mission.start", "block");
 case!(goal_inside_obstacle, "mission.goal", "block");
 case!(start_outside_bounds, "mission.start", "outside");
-case!(goal_below_planning_bounds, "mission.goal", "outside the planning bounds");
+case!(
+    goal_below_planning_bounds,
+    "mission.goal",
+    "outside the planning bounds"
+);
 case!(duplicate_names, "duplicate", "block");
 case!(shape_and_urdf, "world.obstacles[0]", "not both");
 case!(missing_radius, "world.obstacles[1].radius", "missing");
@@ -74,7 +93,10 @@ fn unreachable_goal_fails_after_the_planner_budget() {
     let file = data("unreachable_goal.toml");
     let (code, err) = quadnav("run", &file);
     assert_eq!(code, 2, "stderr: {err}");
-    assert!(err.contains("unreachable_goal.toml") && err.contains("planning failed"), "{err}");
+    assert!(
+        err.contains("unreachable_goal.toml") && err.contains("planning failed"),
+        "{err}"
+    );
     assert!(!err.contains("panicked"), "{err}");
 }
 
@@ -82,11 +104,22 @@ fn unreachable_goal_fails_after_the_planner_budget() {
 fn missing_file_is_an_error_naming_it() {
     let (code, err) = quadnav("run", &data("no_such_scenario.toml"));
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("no_such_scenario.toml") && err.contains("cannot read"), "{err}");
+    assert!(
+        err.contains("no_such_scenario.toml") && err.contains("cannot read"),
+        "{err}"
+    );
 }
 
 #[test]
 fn the_base_of_the_broken_files_is_valid() {
-    let out = Command::new(env!("CARGO_BIN_EXE_quadnav")).arg("check").arg(data("base.toml")).output().expect("binary runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_quadnav"))
+        .arg("check")
+        .arg(data("base.toml"))
+        .output()
+        .expect("binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -401,9 +401,8 @@ impl Mpc {
                     }
                     None => HalfSpace::UNUSED,
                 };
-                let nz = self.hs_nz[idx];
-                for j in 0..3 {
-                    self.problem.a.nzval[nz[j]] = hs.normal[j];
+                for (nz, v) in self.hs_nz[idx].iter().zip(hs.normal.iter()) {
+                    self.problem.a.nzval[*nz] = *v;
                 }
                 self.problem.l[lay.row_h(i, k)] = if hs.obstacle.is_some() {
                     hs.offset
@@ -432,8 +431,8 @@ fn build_problem(
     // Hessian (upper triangle): 2·blkdiag(Q … Q, P, R … R, ρ₂ I).
     let mut pt = Vec::new();
     for k in 0..n {
-        for j in 0..6 {
-            pt.push((lay.x(k) + j, lay.x(k) + j, 2.0 * q_diag[j]));
+        for (j, w) in q_diag.iter().enumerate() {
+            pt.push((lay.x(k) + j, lay.x(k) + j, 2.0 * w));
         }
     }
     for r in 0..6 {
