@@ -7,6 +7,7 @@ pub mod plot;
 pub mod report;
 pub mod runner;
 pub mod scenario;
+pub mod serve;
 
 pub use metrics::{Metrics, Sample};
 pub use runner::{episode_seed, run_episode, Episode, Outcome, RunOptions};

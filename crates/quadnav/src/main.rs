@@ -110,6 +110,18 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Serve the planner and controller to another simulator over JSON Lines (stdin/stdout).
+    Serve {
+        /// Scenario file (TOML): world, reference, controller settings.
+        scenario: PathBuf,
+        /// Controller: mpc, pid or pid-vel.
+        #[arg(long, default_value = "mpc")]
+        controller: ControllerKind,
+        /// Controller updates per request, spread over the interval since the previous request
+        /// (default 1: the attitude loop runs at the request rate; send requests at 240 Hz).
+        #[arg(long, default_value_t = 1)]
+        attitude_substeps: usize,
+    },
 }
 
 fn default_out(scenario: &Path, suffix: &str) -> PathBuf {
@@ -201,6 +213,11 @@ fn dispatch(cli: Cli) -> Result<()> {
             cli::sweep_command(
                 &scenario, seeds, &vary, controller, threads, &out, force, quiet,
             )
+        }
+        Command::Serve { scenario, controller, attitude_substeps } => {
+            let scn = cli::load(&scenario)?;
+            let mut server = quadnav::serve::Server::new(&scn, controller, attitude_substeps, &mut std::io::stderr())?;
+            quadnav::serve::serve(&mut server, std::io::stdin().lock(), std::io::stdout().lock()).context("serving")
         }
     }
 }

@@ -1,0 +1,219 @@
+//! `quadnav serve`: quadnav's planner and controller inside another simulator, over JSON Lines.
+//!
+//! One request per line on stdin, one reply per line on stdout (flushed), logs on stderr only.
+//! Request: `{"t": s, "pos": [x,y,z], "quat": [x,y,z,w], "vel": [3] (world), "ang_vel": [3]
+//! (world frame, as PyBullet reports it)}`, optionally `"target_pos"` and `"target_vel"` (world,
+//! m and m/s), which replace the planned reference from then on: the horizon extrapolates them at
+//! constant velocity. Unknown fields are ignored. Reply: `{"rpm": [4], "cmd": {"roll", "pitch",
+//! "yaw", "thrust_n"}, "solve_us": µs, "status": "..."}` with the motor order of SPEC §3. A line
+//! that cannot be used gets `{"error": "..."}` and the server keeps serving; EOF ends it (exit 0).
+//!
+//! Rates: the controller is updated once per request, so the attitude loop runs at the request
+//! rate and the outer loop (MPC or DSLPIDControl) whenever its own period (1/48 s) has passed in
+//! the client's `t`. Send a request every physics step (240 Hz), as `quadnav run` does. With
+//! `--attitude-substeps N` each request advances the controller N times over the interval since
+//! the previous request, with the same measured state (a crutch for clients that cannot call at
+//! 240 Hz).
+
+use std::io::{BufRead, Write};
+use std::sync::Arc;
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use quadnav_control::{build_controller, Controller, ControllerKind};
+use quadnav_core::{Command, RefPoint, Reference, State};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::scenario::Scenario;
+
+/// One request line.
+#[derive(Debug, Deserialize)]
+pub struct Request {
+    /// Client time, s.
+    pub t: f64,
+    /// Position, world, m.
+    pub pos: [f64; 3],
+    /// Attitude quaternion [x, y, z, w] (PyBullet order), body to world.
+    pub quat: [f64; 4],
+    /// Velocity, world, m/s.
+    pub vel: [f64; 3],
+    /// Angular rate in the world frame, rad/s.
+    pub ang_vel: [f64; 3],
+    /// Optional target position, m.
+    pub target_pos: Option<[f64; 3]>,
+    /// Optional target velocity, m/s.
+    pub target_vel: Option<[f64; 3]>,
+}
+
+/// The command part of a reply.
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+pub struct CmdJson {
+    /// Desired roll, rad.
+    pub roll: f64,
+    /// Desired pitch, rad.
+    pub pitch: f64,
+    /// Desired yaw, rad.
+    pub yaw: f64,
+    /// Collective thrust, N.
+    pub thrust_n: f64,
+}
+
+/// One reply line.
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+pub struct Reply {
+    /// Rotor speeds, RPM, motor order of SPEC §3.
+    pub rpm: [f64; 4],
+    /// The attitude target behind them.
+    pub cmd: CmdJson,
+    /// Outer-loop wall time of this request, µs (0 when only the attitude loop ran).
+    pub solve_us: f64,
+    /// Solver status of the outer loop, or `attitude` when only the attitude loop ran.
+    pub status: String,
+}
+
+/// A client-given target, extrapolated at constant velocity.
+#[derive(Debug, Clone, Copy)]
+struct ClientTarget {
+    t0: f64,
+    pos: Vector3<f64>,
+    vel: Vector3<f64>,
+}
+
+impl Reference for ClientTarget {
+    fn sample(&self, t: f64) -> RefPoint {
+        RefPoint {
+            pos: self.pos + self.vel * (t - self.t0),
+            vel: self.vel,
+            acc: Vector3::zeros(),
+            yaw: 0.0,
+        }
+    }
+    fn duration(&self) -> f64 {
+        f64::INFINITY
+    }
+}
+
+/// The server: a controller, the scenario's reference and the last client target.
+pub struct Server {
+    controller: Box<dyn Controller>,
+    reference: Arc<dyn Reference>,
+    target: Option<ClientTarget>,
+    substeps: usize,
+    last_t: Option<f64>,
+}
+
+/// What `Server::handle` made of a line.
+pub type LineResult = Result<Reply, String>;
+
+impl Server {
+    /// Plans (or builds the analytic reference) and the controller. Log lines go to `log`.
+    pub fn new(scn: &Scenario, kind: ControllerKind, substeps: usize, log: &mut dyn Write) -> anyhow::Result<Self> {
+        anyhow::ensure!(substeps >= 1, "--attitude-substeps must be at least 1");
+        let world = Arc::new(scn.world.clone());
+        let reference: Arc<dyn Reference> = match scn.figure8() {
+            Some(f) => Arc::new(f),
+            None => {
+                let mut rng = ChaCha8Rng::seed_from_u64(scn.file.seed);
+                let m = &scn.file.mission;
+                let plan = quadnav_plan::plan_reference(
+                    &world,
+                    &scn.file.planner,
+                    scn.planning_bounds,
+                    scn.vehicle.collision_radius,
+                    Vector3::from(m.start),
+                    Vector3::from(m.goal),
+                    &mut rng,
+                )
+                .map_err(crate::runner::RunError::from)?;
+                let _ = writeln!(
+                    log,
+                    "quadnav serve: planned with {} ({:.2} m, reference {:.1} s)",
+                    plan.algorithm.name(),
+                    plan.smoothed.path.length(),
+                    plan.reference.duration()
+                );
+                Arc::new(plan.reference)
+            }
+        };
+        let controller =
+            build_controller(kind, &scn.file.controller, &scn.vehicle, world).map_err(crate::runner::RunError::from)?;
+        let _ = writeln!(log, "quadnav serve: {} on `{}`, reading JSON Lines on stdin", controller.name(), scn.file.name);
+        Ok(Self { controller, reference, target: None, substeps, last_t: None })
+    }
+
+    /// Handles one request line.
+    pub fn handle(&mut self, line: &str) -> LineResult {
+        let req: Request = serde_json::from_str(line).map_err(|e| format!("bad request: {e}"))?;
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        for (name, v) in [("pos", &req.pos[..]), ("quat", &req.quat[..]), ("vel", &req.vel[..]), ("ang_vel", &req.ang_vel[..])] {
+            if !finite(v) {
+                return Err(format!("`{name}` must be finite numbers, got {v:?}"));
+            }
+        }
+        if !req.t.is_finite() {
+            return Err(format!("`t` must be a finite number, got {}", req.t));
+        }
+        let q = Quaternion::new(req.quat[3], req.quat[0], req.quat[1], req.quat[2]);
+        if q.norm() < 1e-6 {
+            return Err("`quat` has zero norm".into());
+        }
+        let world_from_body = UnitQuaternion::new_normalize(q);
+        let state = State {
+            pos_world: Vector3::from(req.pos),
+            vel_world: Vector3::from(req.vel),
+            world_from_body,
+            omega_body: world_from_body.inverse() * Vector3::from(req.ang_vel),
+        };
+        if req.target_pos.is_some() || req.target_vel.is_some() {
+            let pos = req.target_pos.map(Vector3::from).unwrap_or(state.pos_world);
+            let vel = req.target_vel.map(Vector3::from).unwrap_or_else(Vector3::zeros);
+            if !finite(pos.as_slice()) || !finite(vel.as_slice()) {
+                return Err("`target_pos` and `target_vel` must be finite numbers".into());
+            }
+            self.target = Some(ClientTarget { t0: req.t, pos, vel });
+        }
+        let reference: &dyn Reference = match &self.target {
+            Some(t) => t,
+            None => self.reference.as_ref(),
+        };
+        let span = self.last_t.map_or(0.0, |t0| (req.t - t0).max(0.0));
+        self.last_t = Some(req.t);
+        let mut solve: Option<quadnav_core::SolveInfo> = None;
+        let mut cmd: Option<Command> = None;
+        for k in 0..self.substeps {
+            // Substeps cover the interval since the previous request, ending at `t`.
+            let t = req.t - span * (self.substeps - 1 - k) as f64 / self.substeps as f64;
+            let c = self.controller.update(t, &state, reference).map_err(|e| format!("controller: {e}"))?;
+            solve = c.solve.or(solve);
+            cmd = Some(c);
+        }
+        let Some(c) = cmd else {
+            return Err("no controller update ran".into());
+        };
+        Ok(Reply {
+            rpm: c.rpm,
+            cmd: CmdJson { roll: c.target.roll, pitch: c.target.pitch, yaw: c.target.yaw, thrust_n: c.target.thrust },
+            solve_us: solve.map_or(0.0, |s| s.wall_time * 1e6),
+            status: solve.map_or("attitude".to_string(), |s| s.status.as_str().to_string()),
+        })
+    }
+}
+
+/// Serves `input` until EOF, one reply line per non-empty request line.
+pub fn serve(server: &mut Server, input: impl BufRead, mut output: impl Write) -> std::io::Result<()> {
+    for line in input.lines() {
+        let line = line?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let text = match server.handle(&line) {
+            Ok(r) => serde_json::to_string(&r),
+            Err(e) => serde_json::to_string(&serde_json::json!({ "error": e })),
+        }
+        .unwrap_or_else(|e| format!("{{\"error\":\"cannot encode the reply: {e}\"}}"));
+        writeln!(output, "{text}")?;
+        output.flush()?;
+    }
+    Ok(())
+}

@@ -1,0 +1,117 @@
+//! `quadnav serve` end to end: a small Rust client flies the plant through the JSON Lines
+//! protocol, malformed lines get error replies without ending the server, EOF exits 0.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::PathBuf;
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+
+use nalgebra::Vector3;
+use quadnav::serve::Reply;
+use quadnav_core::{Figure8, Reference, State, Vehicle};
+use quadnav_sim::{Plant, PlantConfig};
+
+struct Client {
+    child: Child,
+    stdin: ChildStdin,
+    stdout: BufReader<ChildStdout>,
+}
+
+impl Client {
+    fn start(scenario: &str, controller: &str) -> Self {
+        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_quadnav"))
+            .current_dir(root)
+            .args(["serve", scenario, "--controller", controller])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("server starts");
+        let stdin = child.stdin.take().expect("stdin");
+        let stdout = BufReader::new(child.stdout.take().expect("stdout"));
+        Self { child, stdin, stdout }
+    }
+
+    fn ask(&mut self, line: &str) -> serde_json::Value {
+        writeln!(self.stdin, "{line}").expect("write");
+        self.stdin.flush().expect("flush");
+        let mut reply = String::new();
+        self.stdout.read_line(&mut reply).expect("read");
+        serde_json::from_str(&reply).expect("reply is one JSON object")
+    }
+
+    fn finish(self) -> i32 {
+        drop(self.stdin);
+        let mut child = self.child;
+        child.wait().expect("exits").code().unwrap_or(-1)
+    }
+}
+
+fn request(t: f64, s: &State) -> String {
+    let q = s.world_from_body.coords; // [x, y, z, w]
+    let w = s.omega_world();
+    format!(
+        "{{\"t\":{t},\"pos\":[{},{},{}],\"quat\":[{},{},{},{}],\"vel\":[{},{},{}],\"ang_vel\":[{},{},{}]}}",
+        s.pos_world.x, s.pos_world.y, s.pos_world.z, q[0], q[1], q[2], q[3], s.vel_world.x, s.vel_world.y, s.vel_world.z, w.x, w.y, w.z
+    )
+}
+
+#[test]
+fn a_client_flies_the_figure8_through_the_protocol() {
+    let mut c = Client::start("scenarios/figure8.toml", "mpc");
+    let f = Figure8::spec();
+    let v = Vehicle::cf2x();
+    let mut plant = Plant::new(v, 9.8, PlantConfig::default(), State::at_rest(f.sample(0.0).pos));
+    let mut worst: f64 = 0.0;
+    let mut solved = 0;
+    for k in 0..(240 * 8) {
+        let t = k as f64 / 240.0;
+        let reply: Reply = serde_json::from_value(c.ask(&request(t, &plant.state()))).expect("a command, not an error");
+        solved += usize::from(reply.status == "solved");
+        plant.step(&reply.rpm);
+        if t > 2.0 {
+            worst = worst.max((plant.state().pos_world - f.sample(t + 1.0 / 240.0).pos).norm());
+        }
+    }
+    assert!(worst < 0.05, "worst tracking error {worst} m");
+    // The MPC runs at 48 Hz in the client's time: 8 s → 384 solves.
+    assert!((380..=386).contains(&solved), "{solved} solves");
+    assert_eq!(c.finish(), 0);
+}
+
+#[test]
+fn malformed_lines_get_errors_and_the_server_keeps_serving() {
+    let mut c = Client::start("scenarios/figure8.toml", "pid");
+    let s = State::at_rest(Vector3::new(0.0, 0.0, 1.0));
+    for bad in [
+        "not json",
+        "{\"t\": 0}",
+        "{\"t\":0,\"pos\":[0,0],\"quat\":[0,0,0,1],\"vel\":[0,0,0],\"ang_vel\":[0,0,0]}",
+        "{\"t\":0,\"pos\":[0,0,1],\"quat\":[0,0,0,0],\"vel\":[0,0,0],\"ang_vel\":[0,0,0]}",
+    ] {
+        let r = c.ask(bad);
+        assert!(r["error"].is_string(), "{bad} -> {r}");
+    }
+    let r = c.ask(&request(0.0, &s));
+    assert!(r["rpm"].as_array().is_some_and(|a| a.len() == 4), "{r}");
+    // Extra fields are ignored.
+    let line = request(0.1, &s).replace("}", ",\"note\":\"hello\"}");
+    assert!(c.ask(&line)["rpm"].is_array());
+    assert_eq!(c.finish(), 0);
+}
+
+#[test]
+fn a_client_target_replaces_the_reference() {
+    let mut c = Client::start("scenarios/figure8.toml", "pid-vel");
+    let v = Vehicle::cf2x();
+    let mut plant = Plant::new(v, 9.8, PlantConfig::default(), State::at_rest(Vector3::new(0.0, 0.0, 1.0)));
+    for k in 0..(240 * 6) {
+        let t = k as f64 / 240.0;
+        let line = request(t, &plant.state()).replace("}", ",\"target_pos\":[0.5,-0.5,1.5],\"target_vel\":[0,0,0]}");
+        let reply: Reply = serde_json::from_value(c.ask(&line)).expect("a command");
+        plant.step(&reply.rpm);
+    }
+    let err = (plant.state().pos_world - Vector3::new(0.5, -0.5, 1.5)).norm();
+    assert!(err < 0.05, "{err}");
+    assert_eq!(c.finish(), 0);
+}
