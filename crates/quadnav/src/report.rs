@@ -33,6 +33,12 @@ pub struct WorldJson<'a> {
     pub start: [f64; 3],
     /// Goal, m.
     pub goal: [f64; 3],
+    /// Mission: start, goal, tolerances, time limit.
+    pub mission: &'a crate::scenario::MissionSpec,
+    /// What the controller tracks (`planned` or the analytic figure-8 and its parameters).
+    pub reference: &'a crate::scenario::ReferenceSpec,
+    /// The vehicle flown (SPEC §3 constants).
+    pub vehicle: &'a quadnav_core::Vehicle,
 }
 
 /// One obstacle in [`WorldJson`].
@@ -68,6 +74,9 @@ pub fn world_json<'a>(scn: &'a Scenario, world: &'a World) -> WorldJson<'a> {
             .collect(),
         start: scn.file.mission.start,
         goal: scn.file.mission.goal,
+        mission: &scn.file.mission,
+        reference: &scn.file.reference,
+        vehicle: &scn.vehicle,
     }
 }
 

@@ -5,7 +5,8 @@
 //! (world frame, as PyBullet reports it)}`, optionally `"target_pos"` and `"target_vel"` (world,
 //! m and m/s), which replace the planned reference from then on: the horizon extrapolates them at
 //! constant velocity. Unknown fields are ignored. Reply: `{"rpm": [4], "cmd": {"roll", "pitch",
-//! "yaw", "thrust_n"}, "solve_us": µs, "status": "..."}` with the motor order of SPEC §3. A line
+//! "yaw", "thrust_n"}, "solve_us": µs, "status": "...", "ref_pos": [3], "ref_vel": [3]}` with the motor order of SPEC §3 (the reference
+//! tracked at `t`, so that the client can compute the same metrics as `quadnav run`). A line
 //! that cannot be used gets `{"error": "..."}` and the server keeps serving; EOF ends it (exit 0).
 //!
 //! Rates: the controller is updated once per request, so the attitude loop runs at the request
@@ -70,6 +71,10 @@ pub struct Reply {
     pub solve_us: f64,
     /// Solver status of the outer loop, or `attitude` when only the attitude loop ran.
     pub status: String,
+    /// The reference position tracked at `t`, m (for the client's metrics).
+    pub ref_pos: [f64; 3],
+    /// The reference velocity at `t`, m/s.
+    pub ref_vel: [f64; 3],
 }
 
 /// A client-given target, extrapolated at constant velocity.
@@ -191,11 +196,14 @@ impl Server {
         let Some(c) = cmd else {
             return Err("no controller update ran".into());
         };
+        let r = reference.sample(req.t);
         Ok(Reply {
             rpm: c.rpm,
             cmd: CmdJson { roll: c.target.roll, pitch: c.target.pitch, yaw: c.target.yaw, thrust_n: c.target.thrust },
             solve_us: solve.map_or(0.0, |s| s.wall_time * 1e6),
             status: solve.map_or("attitude".to_string(), |s| s.status.as_str().to_string()),
+            ref_pos: r.pos.into(),
+            ref_vel: r.vel.into(),
         })
     }
 }

@@ -1,0 +1,161 @@
+//! `mpc_step`: one MPC step (reference sampling, half-space update, data update, warm-started
+//! solve) on the corridor of SPEC §5 with its 7 obstacles (5 nearest in the QP) and on an empty
+//! world, for each backend. The drone follows the reference exactly (state = reference), so
+//! every step warm-starts from a relevant plan. Besides criterion's statistics, a plain timing
+//! loop prints the median and p99 over `SAMPLES` consecutive steps.
+
+use std::hint::black_box;
+use std::sync::Arc;
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use quadnav_control::{Backend, Mpc, MpcConfig};
+use quadnav_core::{
+    Aabb, Figure8, Motion, Obstacle, RefPoint, Reference, Shape, State, Vehicle, World,
+};
+
+/// Steps of the plain timing loop.
+const SAMPLES: usize = 2000;
+
+fn corridor() -> World {
+    let mut obs = vec![
+        Obstacle::fixed(
+            "wall_left",
+            Shape::Box {
+                size: [12.0, 0.1, 2.5],
+            },
+            [6.0, 1.55, 1.25],
+        ),
+        Obstacle::fixed(
+            "wall_right",
+            Shape::Box {
+                size: [12.0, 0.1, 2.5],
+            },
+            [6.0, -1.55, 1.25],
+        ),
+    ];
+    for (i, c) in [[3.0, -0.5], [6.0, 0.5], [9.0, 0.0]].iter().enumerate() {
+        obs.push(Obstacle::fixed(
+            format!("table_{}", i + 1),
+            Shape::Box {
+                size: [1.2, 0.8, 0.75],
+            },
+            [c[0], c[1], 0.375],
+        ));
+    }
+    for (i, (x, s0)) in [(4.5, 0.7), (7.5, 3.7)].iter().enumerate() {
+        obs.push(Obstacle {
+            name: format!("student_{}", i + 1),
+            shape: Shape::Cylinder {
+                radius: 0.25,
+                height: 1.8,
+            },
+            rpy: [0.0; 3],
+            motion: Motion::PingPong {
+                from: [*x, -1.1, 0.9],
+                to: [*x, 1.1, 0.9],
+                speed: 0.6,
+                s0: *s0,
+            },
+        });
+    }
+    World::new(
+        Aabb::new([0.0, -1.5, 0.0], [12.0, 1.5, 2.5]),
+        true,
+        9.8,
+        obs,
+    )
+    .expect("corridor is valid")
+}
+
+/// Straight line along the corridor at 0.5 m/s, 1 m up (over the tables, between the students).
+struct Line;
+
+impl Reference for Line {
+    fn sample(&self, t: f64) -> RefPoint {
+        let x = (0.5 + 0.5 * t).min(11.5);
+        RefPoint {
+            pos: Vector3::new(x, 0.0, 1.0),
+            vel: Vector3::new(if x < 11.5 { 0.5 } else { 0.0 }, 0.0, 0.0),
+            acc: Vector3::zeros(),
+            yaw: 0.0,
+        }
+    }
+    fn duration(&self) -> f64 {
+        22.0
+    }
+}
+
+/// A stepper over a window of the reference, wrapping around.
+struct Run {
+    mpc: Mpc,
+    reference: Box<dyn Reference>,
+    t: f64,
+    window: (f64, f64),
+    iters: Vec<u32>,
+}
+
+impl Run {
+    fn step(&mut self) {
+        let r = self.reference.sample(self.t);
+        let mut s = State::at_rest(r.pos);
+        s.vel_world = r.vel;
+        let o = black_box(
+            self.mpc
+                .step(self.t, &s, self.reference.as_ref())
+                .expect("step"),
+        );
+        self.iters.push(o.iterations);
+        self.t += self.mpc.dt();
+        if self.t > self.window.1 {
+            self.t = self.window.0;
+        }
+    }
+}
+
+fn run(backend: Backend, obstacles: bool) -> Run {
+    let cfg = MpcConfig {
+        backend,
+        ..MpcConfig::default()
+    };
+    let (world, reference, window): (World, Box<dyn Reference>, _) = if obstacles {
+        (corridor(), Box::new(Line), (4.0, 18.0))
+    } else {
+        let w = World::new(Aabb::new([-3.0; 3], [3.0; 3]), false, 9.8, vec![]).expect("valid");
+        (w, Box::new(Figure8::spec()), (1.0, 31.0))
+    };
+    let mpc = Mpc::new(&cfg, &Vehicle::cf2x(), Arc::new(world)).expect("mpc builds");
+    Run {
+        mpc,
+        reference,
+        t: window.0,
+        window,
+        iters: vec![],
+    }
+}
+
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let which = args.get(1).map(|s| s.as_str()).unwrap_or("all");
+    let mut bs = vec![Backend::Clarabel];
+    if cfg!(feature = "osqp") { bs.push(Backend::Osqp); }
+    for backend in bs {
+        if which != "all" && which != backend.as_str() { continue; }
+        for obstacles in [true, false] {
+            let mut r = run(backend, obstacles);
+            let mut times: Vec<f64> = (0..SAMPLES)
+                .map(|_| { let c = Instant::now(); r.step(); c.elapsed().as_secs_f64() * 1e3 })
+                .collect();
+            let mut it = r.iters.clone();
+            let tot: f64 = times.iter().sum();
+            let mut pairs: Vec<(f64,u32)> = times.iter().cloned().zip(it.iter().cloned()).collect();
+            pairs.sort_by(|a,b| a.0.total_cmp(&b.0));
+            times.sort_by(f64::total_cmp);
+            it.sort();
+            println!("{} obst={}: median {:.3} p90 {:.3} p99 {:.3} max {:.3} mean {:.3} ms | iters med {} p90 {} p99 {} max {} | fallbacks {} | slowest {:?}",
+              backend.as_str(), obstacles, times[SAMPLES/2], times[SAMPLES*9/10], times[SAMPLES*99/100], times[SAMPLES-1], tot/SAMPLES as f64,
+              it[SAMPLES/2], it[SAMPLES*9/10], it[SAMPLES*99/100], it[SAMPLES-1], r.mpc.fallbacks(), &pairs[SAMPLES-5..]);
+        }
+    }
+}
