@@ -134,23 +134,36 @@ fn run(backend: Backend, obstacles: bool) -> Run {
     }
 }
 
-
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let which = args.get(1).map(|s| s.as_str()).unwrap_or("all");
     let mut bs = vec![Backend::Clarabel];
-    if cfg!(feature = "osqp") { bs.push(Backend::Osqp); }
+    if cfg!(feature = "osqp") {
+        bs.push(Backend::Osqp);
+    }
     for backend in bs {
-        if which != "all" && which != backend.as_str() { continue; }
+        if which != "all" && which != backend.as_str() {
+            continue;
+        }
         for obstacles in [true, false] {
             let mut r = run(backend, obstacles);
             let mut times: Vec<f64> = (0..SAMPLES)
-                .map(|_| { let c = Instant::now(); r.step(); c.elapsed().as_secs_f64() * 1e3 })
+                .map(|_| {
+                    let c = Instant::now();
+                    r.step();
+                    c.elapsed().as_secs_f64() * 1e3
+                })
                 .collect();
             let mut it = r.iters.clone();
+            if std::env::var("SERIES").is_ok() {
+                for (j, c) in r.iters.chunks(24).enumerate() {
+                    println!("{:6.2} {:?}", 4.0 + j as f64 * 0.5, c);
+                }
+            }
             let tot: f64 = times.iter().sum();
-            let mut pairs: Vec<(f64,u32)> = times.iter().cloned().zip(it.iter().cloned()).collect();
-            pairs.sort_by(|a,b| a.0.total_cmp(&b.0));
+            let mut pairs: Vec<(f64, u32)> =
+                times.iter().cloned().zip(it.iter().cloned()).collect();
+            pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
             times.sort_by(f64::total_cmp);
             it.sort();
             println!("{} obst={}: median {:.3} p90 {:.3} p99 {:.3} max {:.3} mean {:.3} ms | iters med {} p90 {} p99 {} max {} | fallbacks {} | slowest {:?}",

@@ -2,24 +2,20 @@
 //! top (x–y) and side (x–z) views, static obstacles' boxes filled, moving obstacles' swept regions
 //! lighter and hatched, the raw path thin and the delivered (smoothed) path thick.
 //!
-//! Text needs a TrueType font: the first of [`FONT_CANDIDATES`] that exists is registered with
-//! plotters once; without one, the plots are drawn without any text.
+//! Text uses DejaVu Sans from the repository's `assets/fonts`, compiled in and registered once
+//! with plotters ([`register_font`]), so plots need no system font. Every quadnav plot calls it.
 
 use std::sync::OnceLock;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::{register_font, FontStyle};
+use plotters::style::{register_font as register_font_bytes, FontStyle};
 use quadnav_core::{Aabb, Path, World};
 
 use crate::error::PlanError;
 
-/// Fonts tried in order (DejaVu Sans ships with most Linux distributions).
-pub const FONT_CANDIDATES: [&str; 3] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-];
+/// DejaVu Sans (Bitstream Vera licence, `assets/fonts/DejaVu-LICENSE.txt`).
+const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 /// Image width, px.
 const WIDTH: u32 = 1800;
 /// Height of one planner's row, px.
@@ -38,24 +34,10 @@ const SWEPT_HATCH: RGBAColor = RGBAColor(220, 120, 0, 0.7);
 const RAW_COLOR: RGBColor = RGBColor(40, 90, 220);
 const SMOOTH_COLOR: RGBColor = RGBColor(220, 30, 30);
 
-/// True when a font was registered (once per process).
-fn font_available() -> bool {
-    static FONT: OnceLock<bool> = OnceLock::new();
-    *FONT.get_or_init(|| {
-        FONT_CANDIDATES.iter().any(|path| {
-            std::fs::read(path)
-                .ok()
-                .map(|bytes| {
-                    register_font(
-                        "sans-serif",
-                        FontStyle::Normal,
-                        Box::leak(bytes.into_boxed_slice()),
-                    )
-                    .is_ok()
-                })
-                .unwrap_or(false)
-        })
-    })
+/// Registers the compiled-in font as plotters' "sans-serif" (once per process); true on success.
+pub fn register_font() -> bool {
+    static FONT_OK: OnceLock<bool> = OnceLock::new();
+    *FONT_OK.get_or_init(|| register_font_bytes("sans-serif", FontStyle::Normal, FONT).is_ok())
 }
 
 fn plot_err(file: &std::path::Path) -> impl Fn(String) -> PlanError + '_ {
@@ -101,7 +83,7 @@ pub fn draw_paths(
     let rows = entries.len().max(1) as u32;
     let root = BitMapBackend::new(out, (WIDTH, ROW_HEIGHT * rows)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let text = font_available();
+    let text = register_font();
     let extent = world.bounds().union(bounds);
     let cells = root.split_evenly((rows as usize, 2));
     for (r, (label, raw, smooth)) in entries.iter().enumerate() {

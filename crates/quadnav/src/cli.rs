@@ -162,13 +162,13 @@ pub fn write_run_folder(scn: &Scenario, ep: &Episode, seed: u64, dir: &Path) -> 
     .context("drawing tracking.png")?;
     crate::plot::xy(
         &[(ep.controller.as_str(), &ep.samples)],
+        xy_world(scn, ep),
         &format!("{title}: XY reference vs flown"),
         &dir.join("xy.png"),
     )
     .map_err(anyhow::Error::msg)
     .context("drawing xy.png")?;
     if let Some(plan) = &ep.plan {
-        crate::plot::register_font();
         let entries = [(plan.algorithm.name(), &plan.plan.path, &plan.smoothed.path)];
         quadnav_plan::plot::draw_paths(
             &ep.world,
@@ -179,6 +179,14 @@ pub fn write_run_folder(scn: &Scenario, ep: &Episode, seed: u64, dir: &Path) -> 
         .context("drawing plan.png")?;
     }
     Ok(())
+}
+
+/// The world drawn under the XY plot: only when it has obstacles.
+fn xy_world<'a>(
+    scn: &Scenario,
+    ep: &'a Episode,
+) -> Option<(&'a quadnav_core::World, quadnav_core::Aabb)> {
+    (!ep.world.obstacles().is_empty()).then_some((ep.world.as_ref(), scn.planning_bounds))
 }
 
 /// `quadnav run`.
@@ -237,6 +245,7 @@ pub fn compare_command(
         .collect();
     crate::plot::xy(
         &runs,
+        eps.first().and_then(|e| xy_world(scn, e)),
         &format!("{}: XY reference vs flown", scn.file.name),
         &dir.join("xy.png"),
     )
@@ -941,7 +950,6 @@ pub fn plan_command(
     std::fs::write(dir.join("planners.csv"), csv).context("writing planners.csv")?;
     write_json(&dir.join("planners.json"), &rows)?;
     if !firsts.is_empty() {
-        crate::plot::register_font();
         let entries: Vec<(&str, &quadnav_core::Path, &quadnav_core::Path)> = firsts
             .iter()
             .map(|(n, p)| (*n, &p.plan.path, &p.smoothed.path))

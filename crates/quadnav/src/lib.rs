@@ -1,5 +1,8 @@
 //! quadnav's top level: scenario files, the closed-loop runner, metrics, reports and plots,
 //! comparisons and sweeps. The `quadnav` binary is a thin layer over this library.
+//!
+//! The project README follows; its Rust example runs as a doc test.
+#![doc = include_str!("../../../README.md")]
 
 pub mod cli;
 pub mod metrics;

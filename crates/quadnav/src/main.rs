@@ -214,10 +214,24 @@ fn dispatch(cli: Cli) -> Result<()> {
                 &scenario, seeds, &vary, controller, threads, &out, force, quiet,
             )
         }
-        Command::Serve { scenario, controller, attitude_substeps } => {
+        Command::Serve {
+            scenario,
+            controller,
+            attitude_substeps,
+        } => {
             let scn = cli::load(&scenario)?;
-            let mut server = quadnav::serve::Server::new(&scn, controller, attitude_substeps, &mut std::io::stderr())?;
-            quadnav::serve::serve(&mut server, std::io::stdin().lock(), std::io::stdout().lock()).context("serving")
+            let mut server = quadnav::serve::Server::new(
+                &scn,
+                controller,
+                attitude_substeps,
+                &mut std::io::stderr(),
+            )?;
+            quadnav::serve::serve(
+                &mut server,
+                std::io::stdin().lock(),
+                std::io::stdout().lock(),
+            )
+            .context("serving")
         }
     }
 }

@@ -1,32 +1,31 @@
 //! PNG plots of a run: per-axis tracking (the paper's Fig. 6) and the XY view of reference vs
-//! flown path for one or several controllers (Fig. 7). Text uses the DejaVu Sans font shipped in
-//! `assets/fonts`, registered once, so plots need no system font.
+//! flown path for one or several controllers (Fig. 7), and sweep summaries. Text uses the font
+//! compiled into `quadnav-plan`'s plots, so plots need no system font.
 
 use std::path::Path;
 
 use plotters::prelude::*;
+
+use quadnav_core::{Aabb, World};
 
 use crate::metrics::Sample;
 
 /// Plot failure (drawing backend or font), as text.
 pub type PlotResult = Result<(), String>;
 
-/// Registers the embedded font under the family name "sans-serif" (idempotent).
+/// Registers the compiled-in plot font (see [`quadnav_plan::plot::register_font`]).
 pub fn register_font() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        // The font is compiled in, so registration cannot fail on a valid TTF; ignore the result.
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            include_bytes!("../../../assets/fonts/DejaVuSans.ttf"),
-        );
-    });
+    // Without a font the plots are still drawn, without text; registration of the compiled-in
+    // font does not fail in practice.
+    let _ = quadnav_plan::plot::register_font();
 }
 
 fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
+
+/// Colour of the minor grid lines.
+const LIGHT_GRID: RGBColor = RGBColor(238, 238, 238);
 
 /// Palette for several controllers, colour-blind friendly (Okabe–Ito).
 pub const PALETTE: [RGBColor; 6] = [
@@ -74,6 +73,7 @@ pub fn tracking(samples: &[Sample], title: &str, out: &Path) -> PlotResult {
                 .map_err(err)?;
             chart
                 .configure_mesh()
+                .light_line_style(LIGHT_GRID)
                 .x_desc("t [s]")
                 .y_desc(format!("{name} [m]"))
                 .draw()
@@ -118,6 +118,7 @@ pub fn tracking(samples: &[Sample], title: &str, out: &Path) -> PlotResult {
                 .map_err(err)?;
             chart
                 .configure_mesh()
+                .light_line_style(LIGHT_GRID)
                 .x_desc("t [s]")
                 .y_desc("|error| [m]")
                 .draw()
@@ -131,40 +132,78 @@ pub fn tracking(samples: &[Sample], title: &str, out: &Path) -> PlotResult {
 }
 
 /// XY view: the reference and each controller's flown path (the paper's Fig. 7). Only the
-/// measured window of each run is drawn.
-pub fn xy(runs: &[(&str, &[Sample])], title: &str, out: &Path) -> PlotResult {
+/// measured window of each run is drawn. With a world, its obstacles are drawn underneath (static
+/// boxes grey, moving obstacles' swept regions orange) and the view spans the planning bounds.
+pub fn xy(
+    runs: &[(&str, &[Sample])],
+    world: Option<(&World, Aabb)>,
+    title: &str,
+    out: &Path,
+) -> PlotResult {
     register_font();
-    let root = BitMapBackend::new(out, (1000, 800)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
     let measured = |s: &&Sample| s.measured;
     let all = || runs.iter().flat_map(|(_, s)| s.iter().filter(measured));
-    let (x0, x1) = range(
+    let (mut x0, mut x1) = range(
         all().map(|s| s.pos[0]).chain(all().map(|s| s.ref_pos[0])),
         0.08,
     );
-    let (y0, y1) = range(
+    let (mut y0, mut y1) = range(
         all().map(|s| s.pos[1]).chain(all().map(|s| s.ref_pos[1])),
         0.08,
     );
-    // Equal scale on both axes.
-    let span = (x1 - x0).max((y1 - y0) * 1.25);
-    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    if let Some((_, b)) = world {
+        (x0, x1, y0, y1) = (
+            x0.min(b.min[0]),
+            x1.max(b.max[0]),
+            y0.min(b.min[1]),
+            y1.max(b.max[1]),
+        );
+    } else {
+        // Square-ish view around the data.
+        let span = (x1 - x0).max(y1 - y0);
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        (x0, x1, y0, y1) = (
+            cx - span / 2.0,
+            cx + span / 2.0,
+            cy - span / 2.0,
+            cy + span / 2.0,
+        );
+    }
+    // Equal scale on both axes: the plot area's aspect follows the data's.
+    let width = 1400u32;
+    let plot_h = ((f64::from(width) - 100.0) * (y1 - y0) / (x1 - x0)).clamp(250.0, 1100.0);
+    let root = BitMapBackend::new(out, (width, plot_h as u32 + 110)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(
-            cx - span / 2.0..cx + span / 2.0,
-            cy - span / 2.5..cy + span / 2.5,
-        )
+        .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(err)?;
     chart
         .configure_mesh()
+        .light_line_style(LIGHT_GRID)
         .x_desc("x [m]")
         .y_desc("y [m]")
         .draw()
         .map_err(err)?;
+    if let Some((w, _)) = world {
+        let rect = |b: Aabb, c: RGBAColor| {
+            Rectangle::new([(b.min[0], b.min[1]), (b.max[0], b.max[1])], c.filled())
+        };
+        for i in 0..w.obstacles().len() {
+            let moving = !w.obstacles()[i].motion.is_fixed();
+            let (b, c) = if moving {
+                (w.obstacle_swept_aabb(i), RGBAColor(255, 165, 0, 0.25))
+            } else {
+                (w.obstacle_aabb(i, 0.0), RGBAColor(110, 110, 110, 0.8))
+            };
+            chart
+                .draw_series(std::iter::once(rect(b, c)))
+                .map_err(err)?;
+        }
+    }
     if let Some((_, s)) = runs.first() {
         chart
             .draw_series(LineSeries::new(
@@ -221,6 +260,7 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
         .build_cartesian_2d(x0..x1, 0.0..1.05)
         .map_err(err)?;
     c.configure_mesh()
+        .light_line_style(LIGHT_GRID)
         .x_desc(key)
         .y_desc("success rate")
         .draw()
@@ -256,6 +296,7 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
         .build_cartesian_2d(x0..x1, 0.0..r1)
         .map_err(err)?;
     c.configure_mesh()
+        .light_line_style(LIGHT_GRID)
         .x_desc(key)
         .y_desc("RMSE [m]")
         .draw()

@@ -113,7 +113,12 @@ pub type LineResult = Result<Reply, String>;
 
 impl Server {
     /// Plans (or builds the analytic reference) and the controller. Log lines go to `log`.
-    pub fn new(scn: &Scenario, kind: ControllerKind, substeps: usize, log: &mut dyn Write) -> anyhow::Result<Self> {
+    pub fn new(
+        scn: &Scenario,
+        kind: ControllerKind,
+        substeps: usize,
+        log: &mut dyn Write,
+    ) -> anyhow::Result<Self> {
         anyhow::ensure!(substeps >= 1, "--attitude-substeps must be at least 1");
         let world = Arc::new(scn.world.clone());
         let reference: Arc<dyn Reference> = match scn.figure8() {
@@ -141,17 +146,33 @@ impl Server {
                 Arc::new(plan.reference)
             }
         };
-        let controller =
-            build_controller(kind, &scn.file.controller, &scn.vehicle, world).map_err(crate::runner::RunError::from)?;
-        let _ = writeln!(log, "quadnav serve: {} on `{}`, reading JSON Lines on stdin", controller.name(), scn.file.name);
-        Ok(Self { controller, reference, target: None, substeps, last_t: None })
+        let controller = build_controller(kind, &scn.file.controller, &scn.vehicle, world)
+            .map_err(crate::runner::RunError::from)?;
+        let _ = writeln!(
+            log,
+            "quadnav serve: {} on `{}`, reading JSON Lines on stdin",
+            controller.name(),
+            scn.file.name
+        );
+        Ok(Self {
+            controller,
+            reference,
+            target: None,
+            substeps,
+            last_t: None,
+        })
     }
 
     /// Handles one request line.
     pub fn handle(&mut self, line: &str) -> LineResult {
         let req: Request = serde_json::from_str(line).map_err(|e| format!("bad request: {e}"))?;
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        for (name, v) in [("pos", &req.pos[..]), ("quat", &req.quat[..]), ("vel", &req.vel[..]), ("ang_vel", &req.ang_vel[..])] {
+        for (name, v) in [
+            ("pos", &req.pos[..]),
+            ("quat", &req.quat[..]),
+            ("vel", &req.vel[..]),
+            ("ang_vel", &req.ang_vel[..]),
+        ] {
             if !finite(v) {
                 return Err(format!("`{name}` must be finite numbers, got {v:?}"));
             }
@@ -172,11 +193,18 @@ impl Server {
         };
         if req.target_pos.is_some() || req.target_vel.is_some() {
             let pos = req.target_pos.map(Vector3::from).unwrap_or(state.pos_world);
-            let vel = req.target_vel.map(Vector3::from).unwrap_or_else(Vector3::zeros);
+            let vel = req
+                .target_vel
+                .map(Vector3::from)
+                .unwrap_or_else(Vector3::zeros);
             if !finite(pos.as_slice()) || !finite(vel.as_slice()) {
                 return Err("`target_pos` and `target_vel` must be finite numbers".into());
             }
-            self.target = Some(ClientTarget { t0: req.t, pos, vel });
+            self.target = Some(ClientTarget {
+                t0: req.t,
+                pos,
+                vel,
+            });
         }
         let reference: &dyn Reference = match &self.target {
             Some(t) => t,
@@ -189,7 +217,10 @@ impl Server {
         for k in 0..self.substeps {
             // Substeps cover the interval since the previous request, ending at `t`.
             let t = req.t - span * (self.substeps - 1 - k) as f64 / self.substeps as f64;
-            let c = self.controller.update(t, &state, reference).map_err(|e| format!("controller: {e}"))?;
+            let c = self
+                .controller
+                .update(t, &state, reference)
+                .map_err(|e| format!("controller: {e}"))?;
             solve = c.solve.or(solve);
             cmd = Some(c);
         }
@@ -199,7 +230,12 @@ impl Server {
         let r = reference.sample(req.t);
         Ok(Reply {
             rpm: c.rpm,
-            cmd: CmdJson { roll: c.target.roll, pitch: c.target.pitch, yaw: c.target.yaw, thrust_n: c.target.thrust },
+            cmd: CmdJson {
+                roll: c.target.roll,
+                pitch: c.target.pitch,
+                yaw: c.target.yaw,
+                thrust_n: c.target.thrust,
+            },
             solve_us: solve.map_or(0.0, |s| s.wall_time * 1e6),
             status: solve.map_or("attitude".to_string(), |s| s.status.as_str().to_string()),
             ref_pos: r.pos.into(),
@@ -209,7 +245,11 @@ impl Server {
 }
 
 /// Serves `input` until EOF, one reply line per non-empty request line.
-pub fn serve(server: &mut Server, input: impl BufRead, mut output: impl Write) -> std::io::Result<()> {
+pub fn serve(
+    server: &mut Server,
+    input: impl BufRead,
+    mut output: impl Write,
+) -> std::io::Result<()> {
     for line in input.lines() {
         let line = line?;
         if line.trim().is_empty() {

@@ -29,7 +29,11 @@ impl Client {
             .expect("server starts");
         let stdin = child.stdin.take().expect("stdin");
         let stdout = BufReader::new(child.stdout.take().expect("stdout"));
-        Self { child, stdin, stdout }
+        Self {
+            child,
+            stdin,
+            stdout,
+        }
     }
 
     fn ask(&mut self, line: &str) -> serde_json::Value {
@@ -61,12 +65,18 @@ fn a_client_flies_the_figure8_through_the_protocol() {
     let mut c = Client::start("scenarios/figure8.toml", "mpc");
     let f = Figure8::spec();
     let v = Vehicle::cf2x();
-    let mut plant = Plant::new(v, 9.8, PlantConfig::default(), State::at_rest(f.sample(0.0).pos));
+    let mut plant = Plant::new(
+        v,
+        9.8,
+        PlantConfig::default(),
+        State::at_rest(f.sample(0.0).pos),
+    );
     let mut worst: f64 = 0.0;
     let mut solved = 0;
     for k in 0..(240 * 8) {
         let t = k as f64 / 240.0;
-        let reply: Reply = serde_json::from_value(c.ask(&request(t, &plant.state()))).expect("a command, not an error");
+        let reply: Reply = serde_json::from_value(c.ask(&request(t, &plant.state())))
+            .expect("a command, not an error");
         solved += usize::from(reply.status == "solved");
         plant.step(&reply.rpm);
         if t > 2.0 {
@@ -104,10 +114,18 @@ fn malformed_lines_get_errors_and_the_server_keeps_serving() {
 fn a_client_target_replaces_the_reference() {
     let mut c = Client::start("scenarios/figure8.toml", "pid-vel");
     let v = Vehicle::cf2x();
-    let mut plant = Plant::new(v, 9.8, PlantConfig::default(), State::at_rest(Vector3::new(0.0, 0.0, 1.0)));
+    let mut plant = Plant::new(
+        v,
+        9.8,
+        PlantConfig::default(),
+        State::at_rest(Vector3::new(0.0, 0.0, 1.0)),
+    );
     for k in 0..(240 * 6) {
         let t = k as f64 / 240.0;
-        let line = request(t, &plant.state()).replace("}", ",\"target_pos\":[0.5,-0.5,1.5],\"target_vel\":[0,0,0]}");
+        let line = request(t, &plant.state()).replace(
+            "}",
+            ",\"target_pos\":[0.5,-0.5,1.5],\"target_vel\":[0,0,0]}",
+        );
         let reply: Reply = serde_json::from_value(c.ask(&line)).expect("a command");
         plant.step(&reply.rpm);
     }

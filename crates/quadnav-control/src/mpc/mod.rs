@@ -105,6 +105,8 @@ pub struct Mpc {
     predicted: Vec<Vector3<f64>>,
     candidates: Vec<(f64, usize)>,
     selected: Vec<Option<usize>>,
+    /// `selected` of the previous step (maps the slacks' warm start across slot changes).
+    prev_selected: Vec<Option<usize>>,
     planes: Vec<HalfSpace>,
     active: usize,
     fallbacks: usize,
@@ -168,6 +170,7 @@ impl Mpc {
             predicted: vec![Vector3::zeros(); lay.n + 1],
             candidates: Vec::with_capacity(CANDIDATES_CAPACITY),
             selected: vec![None; lay.m],
+            prev_selected: vec![None; lay.m],
             planes: vec![HalfSpace::UNUSED; lay.m * lay.n],
             active: 0,
             fallbacks: 0,
@@ -183,6 +186,7 @@ impl Mpc {
         self.fallbacks = 0;
         self.z.iter_mut().for_each(|v| *v = 0.0);
         self.y.iter_mut().for_each(|v| *v = 0.0);
+        self.selected.iter_mut().for_each(|v| *v = None);
     }
 
     /// Name of the QP backend.
@@ -280,6 +284,7 @@ impl Mpc {
         self.lin[0] = state.pos_world;
         if lay.m > 0 {
             self.update_half_spaces(t);
+            self.shift_slacks();
         }
         let a_values = if self.a_dirty {
             Some(self.problem.a.nzval.as_slice())
@@ -378,10 +383,36 @@ impl Mpc {
         }
     }
 
+    /// Warm start of the slacks and of the half-space rows' duals: each slot's values from the
+    /// slot that held the same obstacle in the plan in force, shifted by one stage (the last
+    /// stage repeats); slots of newly selected obstacles start at 0.
+    fn shift_slacks(&mut self) {
+        if !self.have_plan {
+            return;
+        }
+        let lay = self.lay;
+        let n = lay.n;
+        for i in 0..lay.m {
+            let Some(o) = self.selected[i] else {
+                continue;
+            };
+            let Some(j) = self.prev_selected.iter().position(|p| *p == Some(o)) else {
+                continue;
+            };
+            for k in 1..=n {
+                let sk = (k + 1).min(n);
+                self.warm_x[lay.s(i, k)] = self.z[lay.s(j, sk)];
+                self.warm_y[lay.row_h(i, k)] = self.y[lay.row_h(j, sk)];
+                self.warm_y[lay.row_s(i, k)] = self.y[lay.row_s(j, sk)];
+            }
+        }
+    }
+
     /// Selects the nearest obstacles and writes their half-spaces (normals into A's values,
     /// offsets into l) around the linearisation points.
     fn update_half_spaces(&mut self, t: f64) {
         let lay = self.lay;
+        self.prev_selected.copy_from_slice(&self.selected);
         halfspaces::select_obstacles(
             &self.world,
             t,

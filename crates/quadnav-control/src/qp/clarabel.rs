@@ -30,6 +30,13 @@ pub struct ClarabelBackend {
     y: Vec<f64>,
 }
 
+fn envf(k: &str, d: f64) -> f64 {
+    std::env::var(k)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(d)
+}
+
 fn err(problem: impl std::fmt::Display) -> ControlError {
     ControlError::Backend {
         backend: "clarabel",
@@ -112,6 +119,17 @@ impl ClarabelBackend {
                     .presolve_enable(false)
                     .input_sparse_dropzeros(false)
                     .max_iter(settings.max_iter.min(CLARABEL_MAX_ITER))
+                    .iterative_refinement_reltol(envf("IR_REL", 1e-13))
+                    .iterative_refinement_abstol(envf("IR_ABS", 1e-12))
+                    .iterative_refinement_max_iter(envf("IR_MAX", 10.0) as u32)
+                    .iterative_refinement_stop_ratio(envf("IR_STOP", 5.0))
+                    .tol_gap_abs(envf("TOL_GAP", 1e-8))
+                    .tol_gap_rel(envf("TOL_GAP", 1e-8))
+                    .tol_feas(envf("TOL_FEAS", 1e-8))
+                    .tol_ktratio(envf("TOL_KT", 1e-6))
+                    .static_regularization_constant(envf("SREG", 1e-8))
+                    .equilibrate_enable(envf("EQ", 1.0) > 0.5)
+                    .max_step_fraction(envf("MSF", 0.99))
                     .build()
                     .map_err(err)?;
                 DefaultSolver::new(&pm, &problem.q, &am, &b, &cones, s).map_err(err)?

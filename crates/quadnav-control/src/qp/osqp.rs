@@ -28,6 +28,10 @@ pub struct OsqpBackend {
     y: Vec<f64>,
 }
 
+fn envf(k: &str, d: f64) -> f64 {
+    std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d)
+}
+
 fn clip_inf(v: f64) -> f64 {
     v.clamp(-OSQP_INFTY, OSQP_INFTY)
 }
@@ -49,7 +53,13 @@ impl OsqpBackend {
             .polish(false)
             .warm_start(true)
             .adaptive_rho_interval(Some(ADAPTIVE_RHO_INTERVAL))
-            .max_iter(settings.max_iter);
+            .max_iter(settings.max_iter)
+            .rho(envf("O_RHO", 0.1))
+            .sigma(envf("O_SIGMA", 1e-6))
+            .alpha(envf("O_ALPHA", 1.6))
+            .adaptive_rho_tolerance(envf("O_ARTOL", 5.0))
+            .scaling(Some(envf("O_SCALE", 10.0) as u32))
+            .check_termination(Some(envf("O_CHECK", 25.0) as u32));
         let l: Vec<f64> = problem.l.iter().map(|v| clip_inf(*v)).collect();
         let u: Vec<f64> = problem
             .u
