@@ -146,6 +146,7 @@ fn main() {
             continue;
         }
         for obstacles in [true, false] {
+            if std::env::var("ONLY").map(|v| (v == "obst") != obstacles).unwrap_or(false) { continue; }
             let mut r = run(backend, obstacles);
             let mut times: Vec<f64> = (0..SAMPLES)
                 .map(|_| {
