@@ -1,12 +1,14 @@
 //! The paper's MPC (§III-B, SPEC §6) as a sparse QP over z = [x_0 … x_N, u_0 … u_{N−1}, s]:
 //! minimise Σ_{k<N} ‖x_k − r_k‖²_Q + ‖u_k‖²_R + ‖x_N − r_N‖²_P + Σ (ρ₁ s + ρ₂ s²)
 //! subject to x_0 = measured state, x_{k+1} = A x_k + B u_k, input bounds, and for the M nearest
-//! obstacles and k = 1 … N the soft half-spaces nᵀp_k + s ≥ b, s ≥ 0.
+//! obstacles and k = 1 … N the soft half-spaces nᵀp_k + s ≥ b, s ≥ 0 (a half-space whose
+//! linearisation point is more than `FAR_HALF_SPACE` clear of it is left out at that step).
 //!
 //! The QP and its sparsity pattern are built once; each step writes q (reference), the x_0 rows'
 //! bounds, and the half-spaces' values (normals in A, offsets in l; unused slots get zero
 //! normals and an inactive bound, so the pattern never changes), then warm-starts the backend
-//! with the previous plan shifted by one stage. A failed solve keeps the shifted previous plan.
+//! with the previous plan shifted by one stage (slacks and half-space duals follow their obstacle
+//! across slot changes). A failed solve keeps the shifted previous plan.
 
 pub mod halfspaces;
 pub mod model;
@@ -26,6 +28,11 @@ pub use model::Model;
 pub const ACTIVE_SLACK: f64 = 1e-6;
 /// Lower bound written into unused half-space rows: s ≥ −1 m never binds (s ≥ 0 anyway).
 const INACTIVE_BOUND: f64 = -1.0;
+/// A half-space whose linearisation point p̄_k lies farther than this (m) on its free side is
+/// left out at that step (zero normal, inactive bound: same pattern), when p̄ is the previous
+/// plan: the plan moves far less than this between steps, so such a row never binds, but it
+/// cost clarabel ~1 interior-point iteration in 8.
+const FAR_HALF_SPACE: f64 = 1.0;
 /// Initial capacity of the obstacle candidate list (grows once for bigger worlds).
 const CANDIDATES_CAPACITY: usize = 64;
 
@@ -422,13 +429,26 @@ impl Mpc {
             &mut self.candidates,
             &mut self.selected,
         );
+        // Around a previous plan, far half-spaces are left out (see FAR_HALF_SPACE); around the
+        // reference (no plan yet) every one is kept.
+        let far = if self.have_plan {
+            FAR_HALF_SPACE
+        } else {
+            f64::INFINITY
+        };
         for k in 1..=lay.n {
             let tk = t + k as f64 * self.dt;
             for i in 0..lay.m {
                 let idx = (k - 1) * lay.m + i;
                 let hs = match self.selected[i] {
                     Some(o) => {
-                        halfspaces::half_space(&self.world, o, tk, &self.lin[k], self.inflate)
+                        let h =
+                            halfspaces::half_space(&self.world, o, tk, &self.lin[k], self.inflate);
+                        if h.normal.dot(&self.lin[k]) - h.offset > far {
+                            HalfSpace::UNUSED
+                        } else {
+                            h
+                        }
                     }
                     None => HalfSpace::UNUSED,
                 };

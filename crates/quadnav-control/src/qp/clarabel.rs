@@ -1,7 +1,9 @@
 //! Clarabel (interior point, pure Rust) behind [`QpBackend`]. Box rows l ≤ a·z ≤ u become two
 //! `NonnegativeCone` rows (u − a·z ≥ 0, a·z − l ≥ 0), equalities a `ZeroCone` row. The solver is
 //! set up once with `presolve_enable = false` and `input_sparse_dropzeros = false`, so that
-//! `update_q` / `update_A` / `update_b` replace the data in place (no re-setup). Clarabel 0.11 has
+//! `update_q` / `update_A` / `update_b` replace the data in place (no re-setup; the symbolic
+//! factorisation and the equilibration of set-up are reused). Iterative refinement of the KKT
+//! solves is off (see `ClarabelBackend::new`). Clarabel 0.11 has
 //! no warm start (an interior-point method starts from its own central point), so
 //! [`QpBackend::warm_start`] is a no-op here.
 
@@ -28,13 +30,6 @@ pub struct ClarabelBackend {
     q_buf: Vec<f64>,
     /// Caller rows' dual in OSQP's convention.
     y: Vec<f64>,
-}
-
-fn envf(k: &str, d: f64) -> f64 {
-    std::env::var(k)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(d)
 }
 
 fn err(problem: impl std::fmt::Display) -> ControlError {
@@ -119,17 +114,9 @@ impl ClarabelBackend {
                     .presolve_enable(false)
                     .input_sparse_dropzeros(false)
                     .max_iter(settings.max_iter.min(CLARABEL_MAX_ITER))
-                    .iterative_refinement_reltol(envf("IR_REL", 1e-13))
-                    .iterative_refinement_abstol(envf("IR_ABS", 1e-12))
-                    .iterative_refinement_max_iter(envf("IR_MAX", 10.0) as u32)
-                    .iterative_refinement_stop_ratio(envf("IR_STOP", 5.0))
-                    .tol_gap_abs(envf("TOL_GAP", 1e-8))
-                    .tol_gap_rel(envf("TOL_GAP", 1e-8))
-                    .tol_feas(envf("TOL_FEAS", 1e-8))
-                    .tol_ktratio(envf("TOL_KT", 1e-6))
-                    .static_regularization_constant(envf("SREG", 1e-8))
-                    .equilibrate_enable(envf("EQ", 1.0) > 0.5)
-                    .max_step_fraction(envf("MSF", 0.99))
+                    // The refinement step after each KKT solve cost ~30 % of the solve time and
+                    // did not change the solutions (backends_agree); the tolerances stay 1e-8.
+                    .iterative_refinement_enable(false)
                     .build()
                     .map_err(err)?;
                 DefaultSolver::new(&pm, &problem.q, &am, &b, &cones, s).map_err(err)?

@@ -1,7 +1,7 @@
 //! OSQP 0.6 (ADMM) behind [`QpBackend`] (crate feature `osqp`). Settings follow the issue:
 //! eps_abs = eps_rel = `eps` (1e-4), polish off, warm start on, a fixed rho-adaptation interval
 //! of 25 iterations (OSQP's default interval depends on measured setup time, which would make
-//! runs non-deterministic), `max_iter` (2000). Infinite bounds are passed as OSQP's ±1e30.
+//! runs non-deterministic), termination checked every 5 iterations, `max_iter` (2000). Infinite bounds are passed as OSQP's ±1e30.
 
 use std::borrow::Cow;
 
@@ -14,6 +14,9 @@ use crate::error::ControlError;
 const OSQP_INFTY: f64 = 1e30;
 /// Iterations between rho updates (fixed for determinism).
 const ADAPTIVE_RHO_INTERVAL: u32 = 25;
+/// Iterations between termination checks (OSQP's default is 25). The warm-started MPC QPs
+/// mostly converge in 5–15 iterations; a check costs about two iterations.
+const CHECK_TERMINATION_INTERVAL: u32 = 5;
 
 /// The OSQP backend.
 pub struct OsqpBackend {
@@ -26,10 +29,6 @@ pub struct OsqpBackend {
     u: Vec<f64>,
     x: Vec<f64>,
     y: Vec<f64>,
-}
-
-fn envf(k: &str, d: f64) -> f64 {
-    std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d)
 }
 
 fn clip_inf(v: f64) -> f64 {
@@ -54,12 +53,7 @@ impl OsqpBackend {
             .warm_start(true)
             .adaptive_rho_interval(Some(ADAPTIVE_RHO_INTERVAL))
             .max_iter(settings.max_iter)
-            .rho(envf("O_RHO", 0.1))
-            .sigma(envf("O_SIGMA", 1e-6))
-            .alpha(envf("O_ALPHA", 1.6))
-            .adaptive_rho_tolerance(envf("O_ARTOL", 5.0))
-            .scaling(Some(envf("O_SCALE", 10.0) as u32))
-            .check_termination(Some(envf("O_CHECK", 25.0) as u32));
+            .check_termination(Some(CHECK_TERMINATION_INTERVAL));
         let l: Vec<f64> = problem.l.iter().map(|v| clip_inf(*v)).collect();
         let u: Vec<f64> = problem
             .u
