@@ -133,7 +133,7 @@ fn run(backend: Backend, obstacles: bool) -> Run {
 }
 
 fn backends() -> Vec<Backend> {
-    let mut b = vec![Backend::Clarabel];
+    let mut b = vec![Backend::Riccati, Backend::Clarabel];
     if cfg!(feature = "osqp") {
         b.push(Backend::Osqp);
     }

@@ -33,11 +33,14 @@ impl ControllerConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// Clarabel (interior point, pure Rust); always available.
-    #[default]
+    /// Clarabel (interior point on the assembled sparse QP, pure Rust); always available.
     Clarabel,
     /// OSQP (ADMM); needs the crate feature `osqp`.
     Osqp,
+    /// quadnav's stage-structured interior-point solver (`qp::riccati`), pure Rust, the
+    /// fastest; the default.
+    #[default]
+    Riccati,
 }
 
 impl Backend {
@@ -46,6 +49,7 @@ impl Backend {
         match self {
             Self::Clarabel => "clarabel",
             Self::Osqp => "osqp",
+            Self::Riccati => "riccati",
         }
     }
 }
@@ -65,7 +69,8 @@ pub enum TerminalCost {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MpcConfig {
-    /// QP solver, `"clarabel"` (default) or `"osqp"` (crate feature `osqp`).
+    /// QP solver: `"riccati"` (default, stage-structured interior point), `"clarabel"` or `"osqp"`
+    /// (crate feature `osqp`).
     pub backend: Backend,
     /// Outer-loop rate, Hz; the model step is dt = 1/rate_hz (default 48).
     pub rate_hz: f64,
@@ -103,7 +108,7 @@ pub struct MpcConfig {
 impl Default for MpcConfig {
     fn default() -> Self {
         Self {
-            backend: Backend::Clarabel,
+            backend: Backend::Riccati,
             rate_hz: 48.0,
             horizon: 48,
             q: [10.0, 10.0, 10.0, 1.0, 1.0, 1.0],

@@ -103,7 +103,7 @@ fn fly_past(world: Arc<World>, backend: Backend) -> (f64, f64, f64, f64) {
 }
 
 fn backends() -> Vec<Backend> {
-    let mut b = vec![Backend::Clarabel];
+    let mut b = vec![Backend::Riccati, Backend::Clarabel];
     if cfg!(feature = "osqp") {
         b.push(Backend::Osqp);
     }

@@ -11,14 +11,37 @@ fn world() -> World {
         true,
         9.8,
         vec![
-            Obstacle::fixed("box", Shape::Box { size: [1.0, 0.6, 0.8] }, [2.0, 0.0, 0.4]),
-            Obstacle { name: "tilted".into(), shape: Shape::Box { size: [0.4, 0.4, 1.0] }, rpy: [0.3, 0.2, 0.7], motion: Motion::Fixed { position: [4.0, 1.0, 1.0] } },
+            Obstacle::fixed(
+                "box",
+                Shape::Box {
+                    size: [1.0, 0.6, 0.8],
+                },
+                [2.0, 0.0, 0.4],
+            ),
+            Obstacle {
+                name: "tilted".into(),
+                shape: Shape::Box {
+                    size: [0.4, 0.4, 1.0],
+                },
+                rpy: [0.3, 0.2, 0.7],
+                motion: Motion::Fixed {
+                    position: [4.0, 1.0, 1.0],
+                },
+            },
             Obstacle::fixed("ball", Shape::Sphere { radius: 0.3 }, [4.0, -1.0, 1.5]),
             Obstacle {
                 name: "walker".into(),
-                shape: Shape::Cylinder { radius: 0.25, height: 1.8 },
+                shape: Shape::Cylinder {
+                    radius: 0.25,
+                    height: 1.8,
+                },
                 rpy: [0.0; 3],
-                motion: Motion::PingPong { from: [3.0, -1.5, 0.9], to: [3.0, 1.5, 0.9], speed: 0.6, s0: 0.0 },
+                motion: Motion::PingPong {
+                    from: [3.0, -1.5, 0.9],
+                    to: [3.0, 1.5, 0.9],
+                    speed: 0.6,
+                    s0: 0.0,
+                },
             },
         ],
     )

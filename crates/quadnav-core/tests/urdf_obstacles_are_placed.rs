@@ -49,8 +49,18 @@ fn joints_collision_origins_and_placement_compose() {
     assert_eq!(names, ["desk_1/base", "desk_1/lamp/0", "desk_1/lamp/1"]);
     assert!((centre(&obs[0].motion) - Vector3::new(2.0, 1.0, 0.7)).norm() < 1e-12);
     assert!((obs[0].rpy[2] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
-    assert!((centre(&obs[1].motion) - Vector3::new(2.0, 1.4, 0.92)).norm() < 1e-12, "{:?}", obs[1].motion);
-    assert_eq!(obs[1].shape, Shape::Cylinder { radius: 0.05, height: 0.4 });
+    assert!(
+        (centre(&obs[1].motion) - Vector3::new(2.0, 1.4, 0.92)).norm() < 1e-12,
+        "{:?}",
+        obs[1].motion
+    );
+    assert_eq!(
+        obs[1].shape,
+        Shape::Cylinder {
+            radius: 0.05,
+            height: 0.4
+        }
+    );
     assert!((centre(&obs[2].motion) - Vector3::new(2.0, 1.4, 1.17)).norm() < 1e-12);
     assert_eq!(obs[2].shape, Shape::Sphere { radius: 0.08 });
 }
@@ -61,7 +71,12 @@ fn the_shipped_table_is_the_papers_box() {
     let obs = load_urdf(&p, "table_1", Isometry3::translation(3.0, -0.5, 0.0)).expect("loads");
     assert_eq!(obs.len(), 1);
     assert_eq!(obs[0].name, "table_1");
-    assert_eq!(obs[0].shape, Shape::Box { size: [1.2, 0.8, 0.75] });
+    assert_eq!(
+        obs[0].shape,
+        Shape::Box {
+            size: [1.2, 0.8, 0.75]
+        }
+    );
     assert!((centre(&obs[0].motion) - Vector3::new(3.0, -0.5, 0.375)).norm() < 1e-12);
 }
 
@@ -72,7 +87,11 @@ fn unsupported_geometry_and_joints_name_the_link() {
         r#"<robot name="c"><link name="pole"><collision><geometry><capsule radius="0.1" length="1"/></geometry></collision></link></robot>"#,
     );
     match load_urdf(&p, "c", Isometry3::identity()) {
-        Err(CoreError::Urdf { link: Some(l), problem, .. }) => {
+        Err(CoreError::Urdf {
+            link: Some(l),
+            problem,
+            ..
+        }) => {
             assert_eq!(l, "pole");
             assert!(problem.contains("capsule"), "{problem}");
         }
@@ -84,7 +103,10 @@ fn unsupported_geometry_and_joints_name_the_link() {
 <link name="b"/><joint name="hinge" type="revolute"><parent link="a"/><child link="b"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint></robot>"#,
     );
     let e = load_urdf(&p, "r", Isometry3::identity()).expect_err("revolute joints are rejected");
-    assert!(e.to_string().contains("hinge") && e.to_string().contains("fixed"), "{e}");
+    assert!(
+        e.to_string().contains("hinge") && e.to_string().contains("fixed"),
+        "{e}"
+    );
     let p = write("empty.urdf", r#"<robot name="e"><link name="a"/></robot>"#);
     let e = load_urdf(&p, "e", Isometry3::identity()).expect_err("no geometry");
     assert!(e.to_string().contains("no collision geometry"), "{e}");

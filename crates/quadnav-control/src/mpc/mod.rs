@@ -18,8 +18,10 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 use quadnav_core::{Reference, SolveStatus, State, Vehicle, World};
 
+use crate::config::Backend;
 use crate::config::{MpcConfig, TerminalCost};
 use crate::error::ControlError;
+use crate::qp::riccati::{self, IpmSettings, IpmStatus, SoftHalfSpace, StagedQp, Workspace};
 use crate::qp::{make_backend, Csc, QpBackend, QpProblem, QpSettings, QpStatus, RowKind};
 pub use halfspaces::HalfSpace;
 pub use model::Model;
@@ -33,6 +35,8 @@ const INACTIVE_BOUND: f64 = -1.0;
 /// plan: the plan moves far less than this between steps, so such a row never binds, but it
 /// cost clarabel ~1 interior-point iteration in 8.
 const FAR_HALF_SPACE: f64 = 1.0;
+/// Iteration cap of the `riccati` backend (it converges in 10–20 on this problem).
+const STAGED_MAX_ITER: u32 = 100;
 /// Initial capacity of the obstacle candidate list (grows once for bigger worlds).
 const CANDIDATES_CAPACITY: usize = 64;
 
@@ -87,6 +91,13 @@ pub struct MpcOutput {
     pub iterations: u32,
 }
 
+/// The QP solver behind the MPC: a general sparse backend on the assembled QP, or the
+/// stage-structured interior point on the same data.
+enum Solver {
+    Sparse(Box<dyn QpBackend>),
+    Staged(Box<(StagedQp, Workspace)>),
+}
+
 /// The MPC position controller.
 pub struct Mpc {
     cfg: MpcConfig,
@@ -101,7 +112,7 @@ pub struct Mpc {
     /// A-value indices of the normal entries of each half-space row, by (k − 1)·M + i.
     hs_nz: Vec<[usize; 3]>,
     a_dirty: bool,
-    backend: Box<dyn QpBackend>,
+    solver: Solver,
     /// The plan in force (last solution, or the shifted previous one after a failure).
     z: Vec<f64>,
     y: Vec<f64>,
@@ -147,14 +158,20 @@ impl Mpc {
             .hypot(0.5 * vehicle.collision_height)
             + cfg.obstacle_margin;
         let (problem, hs_nz) = build_problem(&lay, &model, &q_diag, &p_term, cfg);
-        let backend = make_backend(
-            cfg.backend,
-            &problem,
-            &QpSettings {
-                max_iter: cfg.max_iter,
-                eps: cfg.eps,
-            },
-        )?;
+        let solver = match cfg.backend {
+            Backend::Riccati => Solver::Staged(Box::new((
+                staged_qp(&lay, &model, &q_diag, &p_term, cfg),
+                Workspace::default(),
+            ))),
+            other => Solver::Sparse(make_backend(
+                other,
+                &problem,
+                &QpSettings {
+                    max_iter: cfg.max_iter,
+                    eps: cfg.eps,
+                },
+            )?),
+        };
         let nv = lay.n_vars();
         let nr = lay.n_rows();
         Ok(Self {
@@ -167,7 +184,7 @@ impl Mpc {
             p_term,
             hs_nz,
             a_dirty: false,
-            backend,
+            solver,
             z: vec![0.0; nv],
             y: vec![0.0; nr],
             have_plan: false,
@@ -198,7 +215,10 @@ impl Mpc {
 
     /// Name of the QP backend.
     pub fn backend_name(&self) -> &'static str {
-        self.backend.name()
+        match &self.solver {
+            Solver::Sparse(b) => b.name(),
+            Solver::Staged(_) => Backend::Riccati.as_str(),
+        }
     }
 
     /// Model step, s.
@@ -258,6 +278,9 @@ impl Mpc {
                 return Err(ControlError::NonFiniteReference { t: tk });
             }
             let rv = Vector6::new(r.pos.x, r.pos.y, r.pos.z, r.vel.x, r.vel.y, r.vel.z);
+            if let (Solver::Staged(st), true) = (&mut self.solver, k > 0) {
+                st.0.xref[k - 1] = rv;
+            }
             let qk = if k < n {
                 -2.0 * Vector6::from(self.q_diag).component_mul(&rv)
             } else {
@@ -293,21 +316,80 @@ impl Mpc {
             self.update_half_spaces(t);
             self.shift_slacks();
         }
-        let a_values = if self.a_dirty {
-            Some(self.problem.a.nzval.as_slice())
-        } else {
-            None
+        let (status, iterations) = match &mut self.solver {
+            Solver::Sparse(backend) => {
+                let a_values = if self.a_dirty {
+                    Some(self.problem.a.nzval.as_slice())
+                } else {
+                    None
+                };
+                backend.update(&self.problem.q, a_values, &self.problem.l, &self.problem.u)?;
+                if self.have_plan {
+                    backend.warm_start(&self.warm_x, &self.warm_y);
+                }
+                let (status, iterations) = backend.solve();
+                if status == QpStatus::Solved && backend.x().iter().all(|v| v.is_finite()) {
+                    self.z.copy_from_slice(backend.x());
+                    self.y.copy_from_slice(backend.y());
+                }
+                (status, iterations)
+            }
+            Solver::Staged(st) => {
+                let (qp, ws) = &mut **st;
+                qp.x0 = Vector6::from(x0);
+                for k in 1..=n {
+                    let hs = &mut qp.half_spaces[k - 1];
+                    hs.clear();
+                    for i in 0..lay.m {
+                        let h = &self.planes[(k - 1) * lay.m + i];
+                        if h.obstacle.is_some() {
+                            hs.push(SoftHalfSpace {
+                                n: h.normal,
+                                b: h.offset,
+                            });
+                        }
+                    }
+                }
+                // Interior-point methods gain nothing from a primal warm start: start centred.
+                ws.u.iter_mut().for_each(|u| *u = Vector3::zeros());
+                let settings = IpmSettings {
+                    max_iter: self.cfg.max_iter.min(STAGED_MAX_ITER),
+                    ..IpmSettings::default()
+                };
+                let status = match riccati::solve(qp, ws, &settings) {
+                    IpmStatus::Solved => QpStatus::Solved,
+                    IpmStatus::MaxIterations => QpStatus::MaxIterations,
+                    IpmStatus::NumericalError => QpStatus::Failed,
+                };
+                let finite = ws.u.iter().all(|u| u.iter().all(|v| v.is_finite()));
+                if status == QpStatus::Solved && finite {
+                    self.z[..6].copy_from_slice(&x0);
+                    for k in 0..n {
+                        let (cx, cu) = (lay.x(k + 1), lay.u(k));
+                        self.z[cx..cx + 6].copy_from_slice(ws.x[k].as_slice());
+                        self.z[cu..cu + 3].copy_from_slice(ws.u[k].as_slice());
+                    }
+                    for k in 1..=n {
+                        let mut j = 0;
+                        for i in 0..lay.m {
+                            self.z[lay.s(i, k)] =
+                                if self.planes[(k - 1) * lay.m + i].obstacle.is_some() {
+                                    j += 1;
+                                    ws.slack(k - 1, j - 1)
+                                } else {
+                                    0.0
+                                };
+                        }
+                    }
+                }
+                (
+                    if finite { status } else { QpStatus::Failed },
+                    ws.iterations,
+                )
+            }
         };
-        self.backend
-            .update(&self.problem.q, a_values, &self.problem.l, &self.problem.u)?;
         self.a_dirty = false;
-        if self.have_plan {
-            self.backend.warm_start(&self.warm_x, &self.warm_y);
-        }
-        let (status, iterations) = self.backend.solve();
-        if status == QpStatus::Solved && self.backend.x().iter().all(|v| v.is_finite()) {
-            self.z.copy_from_slice(self.backend.x());
-            self.y.copy_from_slice(self.backend.y());
+        if status == QpStatus::Solved {
             self.have_plan = true;
         } else {
             self.fallbacks += 1;
@@ -465,6 +547,31 @@ impl Mpc {
         }
         self.a_dirty = true;
     }
+}
+
+/// The staged form of the same QP for the `riccati` backend. Its cost is ½‖·‖², the sparse QP's
+/// is ‖·‖² (Hessian 2W): weights are doubled so that both have the same minimiser.
+fn staged_qp(
+    lay: &Layout,
+    model: &Model,
+    q_diag: &[f64; 6],
+    p_term: &Matrix6<f64>,
+    cfg: &MpcConfig,
+) -> StagedQp {
+    let mut qp = StagedQp::new(lay.n);
+    qp.A = model.A;
+    qp.B = model.B;
+    qp.Q = Matrix6::from_diagonal(&Vector6::from(*q_diag)) * 2.0;
+    qp.P = p_term * 2.0;
+    qp.R = Matrix3::from_diagonal(&Vector3::from(cfg.r)) * 2.0;
+    qp.u_lo = Vector3::new(cfg.thrust_min, -cfg.tilt_max, -cfg.tilt_max);
+    qp.u_hi = Vector3::new(cfg.thrust_max, cfg.tilt_max, cfg.tilt_max);
+    qp.rho1 = cfg.slack_linear;
+    qp.rho2 = cfg.slack_quadratic;
+    for hs in &mut qp.half_spaces {
+        hs.reserve(lay.m);
+    }
+    qp
 }
 
 /// Builds the QP (pattern and the data that never change) and the A-value indices of the

@@ -6,6 +6,8 @@
 pub mod clarabel;
 #[cfg(feature = "osqp")]
 pub mod osqp;
+#[allow(non_snake_case)]
+pub mod riccati;
 
 use crate::config::Backend;
 use crate::error::ControlError;
@@ -179,6 +181,10 @@ pub fn make_backend(
         Backend::Osqp => Err(ControlError::invalid(
             "controller.mpc.backend",
             "`osqp` needs quadnav-control built with the cargo feature `osqp`",
+        )),
+        Backend::Riccati => Err(ControlError::invalid(
+            "controller.mpc.backend",
+            "`riccati` solves the MPC's staged QP directly, not a general sparse QP",
         )),
     }
 }
