@@ -31,6 +31,8 @@ pub struct Sample {
     pub rpm: [f64; 4],
     /// Outer-loop wall time of this control step, s (NaN when the outer loop did not run).
     pub solve_time: f64,
+    /// Solver iterations of this control step (0 when the outer loop did not run).
+    pub solve_iterations: u32,
     /// Solver status of this control step (None when the outer loop did not run).
     pub solve_status: Option<SolveStatus>,
     /// Signed clearance to the nearest obstacle, m (NaN when the world is empty).
@@ -239,6 +241,7 @@ mod tests {
             cmd_thrust: 0.2646,
             rpm: [10.0; 4],
             solve_time: 1e-3,
+            solve_iterations: 10,
             solve_status: Some(SolveStatus::Solved),
             clearance: 1.0 - t,
             nearest: Some(ObstacleId::Index(0)),

@@ -176,7 +176,7 @@ pub fn write_trajectory(ep: &Episode, path: &Path) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(
         f,
-        "t,ref_x,ref_y,ref_z,ref_vx,ref_vy,ref_vz,x,y,z,vx,vy,vz,roll,pitch,yaw,cmd_roll,cmd_pitch,cmd_yaw,cmd_thrust_n,rpm0,rpm1,rpm2,rpm3,solve_ms,solve_status,clearance_m,nearest,measured"
+        "t,ref_x,ref_y,ref_z,ref_vx,ref_vy,ref_vz,x,y,z,vx,vy,vz,roll,pitch,yaw,cmd_roll,cmd_pitch,cmd_yaw,cmd_thrust_n,rpm0,rpm1,rpm2,rpm3,solve_ms,solve_iterations,solve_status,clearance_m,nearest,measured"
     )?;
     for s in &ep.samples {
         let mut line = String::with_capacity(320);
@@ -213,7 +213,8 @@ pub fn write_trajectory(ep: &Episode, path: &Path) -> std::io::Result<()> {
         let nearest = s.nearest.map_or("", |id| ep.world.name(id));
         let _ = write!(
             line,
-            ",{solve},{status},{clearance},{nearest},{}",
+            ",{solve},{},{status},{clearance},{nearest},{}",
+            s.solve_iterations,
             u8::from(s.measured)
         );
         writeln!(f, "{line}")?;

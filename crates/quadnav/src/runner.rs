@@ -238,7 +238,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     let mut metric_samples: Vec<Sample> = Vec::new();
     let mut collisions = Vec::new();
     let mut fallbacks = 0usize;
-    let mut last_solve: (f64, Option<SolveStatus>) = (f64::NAN, None);
+    let mut last_solve: (f64, Option<SolveStatus>, u32) = (f64::NAN, None, 0);
     let mut outcome = None;
     let flight_clock = std::time::Instant::now();
     let mut t = 0.0;
@@ -260,7 +260,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
             }
         };
         if let Some(s) = cmd.solve {
-            last_solve = (s.wall_time, Some(s.status));
+            last_solve = (s.wall_time, Some(s.status), s.iterations);
             if s.status.is_fallback() {
                 fallbacks += 1;
             }
@@ -282,12 +282,13 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
                 cmd_thrust: cmd.target.thrust,
                 rpm: cmd.rpm,
                 solve_time: last_solve.0,
+                solve_iterations: last_solve.2,
                 solve_status: last_solve.1,
                 clearance: clearance.map_or(f64::NAN, |c| c.distance),
                 nearest: clearance.map(|c| c.obstacle),
                 measured: t >= window.0 - 1e-9 && t <= window.1 + 1e-9,
             };
-            last_solve = (f64::NAN, None);
+            last_solve = (f64::NAN, None, 0);
             metric_samples.push(sample);
             if opts.keep_samples {
                 samples.push(sample);

@@ -35,6 +35,9 @@ const INACTIVE_BOUND: f64 = -1.0;
 /// plan: the plan moves far less than this between steps, so such a row never binds, but it
 /// cost clarabel ~1 interior-point iteration in 8.
 const FAR_HALF_SPACE: f64 = 1.0;
+/// Tolerance of the `riccati` backend on complementarity and residuals (1e-6 saves one
+/// iteration in eight but leaves inputs near their bounds ~2e-3 rad inside them).
+const STAGED_TOL: f64 = 1e-8;
 /// Iteration cap of the `riccati` backend (it converges in 10–20 on this problem).
 const STAGED_MAX_ITER: u32 = 100;
 /// Initial capacity of the obstacle candidate list (grows once for bigger worlds).
@@ -354,7 +357,7 @@ impl Mpc {
                 ws.u.iter_mut().for_each(|u| *u = Vector3::zeros());
                 let settings = IpmSettings {
                     max_iter: self.cfg.max_iter.min(STAGED_MAX_ITER),
-                    ..IpmSettings::default()
+                    tol: STAGED_TOL,
                 };
                 let status = match riccati::solve(qp, ws, &settings) {
                     IpmStatus::Solved => QpStatus::Solved,

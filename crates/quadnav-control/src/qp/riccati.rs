@@ -123,6 +123,13 @@ struct SoftRow {
     dlb: f64,
     /// Reduced right-hand side of the slack equation, kept for the back substitution.
     rts: f64,
+    /// Cached per direction: residuals, complementarity targets, D_A and the slack pivot h_s.
+    rpa: f64,
+    rpb: f64,
+    rca: f64,
+    rcb: f64,
+    da: f64,
+    hs: f64,
 }
 
 /// The box rows of one input stage: hi (u − hi ≤ 0) and lo (lo − u ≤ 0).
@@ -136,6 +143,11 @@ struct BoxRows {
     dlhi: Vector3<f64>,
     dwlo: Vector3<f64>,
     dllo: Vector3<f64>,
+    /// Cached per direction: residuals and complementarity targets of both rows.
+    rphi: Vector3<f64>,
+    rplo: Vector3<f64>,
+    rchi: Vector3<f64>,
+    rclo: Vector3<f64>,
 }
 
 impl Default for BoxRows {
@@ -150,6 +162,10 @@ impl Default for BoxRows {
             dlhi: z,
             dwlo: z,
             dllo: z,
+            rphi: z,
+            rplo: z,
+            rchi: z,
+            rclo: z,
         }
     }
 }
@@ -544,14 +560,15 @@ fn direction(
     // Reduced gradients: r̃_d = r_d + Gᵀ(D r_p − r_c / w), slacks eliminated.
     for k in 0..n {
         let u = ws.u[k];
-        let b = ws.boxes[k];
-        let (rp_hi, rp_lo) = box_residuals(qp, &u, &b);
+        let b = &mut ws.boxes[k];
+        let (rp_hi, rp_lo) = box_residuals(qp, &u, b);
         let mut rc_hi = b.whi.component_mul(&b.lhi) - tv;
         let mut rc_lo = b.wlo.component_mul(&b.llo) - tv;
         if corrector {
             rc_hi += b.dwhi.component_mul(&b.dlhi);
             rc_lo += b.dwlo.component_mul(&b.dllo);
         }
+        (b.rphi, b.rplo, b.rchi, b.rclo) = (rp_hi, rp_lo, rc_hi, rc_lo);
         let t_hi = (b.lhi.component_mul(&rp_hi) - rc_hi).component_div(&b.whi);
         let t_lo = (b.llo.component_mul(&rp_lo) - rc_lo).component_div(&b.wlo);
         ws.stages[k].ru = qp.R * u + b.lhi - b.llo + t_hi - t_lo;
@@ -573,6 +590,7 @@ fn direction(
             let rd_s = 2.0 * qp.rho2 * r.s + qp.rho1 - r.la - r.lb;
             r.rts = rd_s - t_a - t_b;
             let hs = 2.0 * qp.rho2 + da + r.lb / r.wb;
+            (r.rpa, r.rpb, r.rca, r.rcb, r.da, r.hs) = (rp_a, rp_b, rc_a, rc_b, da, hs);
             gp -= r.n * (r.la + t_a + (da / hs) * r.rts);
         }
         let mut top = g.fixed_rows_mut::<3>(0);
@@ -604,40 +622,22 @@ fn direction(
         dx = a_mul(qp, a, &dx) + bs.mul(&du) + c;
         ws.dx[k] = dx;
         xprev = ws.x[k];
-        let u = ws.u[k];
         let b = &mut ws.boxes[k];
-        let (rp_hi, rp_lo) = box_residuals(qp, &u, b);
-        let mut rc_hi = b.whi.component_mul(&b.lhi) - tv;
-        let mut rc_lo = b.wlo.component_mul(&b.llo) - tv;
-        if corrector {
-            rc_hi += b.dwhi.component_mul(&b.dlhi);
-            rc_lo += b.dwlo.component_mul(&b.dllo);
-        }
-        let dw_hi = -rp_hi - du;
-        let dw_lo = -rp_lo + du;
-        b.dlhi = (-rc_hi - b.lhi.component_mul(&dw_hi)).component_div(&b.whi);
-        b.dllo = (-rc_lo - b.llo.component_mul(&dw_lo)).component_div(&b.wlo);
+        let dw_hi = -b.rphi - du;
+        let dw_lo = -b.rplo + du;
+        b.dlhi = (-b.rchi - b.lhi.component_mul(&dw_hi)).component_div(&b.whi);
+        b.dllo = (-b.rclo - b.llo.component_mul(&dw_lo)).component_div(&b.wlo);
         b.dwhi = dw_hi;
         b.dwlo = dw_lo;
-        let p = ws.x[k].fixed_rows::<3>(0).into_owned();
         let dp = dx.fixed_rows::<3>(0).into_owned();
         for r in &mut ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
-            let (rp_a, rp_b) = soft_residuals(r, &p);
-            let mut rc_a = r.wa * r.la - target;
-            let mut rc_b = r.wb * r.lb - target;
-            if corrector {
-                rc_a += r.dwa * r.dla;
-                rc_b += r.dwb * r.dlb;
-            }
-            let da = r.la / r.wa;
-            let hs = 2.0 * qp.rho2 + da + r.lb / r.wb;
             let ndp = r.n.dot(&dp);
-            let ds = (-r.rts - da * ndp) / hs;
-            let dwa = -rp_a + ndp + ds;
-            let dwb = -rp_b + ds;
+            let ds = (-r.rts - r.da * ndp) / r.hs;
+            let dwa = -r.rpa + ndp + ds;
+            let dwb = -r.rpb + ds;
             r.ds = ds;
-            r.dla = (-rc_a - r.la * dwa) / r.wa;
-            r.dlb = (-rc_b - r.lb * dwb) / r.wb;
+            r.dla = (-r.rca - r.la * dwa) / r.wa;
+            r.dlb = (-r.rcb - r.lb * dwb) / r.wb;
             r.dwa = dwa;
             r.dwb = dwb;
         }
