@@ -38,6 +38,8 @@ const FAR_HALF_SPACE: f64 = 1.0;
 /// Tolerance of the `riccati` backend on complementarity and residuals (1e-6 saves one
 /// iteration in eight but leaves inputs near their bounds ~2e-3 rad inside them).
 const STAGED_TOL: f64 = 1e-8;
+/// Complementarity at which the `riccati` backend's warm start is centred.
+const STAGED_WARM_MU: f64 = 1e-5;
 /// Iteration cap of the `riccati` backend (it converges in 10–20 on this problem).
 const STAGED_MAX_ITER: u32 = 100;
 /// Initial capacity of the obstacle candidate list (grows once for bigger worlds).
@@ -353,11 +355,19 @@ impl Mpc {
                         }
                     }
                 }
-                // Interior-point methods gain nothing from a primal warm start: start centred.
-                ws.u.iter_mut().for_each(|u| *u = Vector3::zeros());
+                // Warm start from the plan in force shifted by one stage, centred at STAGED_WARM_MU.
+                let warm = self.have_plan.then_some(STAGED_WARM_MU);
+                ws.u.resize(n, Vector3::zeros());
+                for k in 0..n {
+                    ws.u[k] = match warm {
+                        Some(_) => Vector3::from_column_slice(&self.warm_x[lay.u(k)..lay.u(k) + 3]),
+                        None => Vector3::zeros(),
+                    };
+                }
                 let settings = IpmSettings {
                     max_iter: self.cfg.max_iter.min(STAGED_MAX_ITER),
                     tol: STAGED_TOL,
+                    warm_start_mu: warm,
                 };
                 let status = match riccati::solve(qp, ws, &settings) {
                     IpmStatus::Solved => QpStatus::Solved,

@@ -95,6 +95,9 @@ pub struct IpmSettings {
     pub max_iter: u32,
     /// Tolerance on the mean complementarity, the primal and the dual residuals.
     pub tol: f64,
+    /// Warm start: keep the given inputs (e.g. the previous plan shifted) and start every
+    /// multiplier at μ₀ / w, i.e. centred at complementarity μ₀. `None`: cold start.
+    pub warm_start_mu: Option<f64>,
 }
 
 impl Default for IpmSettings {
@@ -102,9 +105,15 @@ impl Default for IpmSettings {
         Self {
             max_iter: 50,
             tol: 1e-8,
+            warm_start_mu: None,
         }
     }
 }
+
+/// Cold start: inputs start this fraction of their range inside the bounds.
+const COLD_MARGIN: f64 = 0.1;
+/// Warm start: inputs and slacks start at least this far inside their bounds (fraction / m).
+const WARM_MARGIN: f64 = 1e-3;
 
 /// One soft half-space row pair: A (b − nᵀp − s ≤ 0) and B (−s ≤ 0), with its slack s.
 #[derive(Debug, Clone, Copy, Default)]
@@ -392,29 +401,49 @@ pub fn solve(qp: &StagedQp, ws: &mut Workspace, settings: &IpmSettings) -> IpmSt
     let bs = SparseB::new(&qp.B);
     ws.shape(qp);
     // Initial point: inputs strictly inside their bounds, states by rollout (dynamics exact),
-    // slacks and multipliers positive.
+    // slacks and multipliers positive. Cold: 10% inside the bounds, unit multipliers. Warm: the
+    // given inputs barely inside, multipliers centred at μ₀.
+    let (margin, mu0) = match settings.warm_start_mu {
+        Some(mu0) => (WARM_MARGIN, mu0),
+        None => (COLD_MARGIN, 0.0),
+    };
+    let lam3 = |w: Vector3<f64>| w.map(|w| if mu0 > 0.0 { mu0 / w } else { 1.0 });
+    let s_pad = if mu0 > 0.0 { WARM_MARGIN } else { 1.0 };
     let mut x = qp.x0;
     for k in 0..n {
         for i in 0..3 {
             let (lo, hi) = (qp.u_lo[i], qp.u_hi[i]);
-            let margin = 0.1 * (hi - lo);
-            ws.u[k][i] = ws.u[k][i].clamp(lo + margin, hi - margin);
+            let m = margin * (hi - lo);
+            ws.u[k][i] = ws.u[k][i].clamp(lo + m, hi - m);
         }
         x = a_mul(qp, a, &x) + bs.mul(&ws.u[k]);
         ws.x[k] = x;
         let bx = &mut ws.boxes[k];
         bx.whi = qp.u_hi - ws.u[k];
         bx.wlo = ws.u[k] - qp.u_lo;
-        bx.lhi = Vector3::repeat(1.0);
-        bx.llo = Vector3::repeat(1.0);
+        bx.lhi = lam3(bx.whi);
+        bx.llo = lam3(bx.wlo);
         let p = x.fixed_rows::<3>(0).into_owned();
         for r in &mut ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
             let viol = r.b - r.n.dot(&p);
-            r.s = viol.max(0.0) + 1.0;
+            r.s = viol.max(0.0) + s_pad;
             r.wa = r.s - viol;
             r.wb = r.s;
-            r.la = 1.0;
-            r.lb = 1.0;
+            if mu0 > 0.0 {
+                // Warm: the slack's own stationarity 2ρ₂s + ρ₁ = λ_A + λ_B holds from the start;
+                // the row that is slack (w large) gets the small multiplier μ₀ / w.
+                let total = 2.0 * qp.rho2 * r.s + qp.rho1;
+                if r.wa >= r.wb {
+                    r.la = (mu0 / r.wa).min(0.5 * total);
+                    r.lb = total - r.la;
+                } else {
+                    r.lb = (mu0 / r.wb).min(0.5 * total);
+                    r.la = total - r.lb;
+                }
+            } else {
+                r.la = 1.0;
+                r.lb = 1.0;
+            }
         }
     }
     let m_rows = (6 * n + 2 * ws.soft.len()) as f64;
