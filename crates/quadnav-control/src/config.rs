@@ -152,11 +152,11 @@ impl MpcConfig {
         }
         finite(&k("thrust_min"), self.thrust_min)?;
         finite(&k("thrust_max"), self.thrust_max)?;
-        if !(self.thrust_min <= 0.0 && self.thrust_max >= 0.0) {
+        if !(self.thrust_min < 0.0 && self.thrust_max > 0.0) {
             return Err(ControlError::invalid(
                 k("thrust_min"),
                 format!(
-                    "need thrust_min ≤ 0 ≤ thrust_max (hover must be feasible), got [{}, {}]",
+                    "need thrust_min < 0 < thrust_max (hover strictly inside the range), got [{}, {}]",
                     self.thrust_min, self.thrust_max
                 ),
             ));

@@ -221,33 +221,34 @@ fn mpc_steps_agree_with_clarabel_past_obstacles() {
         PlantConfig::default(),
         State::at_rest(Vector3::new(-0.2, 0.0, 1.0)),
     );
+    // Two MPCs, one per backend, fed the same flown states: both warm-started from their own
+    // previous plans (the path every in-flight step takes), they must keep choosing the same input.
+    let mpc = |backend| {
+        let cfg = MpcConfig {
+            backend,
+            ..MpcConfig::default()
+        };
+        Mpc::new(&cfg, &vehicle, world.clone()).expect("builds")
+    };
+    let (mut ric, mut cla) = (mpc(Backend::Riccati), mpc(Backend::Clarabel));
     let mut checked = 0;
     let mut active = 0;
     for i in 0..(4.0 / DT) as usize {
         let t = i as f64 * DT;
         let state = plant.state();
         let cmd = c.update(t, &state, &goal).expect("update");
-        if cmd.solve.is_some() && i % 40 == 0 {
-            // Fresh MPCs linearise around the reference: both solve the very same QP.
-            let solve_with = |backend| {
-                let cfg = MpcConfig {
-                    backend,
-                    ..MpcConfig::default()
-                };
-                let mut m = Mpc::new(&cfg, &vehicle, world.clone()).expect("builds");
-                let out = m.step(t, &state, &goal).expect("step");
-                (out, m.active_half_spaces())
-            };
-            let ((a, na), (b, _)) = (solve_with(Backend::Riccati), solve_with(Backend::Clarabel));
-            assert_eq!(a.status, b.status);
+        if cmd.solve.is_some() {
+            let a = ric.step(t, &state, &goal).expect("step");
+            let b = cla.step(t, &state, &goal).expect("step");
+            assert_eq!(a.status, b.status, "t = {t:.2}");
             let d = (0..3).map(|j| (a.u[j] - b.u[j]).abs()).fold(0.0, f64::max);
             assert!(d < 1e-3, "t = {t:.2}: u {:?} vs {:?}", a.u, b.u);
             checked += 1;
-            active += usize::from(na > 0);
+            active += usize::from(ric.active_half_spaces() > 0);
         }
         plant.step(&cmd.rpm);
     }
-    assert!(checked >= 4, "{checked}");
+    assert!(checked >= 190, "{checked}");
     assert!(
         active >= 1,
         "some compared steps should have active half-spaces"

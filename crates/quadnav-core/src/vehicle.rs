@@ -262,10 +262,18 @@ mod tests {
     }
 
     #[test]
-    fn mixer_clips_to_motor_range() {
+    fn mixer_saturates_at_the_motor_limits() {
         let v = Vehicle::cf2x();
-        let rpm = v.rpm_from_wrench(10.0, &Vector3::new(0.01, 0.0, 0.0), G);
-        assert!(rpm.iter().all(|r| *r <= v.max_rpm(G) + 1e-9 && *r >= 0.0));
+        // Far more thrust than the rotors have: every motor at its maximum.
+        let rpm = v.rpm_from_wrench(10.0, &Vector3::zeros(), G);
+        assert!(
+            rpm.iter().all(|r| (*r - v.max_rpm(G)).abs() < 1e-9),
+            "{rpm:?}"
+        );
+        // A roll torque larger than half the thrust can give: rotors 0 and 1 stop.
+        let rpm = v.rpm_from_wrench(0.1, &Vector3::new(0.01, 0.0, 0.0), G);
+        assert_eq!((rpm[0], rpm[1]), (0.0, 0.0), "{rpm:?}");
+        assert!(rpm[2] > 0.0 && rpm[3] > 0.0);
     }
 
     #[test]

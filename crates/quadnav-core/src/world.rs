@@ -494,15 +494,29 @@ impl World {
     }
 
     /// First obstacle the drone's collision cylinder touches at time `t`, if any (exact shapes,
-    /// with an AABB broad phase so that far obstacles cost one box test).
+    /// with an AABB broad phase so that far obstacles cost one box test). The ground is checked
+    /// first.
     pub fn contact(&self, t: f64, state: &State, vehicle: &Vehicle) -> Option<ObstacleId> {
         let drone = DroneShape::new(state, vehicle);
         if self.ground && drone.ground_clearance() <= 0.0 {
             return Some(ObstacleId::Ground);
         }
+        self.contact_shape(t, &drone, &state.pos_world)
+    }
+
+    /// Like [`World::contact`] but ignoring the ground (e.g. inside a take-off zone).
+    pub fn contact_obstacles(
+        &self,
+        t: f64,
+        state: &State,
+        vehicle: &Vehicle,
+    ) -> Option<ObstacleId> {
+        self.contact_shape(t, &DroneShape::new(state, vehicle), &state.pos_world)
+    }
+
+    fn contact_shape(&self, t: f64, drone: &DroneShape, pos: &Vector3<f64>) -> Option<ObstacleId> {
         for i in 0..self.obstacles.len() {
-            if self.obstacle_aabb(i, t).distance_to_point(&state.pos_world) > drone.bounding_radius
-            {
+            if self.obstacle_aabb(i, t).distance_to_point(pos) > drone.bounding_radius {
                 continue;
             }
             let iso = self.iso(i, t);

@@ -19,6 +19,23 @@ fn quaternion_stays_unit_over_a_million_steps() {
     let q = st.world_from_body.quaternion();
     assert!((q.norm() - 1.0).abs() < 1e-12, "{}", q.norm());
     assert!(st.omega_body.iter().all(|w| w.is_finite()));
+    // The projection keeps |q| = 1 by construction; what the integrator must get right is the
+    // torque-free motion itself: angular momentum in the world frame and rotational energy stay.
+    let j = v.inertia_vec();
+    let l0 = s.world_from_body * j.component_mul(&s.omega_body);
+    let e0 = s.omega_body.dot(&j.component_mul(&s.omega_body));
+    let l1 = st.world_from_body * j.component_mul(&st.omega_body);
+    let e1 = st.omega_body.dot(&j.component_mul(&st.omega_body));
+    assert!(
+        (l1 - l0).norm() < 1e-6 * l0.norm(),
+        "momentum drift {}",
+        (l1 - l0).norm() / l0.norm()
+    );
+    assert!(
+        (e1 - e0).abs() < 1e-6 * e0,
+        "energy drift {}",
+        (e1 - e0).abs() / e0
+    );
 }
 
 proptest! {

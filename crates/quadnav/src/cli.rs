@@ -15,11 +15,21 @@ use crate::report;
 use crate::runner::{episode_seed, run_episode, Episode, RunError, RunOptions};
 use crate::scenario::{Scenario, ScenarioError};
 
-/// Exit code for an error: 2 for bad or impossible input (scenario, configuration, unreachable
-/// goal), 1 for anything else (I/O, plotting).
+/// A command-line argument that cannot be used (exit code 2, like bad scenario input).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+/// Shorthand: an `anyhow` error carrying a [`UsageError`].
+fn usage(msg: impl Into<String>) -> anyhow::Error {
+    UsageError(msg.into()).into()
+}
+
+/// Exit code for an error: 2 for bad or impossible input (scenario, configuration, arguments,
+/// unreachable goal), 1 for anything else (I/O, plotting).
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     if e.chain()
-        .any(|c| c.is::<ScenarioError>() || c.is::<RunError>())
+        .any(|c| c.is::<ScenarioError>() || c.is::<RunError>() || c.is::<UsageError>())
     {
         2
     } else {
@@ -144,7 +154,8 @@ fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
 
 /// Writes the run folder of one episode (SPEC §8).
 pub fn write_run_folder(scn: &Scenario, ep: &Episode, seed: u64, dir: &Path) -> Result<()> {
-    let resolved = toml::to_string(&scn.file).context("serialising the resolved scenario")?;
+    let resolved =
+        toml::to_string(&scn.resolved_file()).context("serialising the resolved scenario")?;
     std::fs::write(dir.join("scenario.toml"), resolved).context("writing scenario.toml")?;
     write_json(&dir.join("world.json"), &report::world_json(scn, &ep.world))?;
     write_json(
@@ -312,7 +323,7 @@ pub fn table_one(eps: &[Episode]) -> String {
         let _ = write!(s, "| {name} |");
         for e in eps {
             let v = f(e);
-            if v.abs() >= 1e5 {
+            if v.abs() >= 1e5 || (v != 0.0 && v.abs() < 1e-3) {
                 let _ = write!(s, " {v:.3e} |");
             } else {
                 let _ = write!(s, " {v:.4} |");
@@ -367,10 +378,12 @@ pub struct Vary {
 pub fn parse_vary(text: &str) -> Result<Vary> {
     let (key, vals) = text
         .split_once('=')
-        .with_context(|| format!("--vary `{text}`: expected KEY=V1,V2,..."))?;
+        .ok_or_else(|| usage(format!("--vary `{text}`: expected KEY=V1,V2,...")))?;
     let key = key.trim();
     if key.is_empty() || key.split('.').any(str::is_empty) {
-        anyhow::bail!("--vary `{text}`: `{key}` is not a dotted key");
+        return Err(usage(format!(
+            "--vary `{text}`: `{key}` is not a dotted key"
+        )));
     }
     let values = vals
         .split(',')
@@ -383,7 +396,7 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
         })
         .collect::<Vec<_>>();
     if values.is_empty() || vals.trim().is_empty() {
-        anyhow::bail!("--vary `{text}`: no values");
+        return Err(usage(format!("--vary `{text}`: no values")));
     }
     Ok(Vary {
         key: key.to_string(),
@@ -399,9 +412,11 @@ pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result
         let entry = cur
             .entry(p.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cur = entry
-            .as_table_mut()
-            .with_context(|| format!("--vary `{key}`: `{p}` is not a table in the scenario"))?;
+        cur = entry.as_table_mut().ok_or_else(|| {
+            usage(format!(
+                "--vary `{key}`: `{p}` is not a table in the scenario"
+            ))
+        })?;
     }
     cur.insert(parts[parts.len() - 1].to_string(), value);
     Ok(())
@@ -586,6 +601,9 @@ fn summarise(params: &str, x: Option<f64>, rows: &[&SweepRow]) -> SweepSummary {
     }
 }
 
+/// A parameter combination's label (`key=value;...`) and its first varied value, if numeric.
+pub type ComboLabel = (String, Option<f64>);
+
 /// Runs every episode of a sweep and returns the rows in a fixed order (independent of threads).
 pub fn sweep_rows(
     path: &Path,
@@ -593,7 +611,7 @@ pub fn sweep_rows(
     vary: &[Vary],
     controller: ControllerKind,
     progress: Option<&indicatif::ProgressBar>,
-) -> Result<(Vec<SweepRow>, Vec<(String, Option<f64>)>)> {
+) -> Result<(Vec<SweepRow>, Vec<ComboLabel>)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let base: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
@@ -823,12 +841,12 @@ pub fn plan_command(
     out: &Path,
     force: bool,
 ) -> Result<()> {
-    use quadnav_plan::{plan_reference, Algorithm, BoxValidity, Validity};
+    use quadnav_plan::{Algorithm, BoxValidity, Validity};
     if scn.figure8().is_some() {
-        anyhow::bail!(
+        return Err(usage(format!(
             "{}: the reference is an analytic figure-8; there is nothing to plan",
             scn.path.display()
-        );
+        )));
     }
     let algorithms: Vec<Algorithm> = match planners {
         None => vec![scn.file.planner.algorithm],
@@ -837,13 +855,11 @@ pub fn plan_command(
             .split(',')
             .map(|n| Algorithm::from_name(n.trim()))
             .collect::<Result<_, _>>()
-            .context("--planner")?,
+            .map_err(|e| usage(format!("--planner: {e}")))?,
     };
     if runs == 0 {
-        anyhow::bail!("--runs must be at least 1");
+        return Err(usage("--runs must be at least 1"));
     }
-    let start = nalgebra::Vector3::from(scn.file.mission.start);
-    let goal = nalgebra::Vector3::from(scn.file.mission.goal);
     let radius = scn.vehicle.collision_radius;
     let mut rows = Vec::new();
     let mut firsts = Vec::new();
@@ -859,16 +875,7 @@ pub fn plan_command(
         let mut first = None;
         for i in 0..runs {
             let seed = episode_seed(scn.file.seed, i);
-            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
-            match plan_reference(
-                &scn.world,
-                &cfg,
-                scn.planning_bounds,
-                radius,
-                start,
-                goal,
-                &mut rng,
-            ) {
+            match scn.plan(&scn.world, &cfg, seed) {
                 Ok(p) => {
                     ok += 1;
                     times.push(p.plan.stats.time_s * 1e3);

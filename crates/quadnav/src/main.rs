@@ -156,7 +156,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         } => {
             let scn = cli::load(&scenario)?;
             if !json {
-                anyhow::bail!("`world` writes JSON only: pass --json");
+                return Err(cli::UsageError("`world` writes JSON only: pass --json".into()).into());
             }
             let text =
                 serde_json::to_string_pretty(&quadnav::report::world_json(&scn, &scn.world))?;

@@ -6,8 +6,8 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 use quadnav_control::{build_controller, ControllerKind};
-use quadnav_core::{ObstacleId, Reference, SolveStatus, State, World};
-use quadnav_plan::{plan_reference, PlanResult};
+use quadnav_core::{Reference, SolveStatus, State, World};
+use quadnav_plan::PlanResult;
 use quadnav_sim::Plant;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -189,16 +189,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
                 (f.hover_time, f.hover_time + f.flight_time),
             ),
             None => {
-                let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-                let plan = plan_reference(
-                    &world,
-                    &scn.file.planner,
-                    scn.planning_bounds,
-                    vehicle.collision_radius,
-                    Vector3::from(mission.start),
-                    Vector3::from(mission.goal),
-                    &mut rng,
-                )?;
+                let plan = scn.plan(&world, &scn.file.planner, opts.seed)?;
                 let r: Arc<dyn Reference> = Arc::new(plan.reference.clone());
                 (r, Some(plan), (0.0, f64::INFINITY))
             }
@@ -230,12 +221,8 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     let flight_bounds = world.bounds().inflated(0.5);
     let weight = vehicle.weight(world.gravity());
 
-    let mut samples: Vec<Sample> = Vec::with_capacity(if opts.keep_samples {
-        n_steps / sample_every + 2
-    } else {
-        0
-    });
-    let mut metric_samples: Vec<Sample> = Vec::new();
+    let analytic = scn.figure8().is_some();
+    let mut samples: Vec<Sample> = Vec::new();
     let mut collisions = Vec::new();
     let mut fallbacks = 0usize;
     let mut last_solve: (f64, Option<SolveStatus>, u32) = (f64::NAN, None, 0);
@@ -289,12 +276,9 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
                 measured: t >= window.0 - 1e-9 && t <= window.1 + 1e-9,
             };
             last_solve = (f64::NAN, None, 0);
-            metric_samples.push(sample);
-            if opts.keep_samples {
-                samples.push(sample);
-            }
+            samples.push(sample);
         }
-        if scn.figure8().is_none()
+        if !analytic
             && (state.pos_world - goal).norm() < mission.goal_tolerance
             && state.vel_world.norm() < mission.goal_speed
         {
@@ -307,41 +291,46 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         plant.step(&cmd.rpm);
         let after = plant.state();
         let t_next = t + dt;
-        match world.contact(t_next, &after, vehicle) {
-            Some(ObstacleId::Ground)
-                if [start, goal].iter().any(|p| {
-                    (after.pos_world.xy() - p.xy()).norm() < mission.takeoff_zone_radius
-                }) => {}
-            // The run stops at the first contact event (SPEC §1), so each run has at most one.
-            Some(id) => {
-                collisions.push(CollisionEvent {
-                    t: t_next,
-                    obstacle: world.name(id).to_string(),
-                    pos: after.pos_world.into(),
-                });
-                outcome = Some(Outcome::Collision {
-                    obstacle: world.name(id).to_string(),
-                    t: t_next,
-                });
-                break;
-            }
-            None => {}
+        // Ground contacts near start and goal are take-off and landing, not collisions.
+        let in_zone = [start, goal]
+            .iter()
+            .any(|p| (after.pos_world.xy() - p.xy()).norm() < mission.takeoff_zone_radius);
+        let hit = if in_zone {
+            world.contact_obstacles(t_next, &after, vehicle)
+        } else {
+            world.contact(t_next, &after, vehicle)
+        };
+        // The run stops at the first contact event (SPEC §1), so each run has at most one.
+        if let Some(id) = hit {
+            collisions.push(CollisionEvent {
+                t: t_next,
+                obstacle: world.name(id).to_string(),
+                pos: after.pos_world.into(),
+            });
+            outcome = Some(Outcome::Collision {
+                obstacle: world.name(id).to_string(),
+                t: t_next,
+            });
+            break;
         }
     }
     let flight_wall_s = flight_clock.elapsed().as_secs_f64();
-    let outcome = outcome.unwrap_or(if scn.figure8().is_some() {
+    let outcome = outcome.unwrap_or(if analytic {
         Outcome::Completed { t }
     } else {
         Outcome::TimeLimit { t: time_limit }
     });
     let metrics = Metrics::compute(
-        &metric_samples,
+        &samples,
         weight,
         period,
         collisions.len(),
         fallbacks,
         |id| world.name(id).to_string(),
     );
+    if !opts.keep_samples {
+        samples = Vec::new();
+    }
     Ok(Episode {
         outcome,
         metrics,

@@ -177,10 +177,11 @@ impl Default for MissionSpec {
 }
 
 /// `[reference]`: what the controller tracks.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ReferenceSpec {
     /// Plan from `mission.start` to `mission.goal` with `[planner]` (default).
+    #[default]
     Planned,
     /// The analytic figure-8 of SPEC §5; flies without a planner.
     Figure8 {
@@ -198,12 +199,6 @@ pub enum ReferenceSpec {
         /// Time on the curve, s.
         flight_time: f64,
     },
-}
-
-impl Default for ReferenceSpec {
-    fn default() -> Self {
-        Self::Planned
-    }
 }
 
 /// A whole scenario file.
@@ -321,6 +316,7 @@ impl Scenario {
                 ),
             )));
         }
+        validate_rates(&file).map_err(invalid)?;
         Ok(Self {
             path: path.to_path_buf(),
             file,
@@ -339,6 +335,44 @@ impl Scenario {
             }
             ReferenceSpec::Planned => State::at_rest(Vector3::from(self.file.mission.start)),
         }
+    }
+
+    /// The scenario as parsed, with the files it names (URDF, vehicle) made absolute so that the
+    /// copy written into a run folder can be run from anywhere.
+    pub fn resolved_file(&self) -> ScenarioFile {
+        let base = self.path.parent().unwrap_or(Path::new("."));
+        let absolute =
+            |p: &Path| std::path::absolute(base.join(p)).unwrap_or_else(|_| base.join(p));
+        let mut file = self.file.clone();
+        for o in &mut file.world.obstacles {
+            if let Some(u) = &o.urdf {
+                o.urdf = Some(absolute(u));
+            }
+        }
+        if file.vehicle != "cf2x" {
+            file.vehicle = absolute(Path::new(&file.vehicle)).display().to_string();
+        }
+        file
+    }
+
+    /// Plans from `mission.start` to `mission.goal` in `world` with planner settings `cfg`, the
+    /// planner's random choices drawn from `seed` (the one place every command plans).
+    pub fn plan(
+        &self,
+        world: &World,
+        cfg: &quadnav_plan::PlannerConfig,
+        seed: u64,
+    ) -> Result<quadnav_plan::PlanResult, quadnav_plan::PlanError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        quadnav_plan::plan_reference(
+            world,
+            cfg,
+            self.planning_bounds,
+            self.vehicle.collision_radius,
+            Vector3::from(self.file.mission.start),
+            Vector3::from(self.file.mission.goal),
+            &mut rng,
+        )
     }
 
     /// The analytic figure-8, when the scenario flies one.
@@ -458,17 +492,19 @@ fn obstacle_from_spec(
         Some(ShapeKind::Sphere) => Shape::Sphere {
             radius: need(o.radius, "radius")?,
         },
-        None => unreachable_shape(key)?,
+        None => return Err(CoreError::invalid(key, "needs `shape`")),
     };
-    let unused = match o.shape {
-        Some(ShapeKind::Box) => [
-            ("radius", o.radius.is_some()),
-            ("height", o.height.is_some()),
-        ],
-        Some(ShapeKind::Cylinder) => [("size", o.size.is_some()), ("size", false)],
-        _ => [("size", o.size.is_some()), ("height", o.height.is_some())],
+    let given = [
+        ("size", o.size.is_some()),
+        ("radius", o.radius.is_some()),
+        ("height", o.height.is_some()),
+    ];
+    let applies = |k: &str| match shape {
+        Shape::Box { .. } => k == "size",
+        Shape::Cylinder { .. } => k != "size",
+        Shape::Sphere { .. } => k == "radius",
     };
-    if let Some((k, _)) = unused.iter().find(|(_, set)| *set) {
+    if let Some((k, _)) = given.iter().find(|(k, set)| *set && !applies(k)) {
         return Err(CoreError::invalid(
             format!("{key}.{k}"),
             "does not apply to this shape",
@@ -483,12 +519,19 @@ fn obstacle_from_spec(
     }])
 }
 
-fn unreachable_shape(key: &str) -> Result<Shape, CoreError> {
-    Err(CoreError::invalid(key, "needs `shape`"))
-}
+/// Largest `world.random_boxes.count` accepted.
+const MAX_RANDOM_BOXES: usize = 10_000;
+/// Longest `mission.time_limit` accepted, s (one hour of flight is 864 000 plant steps).
+const MAX_TIME_LIMIT: f64 = 3600.0;
 
 fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>, CoreError> {
     let key = "world.random_boxes";
+    if rb.count > MAX_RANDOM_BOXES {
+        return Err(CoreError::invalid(
+            format!("{key}.count"),
+            format!("must be ≤ {MAX_RANDOM_BOXES}, got {}", rb.count),
+        ));
+    }
     for k in 0..3 {
         positive(&format!("{key}.size_min[{k}]"), rb.size_min[k])?;
         positive(&format!("{key}.size_max[{k}]"), rb.size_max[k])?;
@@ -548,6 +591,37 @@ fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>
     Ok(out)
 }
 
+/// The runner calls the controller once per plant step: the attitude loop must run at the plant
+/// rate and the outer loops every whole number of plant steps.
+fn validate_rates(file: &ScenarioFile) -> Result<(), CoreError> {
+    let dt = file.sim.dt;
+    let c = &file.controller;
+    let att = 1.0 / c.attitude.rate_hz;
+    if ((att - dt) / dt).abs() > 1e-9 {
+        return Err(CoreError::invalid(
+            "controller.attitude.rate_hz",
+            format!(
+                "must equal the plant rate 1/sim.dt = {:.3} Hz, got {}",
+                1.0 / dt,
+                c.attitude.rate_hz
+            ),
+        ));
+    }
+    for (key, rate) in [
+        ("controller.mpc.rate_hz", c.mpc.rate_hz),
+        ("controller.pid.rate_hz", c.pid.rate_hz),
+    ] {
+        let steps = 1.0 / rate / dt;
+        if (steps - steps.round()).abs() > 1e-6 || steps.round() < 1.0 {
+            return Err(CoreError::invalid(
+                key,
+                format!("its period must be a whole number of plant steps (sim.dt = {dt} s), got {rate} Hz"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn validate_mission(
     file: &ScenarioFile,
     world: &World,
@@ -560,6 +634,12 @@ fn validate_mission(
     positive("mission.goal_tolerance", m.goal_tolerance)?;
     positive("mission.goal_speed", m.goal_speed)?;
     positive("mission.time_limit", m.time_limit)?;
+    if m.time_limit > MAX_TIME_LIMIT {
+        return Err(CoreError::invalid(
+            "mission.time_limit",
+            format!("must be ≤ {MAX_TIME_LIMIT} s, got {}", m.time_limit),
+        ));
+    }
     non_negative("mission.takeoff_zone_radius", m.takeoff_zone_radius)?;
     if let ReferenceSpec::Figure8 {
         amplitude,
@@ -577,6 +657,15 @@ fn validate_mission(
         finite("reference.center", center[1])?;
         non_negative("reference.hover_time", hover_time)?;
         positive("reference.flight_time", flight_time)?;
+        if m.time_limit <= hover_time {
+            return Err(CoreError::invalid(
+                "mission.time_limit",
+                format!(
+                    "{} s ends before the figure-8 starts (reference.hover_time = {hover_time} s)",
+                    m.time_limit
+                ),
+            ));
+        }
         return Ok(());
     }
     let points = [("mission.start", m.start), ("mission.goal", m.goal)];
@@ -591,14 +680,12 @@ fn validate_mission(
                 ),
             ));
         }
-        let state = State::at_rest(v);
-        for t in [0.0] {
-            if let Some(id) = world.contact(t, &state, vehicle) {
-                return Err(CoreError::invalid(
-                    key,
-                    format!("{p:?} is inside obstacle `{}`", world.name(id)),
-                ));
-            }
+        // Moving obstacles are checked where they are at t = 0.
+        if let Some(id) = world.contact(0.0, &State::at_rest(v), vehicle) {
+            return Err(CoreError::invalid(
+                key,
+                format!("{p:?} is inside obstacle `{}`", world.name(id)),
+            ));
         }
         let inflate = vehicle.collision_radius + file.planner.margin;
         if let Some((i, _)) = world

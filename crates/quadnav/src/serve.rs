@@ -22,8 +22,6 @@ use std::sync::Arc;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use quadnav_control::{build_controller, Controller, ControllerKind};
 use quadnav_core::{Command, RefPoint, Reference, State};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::scenario::Scenario;
@@ -119,23 +117,18 @@ impl Server {
         substeps: usize,
         log: &mut dyn Write,
     ) -> anyhow::Result<Self> {
-        anyhow::ensure!(substeps >= 1, "--attitude-substeps must be at least 1");
+        if substeps == 0 {
+            return Err(
+                crate::cli::UsageError("--attitude-substeps must be at least 1".into()).into(),
+            );
+        }
         let world = Arc::new(scn.world.clone());
         let reference: Arc<dyn Reference> = match scn.figure8() {
             Some(f) => Arc::new(f),
             None => {
-                let mut rng = ChaCha8Rng::seed_from_u64(scn.file.seed);
-                let m = &scn.file.mission;
-                let plan = quadnav_plan::plan_reference(
-                    &world,
-                    &scn.file.planner,
-                    scn.planning_bounds,
-                    scn.vehicle.collision_radius,
-                    Vector3::from(m.start),
-                    Vector3::from(m.goal),
-                    &mut rng,
-                )
-                .map_err(crate::runner::RunError::from)?;
+                let plan = scn
+                    .plan(&world, &scn.file.planner, scn.file.seed)
+                    .map_err(crate::runner::RunError::from)?;
                 let _ = writeln!(
                     log,
                     "quadnav serve: planned with {} ({:.2} m, reference {:.1} s)",
@@ -244,18 +237,25 @@ impl Server {
     }
 }
 
-/// Serves `input` until EOF, one reply line per non-empty request line.
+/// Serves `input` until EOF, one reply line per non-empty request line (a line that is not
+/// UTF-8 gets an error reply too).
 pub fn serve(
     server: &mut Server,
-    input: impl BufRead,
+    mut input: impl BufRead,
     mut output: impl Write,
 ) -> std::io::Result<()> {
-    for line in input.lines() {
-        let line = line?;
-        if line.trim().is_empty() {
-            continue;
+    let mut buf = Vec::new();
+    loop {
+        buf.clear();
+        if input.read_until(b'\n', &mut buf)? == 0 {
+            return Ok(());
         }
-        let text = match server.handle(&line) {
+        let reply = match std::str::from_utf8(&buf) {
+            Ok(line) if line.trim().is_empty() => continue,
+            Ok(line) => server.handle(line),
+            Err(e) => Err(format!("bad request: not UTF-8 ({e})")),
+        };
+        let text = match reply {
             Ok(r) => serde_json::to_string(&r),
             Err(e) => serde_json::to_string(&serde_json::json!({ "error": e })),
         }
@@ -263,5 +263,4 @@ pub fn serve(
         writeln!(output, "{text}")?;
         output.flush()?;
     }
-    Ok(())
 }

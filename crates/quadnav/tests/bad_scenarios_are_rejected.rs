@@ -87,6 +87,57 @@ case!(bad_planner_step, "planner.rrt.step");
 case!(bad_controller_horizon, "controller.mpc.horizon");
 case!(bad_sim_dt, "sim.dt");
 case!(unknown_sim_switch, "wind");
+case!(
+    attitude_rate_not_plant_rate,
+    "controller.attitude.rate_hz",
+    "plant rate"
+);
+case!(
+    mpc_period_not_whole_steps,
+    "controller.mpc.rate_hz",
+    "whole number"
+);
+case!(thrust_range_empty, "controller.mpc.thrust_min");
+case!(too_many_random_boxes, "world.random_boxes.count");
+case!(huge_time_limit, "mission.time_limit");
+
+#[test]
+fn bad_arguments_exit_with_2() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    for args in [
+        vec!["world", "scenarios/corridor.toml"],
+        vec!["plan", "scenarios/corridor.toml", "--runs", "0"],
+        vec!["plan", "scenarios/corridor.toml", "--planner", "dijkstra"],
+        vec!["plan", "scenarios/figure8.toml"],
+        vec![
+            "sweep",
+            "scenarios/corridor.toml",
+            "--seeds",
+            "1",
+            "--vary",
+            "planner.rrt.step",
+        ],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_quadnav"))
+            .current_dir(&root)
+            .args(&args)
+            .arg("--help")
+            .output()
+            .expect("runs");
+        assert!(out.status.success(), "--help works on {args:?}");
+        let out = Command::new(env!("CARGO_BIN_EXE_quadnav"))
+            .current_dir(&root)
+            .args(&args)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.starts_with("error: ") && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+}
 
 #[test]
 fn unreachable_goal_fails_after_the_planner_budget() {

@@ -65,9 +65,15 @@ fn run_writes_every_artifact_and_keeps_old_folders() {
     assert_eq!(metrics["collisions"][0]["obstacle"], "student_1");
     let rows = csv.lines().count();
     assert!(rows > 48 * 5, "{rows} rows");
-    // The resolved scenario is itself a valid scenario... once copied next to the assets it names.
+    // The resolved scenario is itself a valid scenario, runnable from the run folder.
     let resolved = std::fs::read_to_string(dir.join("scenario.toml")).expect("reads");
     assert!(resolved.contains("student_1"));
+    let check = quadnav(&["check", &dir.join("scenario.toml").to_string_lossy()]);
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
 
     // A second run does not overwrite the first.
     let out = quadnav(&[

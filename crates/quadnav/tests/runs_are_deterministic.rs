@@ -63,13 +63,13 @@ fn sweeps_do_not_depend_on_the_thread_count() {
             .num_threads(threads)
             .build()
             .expect("pool");
-        pool.install(|| sweep_rows(&path, 3, &vary, ControllerKind::Pid, None))
+        pool.install(|| sweep_rows(&path, 2, &vary, ControllerKind::Mpc, None))
             .expect("sweep runs")
     };
     let (one, labels) = run(1);
     let (many, _) = run(3);
     assert_eq!(labels.len(), 2);
-    assert_eq!(one.len(), 6);
+    assert_eq!(one.len(), 4);
     let a: Vec<String> = one.iter().map(key).collect();
     let b: Vec<String> = many.iter().map(key).collect();
     assert_eq!(a, b);

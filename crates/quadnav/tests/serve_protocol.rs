@@ -102,6 +102,14 @@ fn malformed_lines_get_errors_and_the_server_keeps_serving() {
         let r = c.ask(bad);
         assert!(r["error"].is_string(), "{bad} -> {r}");
     }
+    // Bytes that are not UTF-8.
+    c.stdin
+        .write_all(&[0xff, 0xfe, b'{', b'\n'])
+        .expect("write");
+    c.stdin.flush().expect("flush");
+    let mut reply = String::new();
+    c.stdout.read_line(&mut reply).expect("read");
+    assert!(reply.contains("not UTF-8"), "{reply}");
     let r = c.ask(&request(0.0, &s));
     assert!(r["rpm"].as_array().is_some_and(|a| a.len() == 4), "{r}");
     // Extra fields are ignored.

@@ -332,10 +332,14 @@ impl Mpc {
                 if self.have_plan {
                     backend.warm_start(&self.warm_x, &self.warm_y);
                 }
-                let (status, iterations) = backend.solve();
-                if status == QpStatus::Solved && backend.x().iter().all(|v| v.is_finite()) {
-                    self.z.copy_from_slice(backend.x());
-                    self.y.copy_from_slice(backend.y());
+                let (mut status, iterations) = backend.solve();
+                if status == QpStatus::Solved {
+                    if backend.x().iter().all(|v| v.is_finite()) {
+                        self.z.copy_from_slice(backend.x());
+                        self.y.copy_from_slice(backend.y());
+                    } else {
+                        status = QpStatus::Failed;
+                    }
                 }
                 (status, iterations)
             }

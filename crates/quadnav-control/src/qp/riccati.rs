@@ -93,7 +93,9 @@ pub enum IpmStatus {
 pub struct IpmSettings {
     /// Iteration limit.
     pub max_iter: u32,
-    /// Tolerance on the mean complementarity, the primal and the dual residuals.
+    /// Convergence: mean complementarity and the largest primal residual (inequality rows and
+    /// dynamics) below `tol`, and the dual (stationarity) residual shrunk by √tol relative to the
+    /// start (it contracts by (1 − α) with every step of length α, which the solver tracks).
     pub tol: f64,
     /// Warm start: keep the given inputs (e.g. the previous plan shifted) and start every
     /// multiplier at μ₀ / w, i.e. centred at complementarity μ₀. `None`: cold start.
@@ -462,7 +464,10 @@ pub fn solve(qp: &StagedQp, ws: &mut Workspace, settings: &IpmSettings) -> IpmSt
             break;
         }
         ws.iterations = it + 1;
-        factor(qp, a, &bs, ws);
+        if !factor(qp, a, &bs, ws) {
+            status = IpmStatus::NumericalError;
+            break;
+        }
         // Predictor (affine scaling), then Mehrotra's corrector with the same factorisation.
         direction(qp, a, &bs, ws, 0.0, false);
         let a_aff = step_length(ws, 1.0);
@@ -520,7 +525,8 @@ fn primal_residual_inf(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &Workspa
 }
 
 /// Riccati factorisation of the reduced KKT system at the current iterate.
-fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) {
+/// Returns false when a stage's input Hessian is not positive definite.
+fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) -> bool {
     let n = qp.horizon();
     let rdiag = qp.R.diagonal();
     for k in 0..n {
@@ -558,11 +564,12 @@ fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) {
             }
             None => PBt * qp.A,
         };
-        // Huu is symmetric positive definite (R > 0 plus a PSD term): Cholesky.
-        let inv = Huu
-            .cholesky()
-            .map(|c| c.inverse())
-            .unwrap_or_else(Matrix3::zeros);
+        // Huu is symmetric positive definite (R > 0 plus a PSD term): Cholesky; a failure means
+        // non-finite or inconsistent data.
+        let Some(chol) = Huu.cholesky() else {
+            return false;
+        };
+        let inv = chol.inverse();
         let st = &mut ws.stages[k];
         st.Hux = Hux;
         st.Huu_inv = inv;
@@ -572,6 +579,7 @@ fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) {
             ws.Pk[k] = (Pk + Pk.transpose()) * 0.5;
         }
     }
+    true
 }
 
 /// Computes the Newton direction for the target complementarity `target` (σμ); with
@@ -631,7 +639,9 @@ fn direction(
     let mut xprev_next;
     for k in (0..n).rev() {
         xprev_next = if k == 0 { qp.x0 } else { ws.x[k - 1] };
-        let c = ws.x[k] - a_mul(qp, a, &xprev_next) - bs.mul(&ws.u[k]);
+        // Dynamics residual c = A x_k + B u_k − x_{k+1}: the step must satisfy
+        // Δx_{k+1} = A Δx_k + B Δu_k + c (zero up to rounding after the initial rollout).
+        let c = a_mul(qp, a, &xprev_next) + bs.mul(&ws.u[k]) - ws.x[k];
         let pc = ws.Pk[k + 1] * c + p;
         let st = &mut ws.stages[k];
         let hu = st.ru + bs.tr_mul(&pc);
@@ -647,7 +657,7 @@ fn direction(
         let st = &mut ws.stages[k];
         let du = st.K * dx + st.kff;
         st.du = du;
-        let c = ws.x[k] - a_mul(qp, a, &xprev) - bs.mul(&ws.u[k]);
+        let c = a_mul(qp, a, &xprev) + bs.mul(&ws.u[k]) - ws.x[k];
         dx = a_mul(qp, a, &dx) + bs.mul(&du) + c;
         ws.dx[k] = dx;
         xprev = ws.x[k];
