@@ -112,6 +112,8 @@ impl Default for IpmSettings {
     }
 }
 
+/// Fraction of the distance to the boundary taken by each step.
+const STEP_FRACTION: f64 = 0.995;
 /// Cold start: inputs start this fraction of their range inside the bounds.
 const COLD_MARGIN: f64 = 0.1;
 /// Warm start: inputs and slacks start at least this far inside their bounds (fraction / m).
@@ -454,7 +456,7 @@ pub fn solve(qp: &StagedQp, ws: &mut Workspace, settings: &IpmSettings) -> IpmSt
     ws.iterations = 0;
     for it in 0..settings.max_iter {
         let mu = complementarity(ws, 0.0) / m_rows;
-        let rp = primal_residual_inf(qp, a, &bs, ws);
+        let rp = primal_residual_inf(qp, ws);
         if !mu.is_finite() || !rp.is_finite() {
             status = IpmStatus::NumericalError;
             break;
@@ -474,8 +476,8 @@ pub fn solve(qp: &StagedQp, ws: &mut Workspace, settings: &IpmSettings) -> IpmSt
         let mu_aff = complementarity(ws, a_aff) / m_rows;
         let sigma = (mu_aff / mu).powi(3).clamp(0.0, 1.0);
         direction(qp, a, &bs, ws, sigma * mu, true);
-        let alpha = (0.99 * step_length(ws, 1.0 / 0.99)).min(1.0);
-        take_step(ws, alpha);
+        let alpha = (STEP_FRACTION * step_length(ws, 1.0 / STEP_FRACTION)).min(1.0);
+        take_step(qp, a, &bs, ws, alpha);
         dual_scale *= 1.0 - alpha;
     }
     status
@@ -506,20 +508,17 @@ fn soft_residuals(r: &SoftRow, p: &Vector3<f64>) -> (f64, f64) {
     (r.b - r.n.dot(p) - r.s + r.wa, -r.s + r.wb)
 }
 
-fn primal_residual_inf(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &Workspace) -> f64 {
+/// Largest residual of the inequality rows (the dynamics hold exactly by construction).
+fn primal_residual_inf(qp: &StagedQp, ws: &Workspace) -> f64 {
     let mut m: f64 = 0.0;
-    let mut xprev = qp.x0;
     for k in 0..qp.horizon() {
         let (h, l) = box_residuals(qp, &ws.u[k], &ws.boxes[k]);
         m = m.max(h.amax()).max(l.amax());
-        let c = a_mul(qp, a, &xprev) + bs.mul(&ws.u[k]) - ws.x[k];
-        m = m.max(c.amax());
         let p = ws.x[k].fixed_rows::<3>(0).into_owned();
         for r in &ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
             let (ra, rb) = soft_residuals(r, &p);
             m = m.max(ra.abs()).max(rb.abs());
         }
-        xprev = ws.x[k];
     }
     m
 }
@@ -594,6 +593,7 @@ fn direction(
 ) {
     let n = qp.horizon();
     let tv = Vector3::repeat(target);
+    let q_diag = (Matrix6::from_diagonal(&qp.Q.diagonal()) == qp.Q).then(|| qp.Q.diagonal());
     // Reduced gradients: r̃_d = r_d + Gᵀ(D r_p − r_c / w), slacks eliminated.
     for k in 0..n {
         let u = ws.u[k];
@@ -609,8 +609,12 @@ fn direction(
         let t_hi = (b.lhi.component_mul(&rp_hi) - rc_hi).component_div(&b.whi);
         let t_lo = (b.llo.component_mul(&rp_lo) - rc_lo).component_div(&b.wlo);
         ws.stages[k].ru = qp.R * u + b.lhi - b.llo + t_hi - t_lo;
-        let W = if k + 1 == n { &qp.P } else { &qp.Q };
-        let mut g = W * (ws.x[k] - qp.xref[k]);
+        let e = ws.x[k] - qp.xref[k];
+        let mut g = match (k + 1 == n, q_diag) {
+            (false, Some(d)) => d.component_mul(&e),
+            (false, None) => qp.Q * e,
+            (true, _) => qp.P * e,
+        };
         let p = ws.x[k].fixed_rows::<3>(0).into_owned();
         let mut gp = Vector3::zeros();
         for r in &mut ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
@@ -636,13 +640,10 @@ fn direction(
     }
     // Backward pass for the affine terms.
     let mut p = ws.qx[n];
-    let mut xprev_next;
     for k in (0..n).rev() {
-        xprev_next = if k == 0 { qp.x0 } else { ws.x[k - 1] };
-        // Dynamics residual c = A x_k + B u_k − x_{k+1}: the step must satisfy
-        // Δx_{k+1} = A Δx_k + B Δu_k + c (zero up to rounding after the initial rollout).
-        let c = a_mul(qp, a, &xprev_next) + bs.mul(&ws.u[k]) - ws.x[k];
-        let pc = ws.Pk[k + 1] * c + p;
+        // The states are always the exact rollout of the inputs (see `take_step`), so the
+        // dynamics residual is zero and Δx_{k+1} = A Δx_k + B Δu_k.
+        let pc = p;
         let st = &mut ws.stages[k];
         let hu = st.ru + bs.tr_mul(&pc);
         st.kff = -(st.Huu_inv * hu);
@@ -652,15 +653,12 @@ fn direction(
     }
     // Forward pass, then slacks, w and λ: Δw = −r_p − GΔz, Δλ = (−r_c − λ∘Δw) / w.
     let mut dx = Vector6::zeros();
-    let mut xprev = qp.x0;
     for k in 0..n {
         let st = &mut ws.stages[k];
         let du = st.K * dx + st.kff;
         st.du = du;
-        let c = a_mul(qp, a, &xprev) + bs.mul(&ws.u[k]) - ws.x[k];
-        dx = a_mul(qp, a, &dx) + bs.mul(&du) + c;
+        dx = a_mul(qp, a, &dx) + bs.mul(&du);
         ws.dx[k] = dx;
-        xprev = ws.x[k];
         let b = &mut ws.boxes[k];
         let dw_hi = -b.rphi - du;
         let dw_lo = -b.rplo + du;
@@ -703,10 +701,15 @@ fn step_length(ws: &Workspace, start: f64) -> f64 {
     a
 }
 
-fn take_step(ws: &mut Workspace, a: f64) {
+/// Moves every iterate by `a` times its direction; the states are rolled out again from the new
+/// inputs, so the dynamics hold to rounding at every iterate (the direction's Δx is exactly the
+/// linear response, the rollout only removes accumulated rounding).
+fn take_step(qp: &StagedQp, am: Option<f64>, bs: &SparseB, ws: &mut Workspace, a: f64) {
+    let mut x = qp.x0;
     for k in 0..ws.u.len() {
         ws.u[k] += ws.stages[k].du * a;
-        ws.x[k] += ws.dx[k] * a;
+        x = a_mul(qp, am, &x) + bs.mul(&ws.u[k]);
+        ws.x[k] = x;
         let b = &mut ws.boxes[k];
         b.whi += b.dwhi * a;
         b.lhi += b.dlhi * a;
