@@ -541,9 +541,20 @@ impl Mpc {
                 let idx = (k - 1) * lay.m + i;
                 let hs = match self.selected[i] {
                     Some(o) => {
-                        let h =
-                            halfspaces::half_space(&self.world, o, tk, &self.lin[k], self.inflate);
-                        if h.normal.dot(&self.lin[k]) - h.offset > far {
+                        // The box distance bounds the true one from below: far by the box
+                        // means far, without the exact projection.
+                        let box_far = self
+                            .world
+                            .obstacle_aabb(o, tk)
+                            .distance_to_point(&self.lin[k])
+                            - self.inflate
+                            > far;
+                        let h = if box_far {
+                            HalfSpace::UNUSED
+                        } else {
+                            halfspaces::half_space(&self.world, o, tk, &self.lin[k], self.inflate)
+                        };
+                        if box_far || h.normal.dot(&self.lin[k]) - h.offset > far {
                             HalfSpace::UNUSED
                         } else {
                             h

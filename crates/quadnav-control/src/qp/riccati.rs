@@ -388,10 +388,11 @@ fn double_integrator(A: &Matrix6<f64>) -> Option<f64> {
     (*A == expect).then_some(a)
 }
 
-/// Largest α ∈ (0, 1] with v + α dv ≥ 0.
+/// Largest α' ≤ α with v + α' dv ≥ 0 (v ≥ 0); divides only when the step α would cross zero.
+#[inline]
 fn max_step(v: f64, dv: f64, alpha: f64) -> f64 {
-    if dv < 0.0 {
-        alpha.min(-v / dv)
+    if v + alpha * dv < 0.0 {
+        -v / dv
     } else {
         alpha
     }
@@ -412,7 +413,6 @@ pub fn solve(qp: &StagedQp, ws: &mut Workspace, settings: &IpmSettings) -> IpmSt
         None => (COLD_MARGIN, 0.0),
     };
     let lam3 = |w: Vector3<f64>| w.map(|w| if mu0 > 0.0 { mu0 / w } else { 1.0 });
-    let s_pad = if mu0 > 0.0 { WARM_MARGIN } else { 1.0 };
     let mut x = qp.x0;
     for k in 0..n {
         for i in 0..3 {
@@ -430,21 +430,28 @@ pub fn solve(qp: &StagedQp, ws: &mut Workspace, settings: &IpmSettings) -> IpmSt
         let p = x.fixed_rows::<3>(0).into_owned();
         for r in &mut ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
             let viol = r.b - r.n.dot(&p);
-            r.s = viol.max(0.0) + s_pad;
-            r.wa = r.s - viol;
-            r.wb = r.s;
             if mu0 > 0.0 {
-                // Warm: the slack's own stationarity 2ρ₂s + ρ₁ = λ_A + λ_B holds from the start;
-                // the row that is slack (w large) gets the small multiplier μ₀ / w.
-                let total = 2.0 * qp.rho2 * r.s + qp.rho1;
-                if r.wa >= r.wb {
-                    r.la = (mu0 / r.wa).min(0.5 * total);
-                    r.lb = total - r.la;
+                // Warm: centred at μ₀ with the slack's own stationarity 2ρ₂s + ρ₁ = λ_A + λ_B
+                // holding. A satisfied half-space (viol ≤ 0) has s ≈ 0 and λ_B ≈ ρ₁, a violated
+                // one s ≈ viol and λ_A ≈ 2ρ₂s + ρ₁; the tight row's w is μ₀ / λ.
+                let total = |s: f64| (2.0 * qp.rho2 * s + qp.rho1).max(mu0);
+                if viol <= 0.0 {
+                    r.s = mu0 / total(0.0);
+                    r.wa = r.s - viol;
+                    r.wb = r.s;
+                    r.la = (mu0 / r.wa).min(0.5 * total(r.s));
+                    r.lb = total(r.s) - r.la;
                 } else {
-                    r.lb = (mu0 / r.wb).min(0.5 * total);
-                    r.la = total - r.lb;
+                    r.wa = mu0 / total(viol);
+                    r.s = viol + r.wa;
+                    r.wb = r.s;
+                    r.lb = (mu0 / r.wb).min(0.5 * total(r.s));
+                    r.la = total(r.s) - r.lb;
                 }
             } else {
+                r.s = viol.max(0.0) + 1.0;
+                r.wa = r.s - viol;
+                r.wb = r.s;
                 r.la = 1.0;
                 r.lb = 1.0;
             }
