@@ -113,7 +113,7 @@ impl Default for IpmSettings {
 }
 
 /// Fraction of the distance to the boundary taken by each step.
-const STEP_FRACTION: f64 = 0.995;
+const STEP_FRACTION: f64 = 0.99;
 /// Cold start: inputs start this fraction of their range inside the bounds.
 const COLD_MARGIN: f64 = 0.1;
 /// Warm start: inputs and slacks start at least this far inside their bounds (fraction / m).
@@ -531,6 +531,24 @@ fn primal_residual_inf(qp: &StagedQp, ws: &Workspace) -> f64 {
 }
 
 /// Riccati factorisation of the reduced KKT system at the current iterate.
+/// Inverse of a symmetric positive definite 3 × 3 matrix by Cholesky. Rounding in the Riccati
+/// recursion under a strong barrier can cost it definiteness by a hair: then a small diagonal
+/// regularisation (relative 1e-12, growing to 1e-6) is added. `None` if even that fails.
+fn spd_inverse(m: Matrix3<f64>) -> Option<Matrix3<f64>> {
+    if let Some(c) = m.cholesky() {
+        return Some(c.inverse());
+    }
+    let scale = m.diagonal().amax();
+    if !scale.is_finite() || scale <= 0.0 {
+        return None;
+    }
+    [1e-12, 1e-9, 1e-6].iter().find_map(|r| {
+        (m + Matrix3::identity() * (r * scale))
+            .cholesky()
+            .map(|c| c.inverse())
+    })
+}
+
 /// Returns false when a stage's input Hessian is not positive definite.
 fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) -> bool {
     let n = qp.horizon();
@@ -541,7 +559,8 @@ fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) -> bo
         for r in &ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
             let da = r.la / r.wa;
             let hs = 2.0 * qp.rho2 + da + r.lb / r.wb;
-            let coef = da * (1.0 - da / hs);
+            // d_A·(1 − d_A/h_s), written without the cancellation when d_A ≫ 2ρ₂ + d_B.
+            let coef = da * (2.0 * qp.rho2 + r.lb / r.wb) / hs;
             let nn = r.n * r.n.transpose() * coef;
             let mut blk = Qt.fixed_view_mut::<3, 3>(0, 0);
             blk += nn;
@@ -572,16 +591,22 @@ fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) -> bo
         };
         // Huu is symmetric positive definite (R > 0 plus a PSD term): Cholesky; a failure means
         // non-finite or inconsistent data.
-        let Some(chol) = Huu.cholesky() else {
+        let Some(inv) = spd_inverse(Huu) else {
             return false;
         };
-        let inv = chol.inverse();
         let st = &mut ws.stages[k];
         st.Hux = Hux;
         st.Huu_inv = inv;
         st.K = -(inv * Hux);
         if k > 0 {
-            let Pk = ws.Qt[k] + at_p_a(qp, a, &P1) + Hux.transpose() * st.K;
+            let mut Pk = ws.Qt[k] + at_p_a(qp, a, &P1) + Hux.transpose() * st.K;
+            if Pk.diagonal().min() < 0.0 {
+                // Under a strong barrier the subtraction above can cancel catastrophically and
+                // lose definiteness; the Joseph form, a sum of PSD terms, cannot.
+                let acl = qp.A + qp.B * st.K;
+                let rk = Matrix3::from_diagonal(&rt);
+                Pk = ws.Qt[k] + acl.transpose() * P1 * acl + st.K.transpose() * rk * st.K;
+            }
             ws.Pk[k] = (Pk + Pk.transpose()) * 0.5;
         }
     }
