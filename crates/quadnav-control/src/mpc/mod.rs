@@ -373,7 +373,23 @@ impl Mpc {
                     tol: STAGED_TOL,
                     warm_start_mu: warm,
                 };
-                let status = match riccati::solve(qp, ws, &settings) {
+                let mut ipm = riccati::solve(qp, ws, &settings);
+                if ipm != IpmStatus::Solved && warm.is_some() {
+                    // A warm start against a changed active set can stall: retry once from the
+                    // centred cold start before falling back to the shifted plan.
+                    let spent = ws.iterations;
+                    ws.u.iter_mut().for_each(|u| *u = Vector3::zeros());
+                    ipm = riccati::solve(
+                        qp,
+                        ws,
+                        &IpmSettings {
+                            warm_start_mu: None,
+                            ..settings
+                        },
+                    );
+                    ws.iterations += spent;
+                }
+                let status = match ipm {
                     IpmStatus::Solved => QpStatus::Solved,
                     IpmStatus::MaxIterations => QpStatus::MaxIterations,
                     IpmStatus::NumericalError => QpStatus::Failed,
