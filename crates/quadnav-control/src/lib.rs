@@ -2,8 +2,9 @@
 //! metrics treat them alike:
 //!
 //! - [`MpcCascade`]: the paper's MPC (§III-B, SPEC §6) on the linear [p, v] model with soft
-//!   obstacle half-spaces, solved by a [`qp::QpBackend`] (clarabel; OSQP with the `osqp`
-//!   feature) at 48 Hz, over an attitude loop at 240 Hz;
+//!   obstacle half-spaces, solved at 48 Hz by the stage-structured interior point
+//!   [`qp::riccati`] (default) or a general [`qp::QpBackend`] (clarabel; OSQP with the `osqp`
+//!   feature), over an attitude loop at 240 Hz;
 //! - [`DslPid`]: a port of gym-pybullet-drones' DSLPIDControl, the paper's baseline, in two modes
 //!   ([`PidMode::Position`] as the stock example flies it, [`PidMode::PositionVelocity`]).
 //!
@@ -48,7 +49,7 @@ pub use mpc::Mpc;
 
 /// A closed-loop controller, called once per plant step.
 pub trait Controller: Send {
-    /// Short name used in outputs (`mpc-clarabel`, `mpc-osqp`, `pid`, `pid-vel`).
+    /// Short name used in outputs (`mpc-riccati`, `mpc-clarabel`, `mpc-osqp`, `pid`, `pid-vel`).
     fn name(&self) -> &str;
     /// Forgets all internal state (integrators, plans, schedules).
     fn reset(&mut self);

@@ -8,7 +8,9 @@
 //! bounds, and the half-spaces' values (normals in A, offsets in l; unused slots get zero
 //! normals and an inactive bound, so the pattern never changes), then warm-starts the backend
 //! with the previous plan shifted by one stage (slacks and half-space duals follow their obstacle
-//! across slot changes). A failed solve keeps the shifted previous plan.
+//! across slot changes). With the `riccati` backend the same data (reference, x_0, the used
+//! half-spaces) fill its staged form instead (`qp::riccati::StagedQp`), warm-started from the
+//! same shifted plan. A failed solve keeps the shifted previous plan.
 
 pub mod halfspaces;
 pub mod model;
