@@ -112,8 +112,12 @@ impl Default for IpmSettings {
     }
 }
 
-/// Fraction of the distance to the boundary taken by each step.
-const STEP_FRACTION: f64 = 0.99;
+/// Fraction of the distance to the boundary taken by each step: cold starts (far from the
+/// solution) keep a safer margin, warm starts (near it) step further and finish an iteration
+/// sooner.
+const STEP_FRACTION_COLD: f64 = 0.99;
+/// See [`STEP_FRACTION_COLD`].
+const STEP_FRACTION_WARM: f64 = 0.995;
 /// Cold start: inputs start this fraction of their range inside the bounds.
 const COLD_MARGIN: f64 = 0.1;
 /// Warm start: inputs and slacks start at least this far inside their bounds (fraction / m).
@@ -458,6 +462,11 @@ pub fn solve(qp: &StagedQp, ws: &mut Workspace, settings: &IpmSettings) -> IpmSt
         }
     }
     let m_rows = (6 * n + 2 * ws.soft.len()) as f64;
+    let fraction = if mu0 > 0.0 {
+        STEP_FRACTION_WARM
+    } else {
+        STEP_FRACTION_COLD
+    };
     let mut dual_scale = 1.0;
     let mut status = IpmStatus::MaxIterations;
     ws.iterations = 0;
@@ -483,7 +492,7 @@ pub fn solve(qp: &StagedQp, ws: &mut Workspace, settings: &IpmSettings) -> IpmSt
         let mu_aff = complementarity(ws, a_aff) / m_rows;
         let sigma = (mu_aff / mu).powi(3).clamp(0.0, 1.0);
         direction(qp, a, &bs, ws, sigma * mu, true);
-        let alpha = (STEP_FRACTION * step_length(ws, 1.0 / STEP_FRACTION)).min(1.0);
+        let alpha = (fraction * step_length(ws, 1.0 / fraction)).min(1.0);
         take_step(qp, a, &bs, ws, alpha);
         dual_scale *= 1.0 - alpha;
     }
