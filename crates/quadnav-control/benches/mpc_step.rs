@@ -11,63 +11,10 @@ use std::time::Instant;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 use quadnav_control::{Backend, Mpc, MpcConfig};
-use quadnav_core::{
-    Aabb, Figure8, Motion, Obstacle, RefPoint, Reference, Shape, State, Vehicle, World,
-};
+use quadnav_core::{Aabb, Figure8, RefPoint, Reference, State, Vehicle, World};
 
 /// Steps of the plain timing loop.
 const SAMPLES: usize = 2000;
-
-fn corridor() -> World {
-    let mut obs = vec![
-        Obstacle::fixed(
-            "wall_left",
-            Shape::Box {
-                size: [12.0, 0.1, 2.5],
-            },
-            [6.0, 1.55, 1.25],
-        ),
-        Obstacle::fixed(
-            "wall_right",
-            Shape::Box {
-                size: [12.0, 0.1, 2.5],
-            },
-            [6.0, -1.55, 1.25],
-        ),
-    ];
-    for (i, c) in [[3.0, -0.5], [6.0, 0.5], [9.0, 0.0]].iter().enumerate() {
-        obs.push(Obstacle::fixed(
-            format!("table_{}", i + 1),
-            Shape::Box {
-                size: [1.2, 0.8, 0.75],
-            },
-            [c[0], c[1], 0.375],
-        ));
-    }
-    for (i, (x, s0)) in [(4.5, 0.7), (7.5, 3.7)].iter().enumerate() {
-        obs.push(Obstacle {
-            name: format!("student_{}", i + 1),
-            shape: Shape::Cylinder {
-                radius: 0.25,
-                height: 1.8,
-            },
-            rpy: [0.0; 3],
-            motion: Motion::PingPong {
-                from: [*x, -1.1, 0.9],
-                to: [*x, 1.1, 0.9],
-                speed: 0.6,
-                s0: *s0,
-            },
-        });
-    }
-    World::new(
-        Aabb::new([0.0, -1.5, 0.0], [12.0, 1.5, 2.5]),
-        true,
-        9.8,
-        obs,
-    )
-    .expect("corridor is valid")
-}
 
 /// Straight line along the corridor at 0.5 m/s, 1 m up (over the tables, between the students).
 struct Line;
@@ -118,7 +65,11 @@ fn run(backend: Backend, obstacles: bool) -> Run {
         ..MpcConfig::default()
     };
     let (world, reference, window): (World, Box<dyn Reference>, _) = if obstacles {
-        (corridor(), Box::new(Line), (4.0, 18.0))
+        (
+            quadnav_core::fixtures::corridor(),
+            Box::new(Line),
+            (4.0, 18.0),
+        )
     } else {
         let w = World::new(Aabb::new([-3.0; 3], [3.0; 3]), false, 9.8, vec![]).expect("valid");
         (w, Box::new(Figure8::spec()), (1.0, 31.0))

@@ -9,6 +9,7 @@
 
 pub mod aabb;
 pub mod error;
+pub mod fixtures;
 pub mod path;
 pub mod reference;
 pub mod state;

@@ -14,38 +14,12 @@ use rand_chacha::ChaCha8Rng;
 const DRONE_RADIUS: f64 = 0.06;
 const SEEDS_FOR_LENGTH: u64 = 21;
 
-fn walls() -> Vec<Obstacle> {
-    let wall = Shape::Box {
-        size: [12.0, 0.1, 2.5],
-    };
-    vec![
-        Obstacle::fixed("wall_left", wall, [6.0, 1.55, 1.25]),
-        Obstacle::fixed("wall_right", wall, [6.0, -1.55, 1.25]),
-    ]
-}
-
 fn corridor() -> World {
-    let table = Shape::Box {
-        size: [1.2, 0.8, 0.75],
-    };
-    let mut obs = walls();
-    for (i, c) in [[3.0, -0.5, 0.375], [6.0, 0.5, 0.375], [9.0, 0.0, 0.375]]
-        .into_iter()
-        .enumerate()
-    {
-        obs.push(Obstacle::fixed(format!("table_{}", i + 1), table, c));
-    }
-    World::new(
-        Aabb::new([0.0, -1.6, 0.0], [12.0, 1.6, 2.5]),
-        true,
-        9.8,
-        obs,
-    )
-    .expect("valid world")
+    quadnav_core::fixtures::corridor()
 }
 
 fn partition() -> World {
-    let mut obs = walls();
+    let mut obs = quadnav_core::fixtures::corridor_walls();
     for (k, x) in [2.0, 4.0, 6.0, 8.0, 10.0].into_iter().enumerate() {
         let y = if k % 2 == 0 { -0.35 } else { 0.35 };
         obs.push(Obstacle::fixed(

@@ -2,63 +2,12 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
-use quadnav_core::{Aabb, Motion, Obstacle, Shape, State, Vehicle, World};
+use quadnav_core::{State, Vehicle};
 use quadnav_sim::{Plant, PlantConfig};
 use std::hint::black_box;
 
-fn corridor() -> World {
-    let mut obs = vec![
-        Obstacle::fixed(
-            "wall_left",
-            Shape::Box {
-                size: [12.0, 0.1, 2.5],
-            },
-            [6.0, 1.55, 1.25],
-        ),
-        Obstacle::fixed(
-            "wall_right",
-            Shape::Box {
-                size: [12.0, 0.1, 2.5],
-            },
-            [6.0, -1.55, 1.25],
-        ),
-    ];
-    for (i, c) in [[3.0, -0.5], [6.0, 0.5], [9.0, 0.0]].iter().enumerate() {
-        obs.push(Obstacle::fixed(
-            format!("table_{}", i + 1),
-            Shape::Box {
-                size: [1.2, 0.8, 0.75],
-            },
-            [c[0], c[1], 0.375],
-        ));
-    }
-    for (i, (x, s0)) in [(4.5, 0.7), (7.5, 3.7)].iter().enumerate() {
-        obs.push(Obstacle {
-            name: format!("student_{}", i + 1),
-            shape: Shape::Cylinder {
-                radius: 0.25,
-                height: 1.8,
-            },
-            rpy: [0.0; 3],
-            motion: Motion::PingPong {
-                from: [*x, -1.1, 0.9],
-                to: [*x, 1.1, 0.9],
-                speed: 0.6,
-                s0: *s0,
-            },
-        });
-    }
-    World::new(
-        Aabb::new([0.0, -1.5, 0.0], [12.0, 1.5, 2.5]),
-        true,
-        9.8,
-        obs,
-    )
-    .expect("corridor is valid")
-}
-
 fn bench(c: &mut Criterion) {
-    let world = corridor();
+    let world = quadnav_core::fixtures::corridor();
     let v = Vehicle::cf2x();
     let h = v.hover_rpm(9.8);
     let cmd = [h; 4];

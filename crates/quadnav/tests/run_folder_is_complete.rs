@@ -135,3 +135,13 @@ fn check_prints_the_resolved_world() {
         "{s}"
     );
 }
+
+#[test]
+fn the_built_in_corridor_fixture_is_the_shipped_scenario() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let scn = quadnav::Scenario::load(&root.join("scenarios/corridor.toml")).expect("loads");
+    let fixture = quadnav_core::fixtures::corridor();
+    assert_eq!(scn.world.obstacles(), fixture.obstacles());
+    assert_eq!(scn.world.bounds(), fixture.bounds());
+    assert_eq!(scn.world.gravity(), fixture.gravity());
+}

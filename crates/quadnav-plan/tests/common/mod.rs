@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use quadnav_core::nalgebra::Vector3;
-use quadnav_core::{Aabb, Motion, Obstacle, Shape, World};
+use quadnav_core::{Aabb, Obstacle, Shape, World};
 use quadnav_plan::{BoxValidity, Budget, PlanProblem, PlannerConfig};
 
 /// Drone collision radius (cf2x), m.
@@ -21,16 +21,6 @@ pub fn goal() -> Vector3<f64> {
     Vector3::new(11.5, 0.0, 0.5)
 }
 
-fn walls() -> Vec<Obstacle> {
-    let wall = Shape::Box {
-        size: [12.0, 0.1, 2.5],
-    };
-    vec![
-        Obstacle::fixed("wall_left", wall, [6.0, 1.55, 1.25]),
-        Obstacle::fixed("wall_right", wall, [6.0, -1.55, 1.25]),
-    ]
-}
-
 fn flight_bounds() -> Aabb {
     Aabb::new([0.0, -1.6, 0.0], [12.0, 1.6, 2.5])
 }
@@ -38,31 +28,7 @@ fn flight_bounds() -> Aabb {
 /// The corridor of SPEC §5: walls, three tables and the two students (moving, ignored by the
 /// global planner).
 pub fn corridor() -> World {
-    let table = Shape::Box {
-        size: [1.2, 0.8, 0.75],
-    };
-    let student = Shape::Cylinder {
-        radius: 0.25,
-        height: 1.8,
-    };
-    let mut obs = walls();
-    obs.push(Obstacle::fixed("table_1", table, [3.0, -0.5, 0.375]));
-    obs.push(Obstacle::fixed("table_2", table, [6.0, 0.5, 0.375]));
-    obs.push(Obstacle::fixed("table_3", table, [9.0, 0.0, 0.375]));
-    for (name, x, s0) in [("student_1", 4.5, 0.7), ("student_2", 7.5, 3.7)] {
-        obs.push(Obstacle {
-            name: name.into(),
-            shape: student,
-            rpy: [0.0; 3],
-            motion: Motion::PingPong {
-                from: [x, -1.1, 0.9],
-                to: [x, 1.1, 0.9],
-                speed: 0.6,
-                s0,
-            },
-        });
-    }
-    World::new(flight_bounds(), true, 9.8, obs).expect("corridor world is valid")
+    quadnav_core::fixtures::corridor()
 }
 
 /// Width of the gaps the partitions leave, m.
@@ -71,7 +37,7 @@ pub const GAP: f64 = 0.7;
 /// Full-height partitions across the corridor at x = 2, 4, 6, 8, 10, each leaving a 0.7 m gap
 /// alternately at the left (y > 0) and right wall.
 pub fn partition_corridor() -> World {
-    let mut obs = walls();
+    let mut obs = quadnav_core::fixtures::corridor_walls();
     let width = 3.0 - GAP;
     for (k, x) in [2.0, 4.0, 6.0, 8.0, 10.0].into_iter().enumerate() {
         let y = if k % 2 == 0 {
@@ -92,7 +58,7 @@ pub fn partition_corridor() -> World {
 
 /// The corridor with a full wall across at x = 6: the goal cannot be reached.
 pub fn blocked_corridor() -> World {
-    let mut obs = walls();
+    let mut obs = quadnav_core::fixtures::corridor_walls();
     obs.push(Obstacle::fixed(
         "barrier",
         Shape::Box {
