@@ -71,7 +71,8 @@ pub struct AttitudeLoop {
     dt: f64,
     tilt_compensation: bool,
     vehicle: Vehicle,
-    gravity: f64,
+    /// The vehicle's mixer, computed once.
+    mixer: quadnav_core::vehicle::Mixer,
 }
 
 #[derive(Debug, Clone)]
@@ -98,7 +99,7 @@ impl AttitudeLoop {
             dt: 1.0 / cfg.rate_hz,
             tilt_compensation: cfg.tilt_compensation,
             vehicle: vehicle.clone(),
-            gravity,
+            mixer: vehicle.mixer(gravity),
         }
     }
 
@@ -131,7 +132,7 @@ impl AttitudeLoop {
         match &mut self.law {
             Law::Torque(law) => {
                 let tau = law.torque(self.dt, rot, target, &state.omega_body);
-                self.vehicle.rpm_from_wrench(thrust, &tau, self.gravity)
+                self.mixer.rpm(thrust, &tau)
             }
             Law::Dsl(law) => law.rpm(
                 self.dt,

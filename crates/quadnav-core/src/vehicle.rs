@@ -193,10 +193,15 @@ impl Vehicle {
         torque: &Vector3<f64>,
         gravity: f64,
     ) -> [f64; N_ROTORS] {
-        let inv = self.mixer_matrix();
-        let sq = inv * Vector4::new(thrust, torque.x, torque.y, torque.z);
-        let max = self.max_rpm(gravity);
-        [0, 1, 2, 3].map(|i| sq[i].max(0.0).sqrt().min(max))
+        self.mixer(gravity).rpm(thrust, torque)
+    }
+
+    /// The mixer with its matrix and motor limit computed once, for loops that call it at 240 Hz.
+    pub fn mixer(&self, gravity: f64) -> Mixer {
+        Mixer {
+            matrix: self.mixer_matrix(),
+            max_rpm: self.max_rpm(gravity),
+        }
     }
 
     /// Inverse of [`Vehicle::allocation_matrix`]: rpm² = M · [T, τx, τy, τz]ᵀ.
@@ -212,6 +217,22 @@ impl Vehicle {
             m[(i, 3)] = ROTOR_YAW_SIGNS[i] / (4.0 * self.km);
         }
         m
+    }
+}
+
+/// [`Vehicle::rpm_from_wrench`] with the vehicle-dependent parts precomputed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mixer {
+    matrix: Matrix4<f64>,
+    max_rpm: f64,
+}
+
+impl Mixer {
+    /// Rotor speeds (RPM, clipped to [0, max RPM]) for collective thrust `thrust` (N) and body
+    /// torques `torque` (N·m).
+    pub fn rpm(&self, thrust: f64, torque: &Vector3<f64>) -> [f64; N_ROTORS] {
+        let sq = self.matrix * Vector4::new(thrust, torque.x, torque.y, torque.z);
+        [0, 1, 2, 3].map(|i| sq[i].max(0.0).sqrt().min(self.max_rpm))
     }
 }
 
