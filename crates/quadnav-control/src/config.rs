@@ -137,7 +137,7 @@ impl MpcConfig {
     /// Checks every value; errors name `prefix.key`.
     pub fn validate(&self, prefix: &str) -> Result<(), ControlError> {
         let k = |s: &str| format!("{prefix}.{s}");
-        positive(&k("rate_hz"), self.rate_hz)?;
+        range(&k("rate_hz"), self.rate_hz, 1.0, 1e4, "Hz")?;
         if self.horizon == 0 || self.horizon > MAX_HORIZON {
             return Err(ControlError::invalid(
                 k("horizon"),
@@ -145,13 +145,14 @@ impl MpcConfig {
             ));
         }
         for (i, w) in self.q.iter().enumerate() {
-            non_negative(&format!("{prefix}.q[{i}]"), *w)?;
+            range(&format!("{prefix}.q[{i}]"), *w, 0.0, WEIGHT_MAX, "")?;
         }
         for (i, w) in self.r.iter().enumerate() {
             positive(&format!("{prefix}.r[{i}]"), *w)?;
+            range(&format!("{prefix}.r[{i}]"), *w, WEIGHT_MIN, WEIGHT_MAX, "")?;
         }
-        finite(&k("thrust_min"), self.thrust_min)?;
-        finite(&k("thrust_max"), self.thrust_max)?;
+        range(&k("thrust_min"), self.thrust_min, -1e3, 1e3, "N")?;
+        range(&k("thrust_max"), self.thrust_max, -1e3, 1e3, "N")?;
         if !(self.thrust_min < 0.0 && self.thrust_max > 0.0) {
             return Err(ControlError::invalid(
                 k("thrust_min"),
@@ -174,14 +175,34 @@ impl MpcConfig {
                 format!("must be ≤ {MAX_OBSTACLES}, got {}", self.max_obstacles),
             ));
         }
-        non_negative(&k("obstacle_range"), self.obstacle_range)?;
-        non_negative(&k("obstacle_margin"), self.obstacle_margin)?;
-        non_negative(&k("slack_linear"), self.slack_linear)?;
+        range(&k("obstacle_range"), self.obstacle_range, 0.0, 1e4, "m")?;
+        range(&k("obstacle_margin"), self.obstacle_margin, 0.0, 10.0, "m")?;
+        range(
+            &k("slack_linear"),
+            self.slack_linear,
+            0.0,
+            SLACK_MAX,
+            "per m",
+        )?;
         positive(&k("slack_quadratic"), self.slack_quadratic)?;
-        if self.max_iter == 0 {
-            return Err(ControlError::invalid(k("max_iter"), "must be at least 1"));
+        range(
+            &k("slack_quadratic"),
+            self.slack_quadratic,
+            WEIGHT_MIN,
+            SLACK_MAX,
+            "per m²",
+        )?;
+        if self.max_iter == 0 || self.max_iter > MAX_SOLVER_ITERATIONS {
+            return Err(ControlError::invalid(
+                k("max_iter"),
+                format!(
+                    "must be in 1..={MAX_SOLVER_ITERATIONS}, got {}",
+                    self.max_iter
+                ),
+            ));
         }
         positive(&k("eps"), self.eps)?;
+        range(&k("eps"), self.eps, 1e-12, 1.0, "")?;
         if self.backend == Backend::Osqp && !cfg!(feature = "osqp") {
             return Err(ControlError::invalid(
                 k("backend"),
@@ -192,6 +213,16 @@ impl MpcConfig {
         Ok(())
     }
 }
+
+/// Range of the MPC's cost weights: beyond it the Riccati equation and the QP lose every digit.
+const WEIGHT_MIN: f64 = 1e-6;
+const WEIGHT_MAX: f64 = 1e6;
+/// Largest slack penalty.
+const SLACK_MAX: f64 = 1e9;
+/// Largest solver iteration limit.
+pub const MAX_SOLVER_ITERATIONS: u32 = 100_000;
+/// Largest attitude gain, s⁻² (the default roll/pitch kp is 900).
+const GAIN_MAX: f64 = 1e6;
 
 /// Longest accepted horizon, steps (a sanity bound on the QP size).
 pub const MAX_HORIZON: usize = 400;
@@ -248,10 +279,10 @@ impl Default for AttitudeConfig {
 impl AttitudeConfig {
     /// Checks every value; errors name `prefix.key`.
     pub fn validate(&self, prefix: &str) -> Result<(), ControlError> {
-        positive(&format!("{prefix}.rate_hz"), self.rate_hz)?;
+        range(&format!("{prefix}.rate_hz"), self.rate_hz, 1.0, 1e5, "Hz")?;
         for (name, g) in [("kp", self.kp), ("kd", self.kd), ("ki", self.ki)] {
             for (i, x) in g.iter().enumerate() {
-                non_negative(&format!("{prefix}.{name}[{i}]"), *x)?;
+                range(&format!("{prefix}.{name}[{i}]"), *x, 0.0, GAIN_MAX, "")?;
             }
         }
         Ok(())
@@ -277,7 +308,7 @@ impl Default for PidConfig {
 impl PidConfig {
     /// Checks every value; errors name `prefix.key`.
     pub fn validate(&self, prefix: &str) -> Result<(), ControlError> {
-        positive(&format!("{prefix}.rate_hz"), self.rate_hz)?;
+        range(&format!("{prefix}.rate_hz"), self.rate_hz, 1.0, 1e4, "Hz")?;
         Ok(())
     }
 }
@@ -302,12 +333,22 @@ fn positive(key: &str, v: f64) -> Result<(), ControlError> {
     }
 }
 
-fn non_negative(key: &str, v: f64) -> Result<(), ControlError> {
+/// Finite and within [lo, hi] (a plausible range, so that the message points at the key, not at
+/// the numerical trouble the value would cause later).
+fn range(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ControlError> {
     finite(key, v)?;
-    if v >= 0.0 {
+    if (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(ControlError::invalid(key, format!("must be ≥ 0, got {v}")))
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
+        Err(ControlError::invalid(
+            key,
+            format!("must be in [{lo:e}, {hi:e}]{unit}, got {v:e}"),
+        ))
     }
 }
 

@@ -86,11 +86,17 @@ fn fly_past(world: Arc<World>, backend: Backend) -> (f64, f64, f64, f64) {
         plant.step(&cmd.rpm);
         let after = plant.state();
         assert!(
-            world.contact(t + DT, &after, &vehicle).is_none(),
+            world
+                .contact(t + DT, &after, &vehicle)
+                .expect("supported")
+                .is_none(),
             "collision at t = {t}: {:?}",
             after.pos_world
         );
-        if let Some(c) = world.clearance(t + DT, &after, &vehicle) {
+        if let Some(c) = world
+            .clearance(t + DT, &after, &vehicle)
+            .expect("supported")
+        {
             worst_flown = worst_flown.min(c.distance);
         }
     }

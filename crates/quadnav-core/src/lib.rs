@@ -10,6 +10,7 @@
 pub mod aabb;
 pub mod error;
 pub mod fixtures;
+pub mod limits;
 pub mod path;
 pub mod reference;
 pub mod state;

@@ -31,7 +31,8 @@ pub fn load_urdf(
         link: link.map(str::to_string),
         problem,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| err(None, format!("cannot read: {e}")))?;
+    let text = crate::limits::read_text_capped(path)
+        .map_err(|e| err(None, format!("cannot read: {e}")))?;
     let robot =
         urdf_rs::read_from_string(&text).map_err(|e| err(None, format!("does not parse: {e}")))?;
 

@@ -5,7 +5,8 @@
 use nalgebra::{Matrix4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite, non_negative, positive, CoreError};
+use crate::error::{positive, CoreError};
+use crate::limits::in_range;
 
 /// Number of rotors.
 pub const N_ROTORS: usize = 4;
@@ -20,8 +21,9 @@ pub const ROTOR_YAW_SIGNS: [f64; N_ROTORS] = [-1.0, 1.0, -1.0, 1.0];
 
 /// Vehicle parameters. Defaults are the Crazyflie 2.x "cf2x" of gym-pybullet-drones
 /// (`assets/cf2x.urdf`); other airframes load from TOML with the same keys.
+/// In a vehicle TOML file every key is required (a missing `mass` is an error, not cf2x's).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
 pub struct Vehicle {
     /// Name of the airframe.
     pub name: String,
@@ -92,18 +94,19 @@ impl Vehicle {
         Ok(v)
     }
 
-    /// Checks every parameter; errors name `prefix.key`.
+    /// Checks every parameter against a plausible range for a multirotor (from sub-10 g micro
+    /// drones to ~100 kg lifters); errors name `prefix.key`, the range and the unit.
     pub fn validate(&self, prefix: &str) -> Result<(), CoreError> {
         let k = |s: &str| format!("{prefix}.{s}");
-        positive(&k("mass"), self.mass)?;
-        positive(&k("arm"), self.arm)?;
-        positive(&k("rotor_xy"), self.rotor_xy)?;
-        positive(&k("kf"), self.kf)?;
-        positive(&k("km"), self.km)?;
+        in_range(&k("mass"), self.mass, 1e-3, 100.0, "kg")?;
+        in_range(&k("arm"), self.arm, 1e-3, 5.0, "m")?;
+        in_range(&k("rotor_xy"), self.rotor_xy, 1e-3, 5.0, "m")?;
+        in_range(&k("kf"), self.kf, 1e-14, 1e-3, "N/RPM²")?;
+        in_range(&k("km"), self.km, 1e-16, 1e-4, "N·m/RPM²")?;
         for (i, j) in self.inertia.iter().enumerate() {
-            positive(&format!("{prefix}.inertia[{i}]"), *j)?;
+            in_range(&format!("{prefix}.inertia[{i}]"), *j, 1e-9, 100.0, "kg·m²")?;
         }
-        positive(&k("thrust_to_weight"), self.thrust_to_weight)?;
+        in_range(&k("thrust_to_weight"), self.thrust_to_weight, 0.0, 20.0, "")?;
         if self.thrust_to_weight <= 1.0 {
             return Err(CoreError::invalid(
                 k("thrust_to_weight"),
@@ -113,14 +116,50 @@ impl Vehicle {
                 ),
             ));
         }
-        positive(&k("prop_radius"), self.prop_radius)?;
-        non_negative(&k("drag_xy"), self.drag_xy)?;
-        non_negative(&k("drag_z"), self.drag_z)?;
-        non_negative(&k("ground_effect_coeff"), self.ground_effect_coeff)?;
-        positive(&k("motor_time_constant"), self.motor_time_constant)?;
-        positive(&k("collision_radius"), self.collision_radius)?;
-        positive(&k("collision_height"), self.collision_height)?;
-        finite(&k("mass"), self.mass)?;
+        in_range(&k("prop_radius"), self.prop_radius, 1e-3, 2.0, "m")?;
+        in_range(&k("drag_xy"), self.drag_xy, 0.0, 1e-2, "N/(m/s·rad/s)")?;
+        in_range(&k("drag_z"), self.drag_z, 0.0, 1e-2, "N/(m/s·rad/s)")?;
+        in_range(
+            &k("ground_effect_coeff"),
+            self.ground_effect_coeff,
+            0.0,
+            1e3,
+            "",
+        )?;
+        in_range(
+            &k("motor_time_constant"),
+            self.motor_time_constant,
+            1e-4,
+            1.0,
+            "s",
+        )?;
+        in_range(
+            &k("collision_radius"),
+            self.collision_radius,
+            1e-3,
+            5.0,
+            "m",
+        )?;
+        in_range(
+            &k("collision_height"),
+            self.collision_height,
+            1e-3,
+            5.0,
+            "m",
+        )?;
+        positive(&k("mass"), self.mass)?;
+        // The derived motor limit must be a sane number too (an absurd kf against a heavy
+        // airframe would ask for rotors faster than any motor).
+        let max_rpm = self.max_rpm(9.8);
+        if !(max_rpm.is_finite() && max_rpm <= 1e6) {
+            return Err(CoreError::invalid(
+                k("kf"),
+                format!(
+                    "gives a maximum rotor speed of {max_rpm:e} RPM for mass {} kg (at most 1e6 RPM)",
+                    self.mass
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -301,10 +340,23 @@ mod tests {
     fn vehicle_toml_rejects_unknown_and_negative() {
         let e = Vehicle::from_toml_str("mass = 0.03\nwings = 2\n", "x.toml").unwrap_err();
         assert!(e.to_string().contains("wings"), "{e}");
-        let e = Vehicle::from_toml_str("mass = -0.03\n", "x.toml").unwrap_err();
+        let full = toml::to_string(&Vehicle::cf2x()).unwrap();
+        let with_mass = |m: &str| full.replace("mass = 0.027", &format!("mass = {m}"));
+        let e = Vehicle::from_toml_str(&with_mass("-0.03"), "x.toml").unwrap_err();
         assert!(e.to_string().contains("vehicle.mass"), "{e}");
-        let v = Vehicle::from_toml_str("name = \"heavy\"\nmass = 0.05\n", "x.toml").unwrap();
+        // Physically absurd values name the key and its range.
+        for m in ["1e308", "1e-300"] {
+            let e = Vehicle::from_toml_str(&with_mass(m), "x.toml").unwrap_err();
+            assert!(
+                e.to_string().contains("vehicle.mass") && e.to_string().contains("kg"),
+                "{e}"
+            );
+        }
+        let v = Vehicle::from_toml_str(&with_mass("0.05"), "x.toml").unwrap();
         assert_eq!(v.mass, 0.05);
         assert_eq!(v.kf, Vehicle::cf2x().kf);
+        // Every key is required: a partial file is not silently completed with cf2x's values.
+        let e = Vehicle::from_toml_str("name = \"heavy\"\nmass = 0.05\n", "x.toml").unwrap_err();
+        assert!(e.to_string().contains("missing field"), "{e}");
     }
 }

@@ -9,7 +9,11 @@ use parry3d_f64::shape::{Ball, Cuboid, Cylinder, Shape as ParryShape};
 use serde::{Deserialize, Serialize};
 
 use crate::aabb::Aabb;
-use crate::error::{finite, finite3, non_negative, positive, CoreError};
+use crate::error::{positive, CoreError};
+use crate::limits::{
+    coord3, in_range, GRAVITY_RANGE, MAX_ARC_OFFSET, MAX_LOOP_POINTS, MAX_OBSTACLES, MAX_SIZE,
+    MAX_SPEED,
+};
 use crate::state::State;
 use crate::vehicle::Vehicle;
 
@@ -42,15 +46,15 @@ impl Shape {
         match *self {
             Shape::Box { size } => {
                 for (i, s) in size.iter().enumerate() {
-                    positive(&format!("{key}.size[{i}]"), *s)?;
+                    size_ok(&format!("{key}.size[{i}]"), *s)?;
                 }
             }
             Shape::Cylinder { radius, height } => {
-                positive(&format!("{key}.radius"), radius)?;
-                positive(&format!("{key}.height"), height)?;
+                size_ok(&format!("{key}.radius"), radius)?;
+                size_ok(&format!("{key}.height"), height)?;
             }
             Shape::Sphere { radius } => {
-                positive(&format!("{key}.radius"), radius)?;
+                size_ok(&format!("{key}.radius"), radius)?;
             }
         }
         Ok(())
@@ -74,6 +78,12 @@ impl Shape {
             Shape::Sphere { radius } => Vector3::new(radius, radius, radius),
         }
     }
+}
+
+/// A size: finite, > 0 and at most [`MAX_SIZE`] m.
+fn size_ok(key: &str, v: f64) -> Result<f64, CoreError> {
+    positive(key, v)?;
+    in_range(key, v, 0.0, MAX_SIZE, "m")
 }
 
 #[derive(Debug, Clone)]
@@ -184,7 +194,7 @@ impl Motion {
     pub fn validate(&self, key: &str) -> Result<(), CoreError> {
         match self {
             Motion::Fixed { position } => {
-                finite3(&format!("{key}.position"), *position)?;
+                coord3(&format!("{key}.position"), *position)?;
             }
             Motion::PingPong {
                 from,
@@ -192,10 +202,16 @@ impl Motion {
                 speed,
                 s0,
             } => {
-                finite3(&format!("{key}.from"), *from)?;
-                finite3(&format!("{key}.to"), *to)?;
-                non_negative(&format!("{key}.speed"), *speed)?;
-                finite(&format!("{key}.s0"), *s0)?;
+                coord3(&format!("{key}.from"), *from)?;
+                coord3(&format!("{key}.to"), *to)?;
+                in_range(&format!("{key}.speed"), *speed, 0.0, MAX_SPEED, "m/s")?;
+                in_range(
+                    &format!("{key}.s0"),
+                    *s0,
+                    -MAX_ARC_OFFSET,
+                    MAX_ARC_OFFSET,
+                    "m",
+                )?;
             }
             Motion::Loop { points, speed, s0 } => {
                 if points.len() < 2 {
@@ -204,11 +220,26 @@ impl Motion {
                         "needs at least 2 points",
                     ));
                 }
-                for (i, p) in points.iter().enumerate() {
-                    finite3(&format!("{key}.points[{i}]"), *p)?;
+                if points.len() > MAX_LOOP_POINTS {
+                    return Err(CoreError::invalid(
+                        format!("{key}.points"),
+                        format!(
+                            "must have at most {MAX_LOOP_POINTS} points, got {}",
+                            points.len()
+                        ),
+                    ));
                 }
-                non_negative(&format!("{key}.speed"), *speed)?;
-                finite(&format!("{key}.s0"), *s0)?;
+                for (i, p) in points.iter().enumerate() {
+                    coord3(&format!("{key}.points[{i}]"), *p)?;
+                }
+                in_range(&format!("{key}.speed"), *speed, 0.0, MAX_SPEED, "m/s")?;
+                in_range(
+                    &format!("{key}.s0"),
+                    *s0,
+                    -MAX_ARC_OFFSET,
+                    MAX_ARC_OFFSET,
+                    "m",
+                )?;
             }
         }
         Ok(())
@@ -323,8 +354,8 @@ impl World {
         gravity: f64,
         obstacles: Vec<Obstacle>,
     ) -> Result<Self, CoreError> {
-        finite3("world.bounds.min", bounds.min)?;
-        finite3("world.bounds.max", bounds.max)?;
+        coord3("world.bounds.min", bounds.min)?;
+        coord3("world.bounds.max", bounds.max)?;
         for i in 0..3 {
             if bounds.min[i] >= bounds.max[i] {
                 return Err(CoreError::invalid(
@@ -336,8 +367,25 @@ impl World {
                 ));
             }
         }
-        positive("world.gravity", gravity)?;
+        in_range(
+            "world.gravity",
+            gravity,
+            GRAVITY_RANGE.0,
+            GRAVITY_RANGE.1,
+            "m/s²",
+        )?;
+        if obstacles.len() > MAX_OBSTACLES {
+            return Err(CoreError::invalid(
+                "world.obstacles",
+                format!(
+                    "at most {MAX_OBSTACLES} obstacles (after expanding URDF files and random_boxes), got {}",
+                    obstacles.len()
+                ),
+            ));
+        }
         let mut prepared = Vec::with_capacity(obstacles.len());
+        let mut names: std::collections::HashMap<&str, usize> =
+            std::collections::HashMap::with_capacity(obstacles.len());
         for (i, o) in obstacles.iter().enumerate() {
             let key = format!("world.obstacles[{i}] (`{}`)", o.name);
             if o.name.is_empty() {
@@ -352,14 +400,16 @@ impl World {
                     "`ground` is reserved for the ground plane",
                 ));
             }
-            if let Some(j) = obstacles[..i].iter().position(|p| p.name == o.name) {
+            if let Some(j) = names.insert(o.name.as_str(), i) {
                 return Err(CoreError::invalid(
                     format!("{key}.name"),
                     format!("duplicate name, already used by world.obstacles[{j}]"),
                 ));
             }
             o.shape.validate(&format!("{key}.shape"))?;
-            finite3(&format!("{key}.rpy"), o.rpy)?;
+            in_range(&format!("{key}.rpy[0]"), o.rpy[0], -1e3, 1e3, "rad")?;
+            in_range(&format!("{key}.rpy[1]"), o.rpy[1], -1e3, 1e3, "rad")?;
+            in_range(&format!("{key}.rpy[2]"), o.rpy[2], -1e3, 1e3, "rad")?;
             o.motion.validate(&format!("{key}.motion"))?;
             let mut rotation = o.rotation();
             if matches!(o.shape, Shape::Cylinder { .. }) {
@@ -378,8 +428,21 @@ impl World {
                 }
                 _ => None,
             };
+            let parry = o.shape.to_parry();
+            // parry answers `Unsupported` by shape type alone, never by pose: a pair that works
+            // here works in every later query, so the safety checks below cannot meet it silently.
+            let probe = Cylinder::new(0.5, 0.5);
+            let iso = Isometry3::identity();
+            if query::intersection_test(&iso, &probe, &iso, parry.shape()).is_err()
+                || query::distance(&iso, &probe, &iso, parry.shape()).is_err()
+            {
+                return Err(CoreError::invalid(
+                    format!("{key}.shape"),
+                    "the collision library cannot test this shape against the drone",
+                ));
+            }
             prepared.push(Prepared {
-                parry: o.shape.to_parry(),
+                parry,
                 rotation,
                 half_extents,
                 fixed_aabb,
@@ -495,11 +558,17 @@ impl World {
 
     /// First obstacle the drone's collision cylinder touches at time `t`, if any (exact shapes,
     /// with an AABB broad phase so that far obstacles cost one box test). The ground is checked
-    /// first.
-    pub fn contact(&self, t: f64, state: &State, vehicle: &Vehicle) -> Option<ObstacleId> {
+    /// first. Errors only when the collision library cannot answer (never for the shapes
+    /// [`World::new`] accepts): a safety check must not read "unknown" as "free".
+    pub fn contact(
+        &self,
+        t: f64,
+        state: &State,
+        vehicle: &Vehicle,
+    ) -> Result<Option<ObstacleId>, CoreError> {
         let drone = DroneShape::new(state, vehicle);
         if self.ground && drone.ground_clearance() <= 0.0 {
-            return Some(ObstacleId::Ground);
+            return Ok(Some(ObstacleId::Ground));
         }
         self.contact_shape(t, &drone, &state.pos_world)
     }
@@ -510,27 +579,46 @@ impl World {
         t: f64,
         state: &State,
         vehicle: &Vehicle,
-    ) -> Option<ObstacleId> {
+    ) -> Result<Option<ObstacleId>, CoreError> {
         self.contact_shape(t, &DroneShape::new(state, vehicle), &state.pos_world)
     }
 
-    fn contact_shape(&self, t: f64, drone: &DroneShape, pos: &Vector3<f64>) -> Option<ObstacleId> {
+    fn unsupported(&self, i: usize) -> CoreError {
+        CoreError::invalid(
+            format!("world.obstacles (`{}`)", self.obstacles[i].name),
+            "the collision library cannot test this shape against the drone",
+        )
+    }
+
+    fn contact_shape(
+        &self,
+        t: f64,
+        drone: &DroneShape,
+        pos: &Vector3<f64>,
+    ) -> Result<Option<ObstacleId>, CoreError> {
         for i in 0..self.obstacles.len() {
             if self.obstacle_aabb(i, t).distance_to_point(pos) > drone.bounding_radius {
                 continue;
             }
             let iso = self.iso(i, t);
             let shape = self.prepared[i].parry.shape();
-            if query::intersection_test(&drone.iso, &drone.cylinder, &iso, shape).unwrap_or(false) {
-                return Some(ObstacleId::Index(i));
+            if query::intersection_test(&drone.iso, &drone.cylinder, &iso, shape)
+                .map_err(|_| self.unsupported(i))?
+            {
+                return Ok(Some(ObstacleId::Index(i)));
             }
         }
-        None
+        Ok(None)
     }
 
     /// Signed clearance between the drone's collision cylinder and the nearest obstacle (ground
-    /// included) at time `t`. `None` when the world is empty.
-    pub fn clearance(&self, t: f64, state: &State, vehicle: &Vehicle) -> Option<Clearance> {
+    /// included) at time `t`. `None` when the world is empty. Errors as [`World::contact`].
+    pub fn clearance(
+        &self,
+        t: f64,
+        state: &State,
+        vehicle: &Vehicle,
+    ) -> Result<Option<Clearance>, CoreError> {
         let drone = DroneShape::new(state, vehicle);
         let mut best: Option<Clearance> = None;
         if self.ground {
@@ -558,13 +646,15 @@ impl World {
             }
             let iso = self.iso(i, t);
             let shape = self.prepared[i].parry.shape();
-            let d = match query::distance(&drone.iso, &drone.cylinder, &iso, shape) {
-                Ok(d) if d > 0.0 => d,
-                _ => query::contact(&drone.iso, &drone.cylinder, &iso, shape, 0.0)
-                    .ok()
-                    .flatten()
-                    .map(|c| c.dist.min(0.0))
-                    .unwrap_or(0.0),
+            let d = query::distance(&drone.iso, &drone.cylinder, &iso, shape)
+                .map_err(|_| self.unsupported(i))?;
+            let d = if d > 0.0 {
+                d
+            } else {
+                // In contact: the penetration depth (parry's contact distance is ≤ 0 then).
+                query::contact(&drone.iso, &drone.cylinder, &iso, shape, 0.0)
+                    .map_err(|_| self.unsupported(i))?
+                    .map_or(0.0, |c| c.dist.min(0.0))
             };
             if best.is_none_or(|b| d < b.distance) {
                 best = Some(Clearance {
@@ -573,7 +663,7 @@ impl World {
                 });
             }
         }
-        best
+        Ok(best)
     }
 }
 
@@ -686,20 +776,32 @@ mod tests {
         let v = Vehicle::cf2x();
         // 5 cm beside the box face: the cylinder (r = 6 cm) touches.
         let s = State::at_rest(Vector3::new(2.45, 0.0, 0.5));
-        assert_eq!(w.contact(0.0, &s, &v), Some(ObstacleId::Index(0)));
+        assert_eq!(
+            w.contact(0.0, &s, &v).expect("supported"),
+            Some(ObstacleId::Index(0))
+        );
         // 10 cm beside: 4 cm clearance.
         let s = State::at_rest(Vector3::new(2.4, 0.0, 0.5));
-        assert_eq!(w.contact(0.0, &s, &v), None);
-        let c = w.clearance(0.0, &s, &v).unwrap();
+        assert_eq!(w.contact(0.0, &s, &v).expect("supported"), None);
+        let c = w
+            .clearance(0.0, &s, &v)
+            .expect("supported")
+            .expect("obstacles");
         assert_eq!(c.obstacle, ObstacleId::Index(0));
         assert!((c.distance - 0.04).abs() < 1e-6, "{}", c.distance);
         // Above the box top: the cylinder's half height matters.
         let s = State::at_rest(Vector3::new(3.0, 0.0, 1.02));
-        let c = w.clearance(0.0, &s, &v).unwrap();
+        let c = w
+            .clearance(0.0, &s, &v)
+            .expect("supported")
+            .expect("obstacles");
         assert!((c.distance - 0.0075).abs() < 1e-6, "{}", c.distance);
         // Near the ground.
         let s = State::at_rest(Vector3::new(8.0, 0.0, 0.01));
-        assert_eq!(w.contact(0.0, &s, &v), Some(ObstacleId::Ground));
+        assert_eq!(
+            w.contact(0.0, &s, &v).expect("supported"),
+            Some(ObstacleId::Ground)
+        );
         assert_eq!(w.name(ObstacleId::Ground), "ground");
     }
 
@@ -708,9 +810,12 @@ mod tests {
         let w = world();
         let v = Vehicle::cf2x();
         let mut s = State::at_rest(Vector3::new(8.0, 0.0, 0.03));
-        assert_eq!(w.contact(0.0, &s, &v), None);
+        assert_eq!(w.contact(0.0, &s, &v).expect("supported"), None);
         s.world_from_body = UnitQuaternion::from_euler_angles(0.6, 0.0, 0.0);
-        assert_eq!(w.contact(0.0, &s, &v), Some(ObstacleId::Ground));
+        assert_eq!(
+            w.contact(0.0, &s, &v).expect("supported"),
+            Some(ObstacleId::Ground)
+        );
     }
 
     #[test]
@@ -719,8 +824,11 @@ mod tests {
         let v = Vehicle::cf2x();
         let s = State::at_rest(Vector3::new(6.0, 0.0, 1.0));
         // At t = 2 s the walker is at y = 0.
-        assert_eq!(w.contact(2.0, &s, &v), Some(ObstacleId::Index(1)));
-        assert_eq!(w.contact(0.0, &s, &v), None);
+        assert_eq!(
+            w.contact(2.0, &s, &v).expect("supported"),
+            Some(ObstacleId::Index(1))
+        );
+        assert_eq!(w.contact(0.0, &s, &v).expect("supported"), None);
         let d = w.point_distance(1, 0.0, &Vector3::new(6.0, 0.0, 1.0));
         assert!((d - 0.75).abs() < 1e-9, "{d}");
         let sw = w.obstacle_swept_aabb(1);

@@ -57,8 +57,8 @@ proptest! {
         let v = Vehicle::cf2x();
         let mut s = State::at_rest(Vector3::new(x, y, z));
         s.world_from_body = UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
-        let c = w.clearance(t, &s, &v).expect("world has obstacles");
-        let hit = w.contact(t, &s, &v);
+        let c = w.clearance(t, &s, &v).expect("supported").expect("world has obstacles");
+        let hit = w.contact(t, &s, &v).expect("supported");
         // Away from the boundary (1 mm), the two queries agree.
         if c.distance > 1e-3 {
             prop_assert!(hit.is_none(), "clearance {} but contact with {:?}", c.distance, hit);

@@ -116,7 +116,13 @@ impl Planner for GridAstar {
     ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
-        let grid = OccupancyGrid::build(&problem.bounds, self.resolution, validity)?;
+        let Some(grid) =
+            OccupancyGrid::build_until(&problem.bounds, self.resolution, validity, &|| {
+                clock.timed_out()
+            })?
+        else {
+            return Ok(clock.finish(PlanStatus::Timeout, Vec::new(), 0, 0, validity));
+        };
         let (Some(s), Some(t)) = (
             grid.attach(&problem.start, ATTACH_RINGS, validity),
             grid.attach(&problem.goal, ATTACH_RINGS, validity),

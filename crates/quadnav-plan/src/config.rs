@@ -37,7 +37,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{in_range, non_negative, positive, PlanError};
+use crate::error::{in_range, positive, PlanError};
 use crate::timing::{TimingLimits, YawMode};
 
 /// Which global planner runs.
@@ -303,63 +303,108 @@ impl Default for PlannerConfig {
 
 /// Largest allowed `sample_spacing`, m: above it the clip check and the timing grid are too coarse.
 const MAX_SAMPLE_SPACING: f64 = 0.1;
+/// Smallest allowed `sample_spacing`, m (the delivered path's sample count is capped too, by
+/// [`crate::smooth::MAX_PATH_SAMPLES`]).
+const MIN_SAMPLE_SPACING: f64 = 1e-4;
+/// Largest `max_iterations` (and `rrt_star.iterations`): every tree node, roadmap sample or A*
+/// expansion is counted against it, so trees stay within a few hundred MB.
+pub const MAX_ITERATIONS: u64 = 2_000_000;
+/// Longest `time_limit`, s.
+pub const MAX_TIME_LIMIT: f64 = 600.0;
+/// Largest `prm.nodes`.
+pub const MAX_PRM_NODES: usize = 100_000;
+/// Most subdivision rounds of the smoother.
+pub const MAX_SMOOTHING_ROUNDS: usize = 20;
+/// Range of lengths (steps, tolerances, radii, resolutions), m.
+const LENGTH_RANGE: (f64, f64) = (1e-3, 1e4);
+
+fn length(key: &str, v: f64) -> Result<(), PlanError> {
+    in_range(key, v, LENGTH_RANGE.0, LENGTH_RANGE.1)
+}
+
+fn at_most(key: &str, v: u64, max: u64) -> Result<(), PlanError> {
+    if v == 0 {
+        Err(PlanError::config(key, "must be > 0, got 0"))
+    } else if v > max {
+        Err(PlanError::config(key, format!("must be ≤ {max}, got {v}")))
+    } else {
+        Ok(())
+    }
+}
 
 impl PlannerConfig {
-    /// Checks every value; the error names the key, e.g. `planner.rrt.step must be > 0, got 0`.
+    /// Checks every value against its range; the error names the key, e.g.
+    /// `planner.rrt.step must be in [0.001, 10000], got 0`.
     pub fn validate(&self) -> Result<(), PlanError> {
-        non_negative("planner.margin", self.margin)?;
-        if self.max_iterations == 0 {
-            return Err(PlanError::config(
-                "planner.max_iterations",
-                "must be > 0, got 0",
-            ));
-        }
+        in_range("planner.margin", self.margin, 0.0, 10.0)?;
+        at_most(
+            "planner.max_iterations",
+            self.max_iterations,
+            MAX_ITERATIONS,
+        )?;
         positive("planner.time_limit", self.time_limit)?;
-        positive("planner.rrt.step", self.rrt.step)?;
+        in_range("planner.time_limit", self.time_limit, 0.0, MAX_TIME_LIMIT)?;
+        length("planner.rrt.step", self.rrt.step)?;
         in_range("planner.rrt.goal_bias", self.rrt.goal_bias, 0.0, 1.0)?;
-        positive("planner.rrt.goal_tolerance", self.rrt.goal_tolerance)?;
-        positive("planner.rrt_connect.step", self.rrt_connect.step)?;
-        positive("planner.rrt_star.step", self.rrt_star.step)?;
+        length("planner.rrt.goal_tolerance", self.rrt.goal_tolerance)?;
+        length("planner.rrt_connect.step", self.rrt_connect.step)?;
+        length("planner.rrt_star.step", self.rrt_star.step)?;
         in_range(
             "planner.rrt_star.goal_bias",
             self.rrt_star.goal_bias,
             0.0,
             1.0,
         )?;
-        positive(
+        length(
             "planner.rrt_star.goal_tolerance",
             self.rrt_star.goal_tolerance,
         )?;
         positive("planner.rrt_star.gamma_scale", self.rrt_star.gamma_scale)?;
-        if self.rrt_star.iterations == 0 {
-            return Err(PlanError::config(
-                "planner.rrt_star.iterations",
-                "must be > 0, got 0",
-            ));
-        }
-        if self.prm.nodes == 0 {
-            return Err(PlanError::config("planner.prm.nodes", "must be > 0, got 0"));
-        }
-        positive("planner.prm.connect_radius", self.prm.connect_radius)?;
-        positive("planner.grid.resolution", self.grid.resolution)?;
-        positive(
+        in_range(
+            "planner.rrt_star.gamma_scale",
+            self.rrt_star.gamma_scale,
+            0.0,
+            100.0,
+        )?;
+        at_most(
+            "planner.rrt_star.iterations",
+            self.rrt_star.iterations,
+            MAX_ITERATIONS,
+        )?;
+        at_most(
+            "planner.prm.nodes",
+            self.prm.nodes as u64,
+            MAX_PRM_NODES as u64,
+        )?;
+        length("planner.prm.connect_radius", self.prm.connect_radius)?;
+        length("planner.grid.resolution", self.grid.resolution)?;
+        in_range(
             "planner.smoothing.sample_spacing",
             self.smoothing.sample_spacing,
+            MIN_SAMPLE_SPACING,
+            MAX_SAMPLE_SPACING,
         )?;
-        if self.smoothing.sample_spacing > MAX_SAMPLE_SPACING {
+        if self.smoothing.max_rounds > MAX_SMOOTHING_ROUNDS {
             return Err(PlanError::config(
-                "planner.smoothing.sample_spacing",
+                "planner.smoothing.max_rounds",
                 format!(
-                    "must be <= {MAX_SAMPLE_SPACING} m, got {}",
-                    self.smoothing.sample_spacing
+                    "must be ≤ {MAX_SMOOTHING_ROUNDS}, got {}",
+                    self.smoothing.max_rounds
                 ),
             ));
         }
-        positive("planner.timing.max_speed", self.timing.max_speed)?;
-        positive("planner.timing.max_accel", self.timing.max_accel)?;
-        positive(
+        in_range(
+            "planner.timing.max_speed",
+            self.timing.max_speed,
+            1e-3,
+            100.0,
+        )?;
+        in_range("planner.timing.max_accel", self.timing.max_accel, 1e-3, 1e3)?;
+        in_range(
             "planner.timing.max_lateral_accel",
             self.timing.max_lateral_accel,
+            1e-3,
+            1e3,
         )?;
         Ok(())
     }

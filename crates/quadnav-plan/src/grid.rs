@@ -9,8 +9,16 @@ use quadnav_core::Aabb;
 use crate::error::PlanError;
 use crate::validity::Validity;
 
-/// Largest number of cells a grid may have (keeps memory bounded for bad resolutions).
-pub const MAX_CELLS: usize = 50_000_000;
+/// Largest number of cells a grid may have: with A*'s per-cell cost, parent and flags this
+/// keeps a search under ~200 MB.
+pub const MAX_CELLS: usize = 8_000_000;
+/// Most cell tests the rasterisation of all obstacles may make (each obstacle tests the cells
+/// its inflated box covers, plus a one-cell shell): a work cap checked before building.
+pub const MAX_RASTER_CELLS: u64 = 400_000_000;
+/// Obstacles rasterised between two looks at the clock.
+const CLOCK_EVERY_BOXES: usize = 16;
+/// Cells tested per look at the clock when every cell is asked (no obstacle boxes known).
+const CLOCK_EVERY_CELLS: usize = 4096;
 
 /// A regular grid of cubic cells over the planning bounds.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,15 +31,37 @@ pub struct OccupancyGrid {
 
 impl OccupancyGrid {
     /// Cells of edge `resolution` (m) from `bounds.min`, as many as fit inside `bounds` (at least
-    /// one per axis), each marked occupied when `!validity.region_free(cell)`.
+    /// one per axis), each marked occupied when `!validity.region_free(cell)`. Errors when the
+    /// grid would exceed [`MAX_CELLS`] or the rasterisation [`MAX_RASTER_CELLS`].
     pub fn build(
         bounds: &Aabb,
         resolution: f64,
         validity: &dyn Validity,
     ) -> Result<Self, PlanError> {
+        Self::build_until(bounds, resolution, validity, &|| false)?
+            .ok_or_else(|| PlanError::Path("grid building was stopped".into()))
+    }
+
+    /// As [`OccupancyGrid::build`], giving up (`Ok(None)`) as soon as `stop()` is true; it is
+    /// asked every few obstacles or cells. With obstacle boxes known
+    /// ([`Validity::occupied_boxes`]) each box marks only the cells it can touch, so the cost is
+    /// proportional to the covered cells, not cells × obstacles.
+    pub fn build_until(
+        bounds: &Aabb,
+        resolution: f64,
+        validity: &dyn Validity,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Option<Self>, PlanError> {
         crate::error::positive("planner.grid.resolution", resolution)?;
-        let dims = [0, 1, 2]
-            .map(|i| (((bounds.max[i] - bounds.min[i]) / resolution).floor() as usize).max(1));
+        let dims = [0, 1, 2].map(|i| {
+            let n = ((bounds.max[i] - bounds.min[i]) / resolution).floor();
+            // Saturating: an absurd count fails the cell cap below instead of wrapping.
+            if n.is_finite() && n < usize::MAX as f64 {
+                (n as usize).max(1)
+            } else {
+                usize::MAX
+            }
+        });
         let cells = dims
             .iter()
             .try_fold(1usize, |acc, &d| acc.checked_mul(d))
@@ -39,22 +69,93 @@ impl OccupancyGrid {
         let Some(cells) = cells else {
             return Err(PlanError::config(
                 "planner.grid.resolution",
-                format!("gives {dims:?} cells, more than {MAX_CELLS}; use a coarser resolution"),
+                format!(
+                    "{resolution} m gives {dims:?} cells over the planning bounds, more than {MAX_CELLS}; use a coarser resolution"
+                ),
             ));
         };
         let mut g = Self {
             origin: Vector3::from(bounds.min),
             resolution,
             dims,
-            occupied: vec![false; cells],
+            occupied: Vec::new(),
         };
-        for idx in 0..cells {
-            let c = g.coords(idx);
+        let cell_box = |g: &Self, c: [usize; 3]| {
             let lo = g.origin + Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64) * resolution;
             let hi = lo + Vector3::repeat(resolution);
-            g.occupied[idx] = !validity.region_free(&Aabb::new(lo.into(), hi.into()));
+            Aabb::new(lo.into(), hi.into())
+        };
+        match validity.occupied_boxes() {
+            Some(boxes) => {
+                // The candidate range of each box, one cell wider on each side than the exact
+                // index arithmetic says, so rounding can only add cells to test, never drop one.
+                let ranges: Vec<(&Aabb, [(usize, usize); 3])> = boxes
+                    .iter()
+                    .filter_map(|b| {
+                        let r = [0, 1, 2].map(|i| g.index_range(b.min[i], b.max[i], i));
+                        r.iter()
+                            .all(Option::is_some)
+                            .then(|| (b, r.map(|x| x.unwrap_or((0, 0)))))
+                    })
+                    .collect();
+                let work: u64 = ranges
+                    .iter()
+                    .map(|(_, r)| {
+                        r.iter()
+                            .map(|(lo, hi)| (hi - lo + 1) as u64)
+                            .product::<u64>()
+                    })
+                    .fold(0u64, u64::saturating_add);
+                if work > MAX_RASTER_CELLS {
+                    return Err(PlanError::config(
+                        "planner.grid.resolution",
+                        format!(
+                            "{resolution} m: rasterising the {} obstacles would test {work} cells, more than {MAX_RASTER_CELLS}; use a coarser resolution",
+                            boxes.len()
+                        ),
+                    ));
+                }
+                g.occupied = vec![false; cells];
+                for (k, (b, r)) in ranges.iter().enumerate() {
+                    if k % CLOCK_EVERY_BOXES == 0 && stop() {
+                        return Ok(None);
+                    }
+                    for z in r[2].0..=r[2].1 {
+                        for y in r[1].0..=r[1].1 {
+                            for x in r[0].0..=r[0].1 {
+                                let idx = g.index([x, y, z]);
+                                if !g.occupied[idx] && b.intersects(&cell_box(&g, [x, y, z])) {
+                                    g.occupied[idx] = true;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            None => {
+                g.occupied = vec![false; cells];
+                for idx in 0..cells {
+                    if idx % CLOCK_EVERY_CELLS == 0 && stop() {
+                        return Ok(None);
+                    }
+                    let c = g.coords(idx);
+                    g.occupied[idx] = !validity.region_free(&cell_box(&g, c));
+                }
+            }
         }
-        Ok(g)
+        Ok(Some(g))
+    }
+
+    /// Cells along axis `i` whose closed extent may touch [lo, hi] (m), widened by one cell,
+    /// clamped to the grid; `None` when the interval misses the grid.
+    fn index_range(&self, lo: f64, hi: f64, i: usize) -> Option<(usize, usize)> {
+        let n = self.dims[i] as f64;
+        let a = ((lo - self.origin[i]) / self.resolution).floor() - 1.0;
+        let b = ((hi - self.origin[i]) / self.resolution).floor() + 1.0;
+        if !(a.is_finite() && b.is_finite()) || b < 0.0 || a > n - 1.0 {
+            return None;
+        }
+        Some((a.max(0.0) as usize, b.min(n - 1.0) as usize))
     }
 
     /// Cells per axis.
@@ -187,5 +288,85 @@ mod tests {
         // The cell [1.1, 1.2] touches the box's face at 1.13: occupied.
         assert!(g.is_occupied(g.index([11, 0, 0])));
         assert!(!g.is_occupied(g.index([12, 0, 0])));
+    }
+
+    /// Hides the boxes, so the grid asks every cell.
+    struct CellByCell(BoxValidity);
+
+    impl Validity for CellByCell {
+        fn bounds(&self) -> Aabb {
+            self.0.bounds()
+        }
+        fn point_valid(&self, p: &Vector3<f64>) -> bool {
+            self.0.point_valid(p)
+        }
+        fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
+            self.0.segment_valid(a, b)
+        }
+        fn region_free(&self, region: &Aabb) -> bool {
+            self.0.region_free(region)
+        }
+        fn why_invalid(&self, p: &Vector3<f64>) -> Option<String> {
+            self.0.why_invalid(p)
+        }
+        fn clearance(&self, p: &Vector3<f64>) -> f64 {
+            self.0.clearance(p)
+        }
+        fn checks(&self) -> u64 {
+            self.0.checks()
+        }
+    }
+
+    #[test]
+    fn rasterised_grid_equals_the_cell_by_cell_grid() {
+        use rand::{Rng, SeedableRng};
+        let bounds = Aabb::new([-0.3, 0.1, 0.0], [4.0, 3.0, 2.0]);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        // Boxes at random and on exact cell boundaries, some sticking out of the bounds.
+        let mut boxes: Vec<NamedBox> = (0..40)
+            .map(|i| {
+                let c: [f64; 3] = [0, 1, 2].map(|_| rng.gen_range(-1.0..5.0));
+                let h: [f64; 3] = [0, 1, 2].map(|_| rng.gen_range(0.01..0.6));
+                NamedBox {
+                    name: format!("b{i}"),
+                    aabb: Aabb::new(
+                        [c[0] - h[0], c[1] - h[1], c[2] - h[2]],
+                        [c[0] + h[0], c[1] + h[1], c[2] + h[2]],
+                    ),
+                }
+            })
+            .collect();
+        boxes.push(NamedBox {
+            name: "aligned".into(),
+            aabb: Aabb::new([-0.1, 0.3, 0.2], [0.5, 0.7, 0.6]),
+        });
+        for res in [0.1, 0.07, 0.25] {
+            let fast = BoxValidity::new(bounds, boxes.clone(), 0.0);
+            let slow = CellByCell(BoxValidity::new(bounds, boxes.clone(), 0.0));
+            let a = OccupancyGrid::build(&bounds, res, &fast).expect("grid");
+            let b = OccupancyGrid::build(&bounds, res, &slow).expect("grid");
+            assert_eq!(a.dims(), b.dims());
+            let diff: Vec<usize> = (0..a.len())
+                .filter(|&i| a.is_occupied(i) != b.is_occupied(i))
+                .collect();
+            assert!(
+                diff.is_empty(),
+                "resolution {res}: {} cells differ, first {:?} (raster {}, per cell {})",
+                diff.len(),
+                a.coords(diff[0]),
+                a.is_occupied(diff[0]),
+                b.is_occupied(diff[0])
+            );
+            assert!((0..a.len()).any(|i| a.is_occupied(i)));
+            assert!((0..a.len()).any(|i| !a.is_occupied(i)));
+        }
+    }
+
+    #[test]
+    fn oversized_grids_are_refused_before_allocating() {
+        let bounds = Aabb::new([-1e4; 3], [1e4; 3]);
+        let v = BoxValidity::new(bounds, Vec::new(), 0.0);
+        let e = OccupancyGrid::build(&bounds, 1e-3, &v).unwrap_err();
+        assert!(e.to_string().contains("planner.grid.resolution"), "{e}");
     }
 }

@@ -107,6 +107,17 @@ impl Clock {
         }
     }
 
+    /// True once the wall-time budget is spent (the outer guard of long phases: grid building,
+    /// roadmap edges).
+    pub(crate) fn timed_out(&self) -> bool {
+        self.elapsed() > self.budget.time_limit
+    }
+
+    /// Iterations left in the budget after `it`.
+    pub(crate) fn remaining(&self, it: u64) -> u64 {
+        self.budget.max_iterations.saturating_sub(it)
+    }
+
     pub(crate) fn elapsed(&self) -> f64 {
         self.start.elapsed().as_secs_f64()
     }

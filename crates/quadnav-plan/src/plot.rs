@@ -22,6 +22,8 @@ const WIDTH: u32 = 1800;
 const ROW_HEIGHT: u32 = 330;
 /// Spacing of the hatch lines over swept regions, m.
 const HATCH_SPACING: f64 = 0.15;
+/// Most hatch lines over one swept region.
+const MAX_HATCH_LINES: usize = 400;
 /// Font size of captions and axis labels, px.
 const FONT_SIZE: u32 = 18;
 /// Line widths of the raw and smoothed paths, px.
@@ -176,8 +178,14 @@ fn draw_view(
                 SWEPT_FILL.filled(),
             )))
             .map_err(|e| e.to_string())?;
+        // Hatch only what is in view, with at most ~MAX_HATCH_LINES lines.
+        let x0 = b.min[h].max(extent.min[h]);
+        let x1 = b.max[h].min(extent.max[h]);
+        let y0 = b.min[v].max(extent.min[v]);
+        let y1 = b.max[v].min(extent.max[v]);
+        let spacing = HATCH_SPACING.max(((x1 - x0) + (y1 - y0)) / MAX_HATCH_LINES as f64);
         chart
-            .draw_series(hatch(b.min[h], b.max[h], b.min[v], b.max[v]))
+            .draw_series(hatch(x0, x1, y0, y1, spacing))
             .map_err(|e| e.to_string())?;
     }
     let xy = |p: &Path| p.points.iter().map(|q| (q[h], q[v])).collect::<Vec<_>>();
@@ -223,18 +231,23 @@ fn draw_view(
     Ok(())
 }
 
-/// 45° hatch lines clipped to the rectangle [x0, x1] × [y0, y1] (data units).
-fn hatch(x0: f64, x1: f64, y0: f64, y1: f64) -> Vec<PathElement<(f64, f64)>> {
+/// 45° hatch lines `spacing` apart clipped to the rectangle [x0, x1] × [y0, y1] (data units);
+/// at most [`MAX_HATCH_LINES`] + 1 lines whatever the numbers.
+fn hatch(x0: f64, x1: f64, y0: f64, y1: f64, spacing: f64) -> Vec<PathElement<(f64, f64)>> {
     let mut out = Vec::new();
-    // Lines y = x − c for c from x0 − y1 to x1 − y0.
-    let mut c = x0 - y1;
-    while c <= x1 - y0 {
+    if !(x0 < x1 && y0 < y1 && spacing > 0.0) {
+        return out;
+    }
+    // Lines y = x − c for c from x0 − y1 to x1 − y0, counted by an integer, never by a float.
+    let span = (x1 - y0) - (x0 - y1);
+    let n = ((span / spacing).floor().min(MAX_HATCH_LINES as f64)).max(0.0) as usize;
+    for k in 0..=n {
+        let c = x0 - y1 + k as f64 * spacing;
         let lo = x0.max(y0 + c);
         let hi = x1.min(y1 + c);
         if lo < hi {
             out.push(PathElement::new([(lo, lo - c), (hi, hi - c)], SWEPT_HATCH));
         }
-        c += HATCH_SPACING;
     }
     out
 }

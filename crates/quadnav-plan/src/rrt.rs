@@ -36,7 +36,11 @@ impl Planner for Rrt {
         let clock = Clock::start(problem.budget, validity);
         let goal = problem.goal;
         let mut tree = Tree::new(problem.start);
-        if (problem.start - goal).norm() <= self.goal_tolerance {
+        // The start within the tolerance ends the search only when it sees the goal: a path of
+        // the start alone is no path.
+        if (problem.start - goal).norm() <= self.goal_tolerance
+            && validity.segment_valid(&problem.start, &goal)
+        {
             return Ok(finish_at(&clock, &tree, 0, problem, validity, 0));
         }
         let mut it = 0;

@@ -17,30 +17,36 @@ pub struct RrtConnect {
     pub step: f64,
 }
 
-/// Greedy connect: steps `tree` from its node nearest `target` toward `target`. Returns the last
-/// node added and whether it reached `target`.
+/// Greedy connect: steps `tree` from its node nearest `target` toward `target`, adding at most
+/// `max_steps` nodes (each counts against the iteration budget). Returns the last node added,
+/// whether it reached `target`, and the nodes added.
 fn connect(
     tree: &mut Tree,
     target: &Vector3<f64>,
     step: f64,
     validity: &dyn Validity,
-) -> (Option<usize>, bool) {
+    max_steps: u64,
+) -> (Option<usize>, bool, u64) {
     let mut cur = tree.nearest(target);
     if tree.pos[cur] == *target {
-        return (Some(cur), true);
+        return (Some(cur), true, 0);
     }
     let mut last = None;
-    loop {
+    let mut added = 0;
+    while added < max_steps {
         let new = steer(&tree.pos[cur], target, step);
-        if !validity.segment_valid(&tree.pos[cur], &new) {
-            return (last, false);
+        // A step too small to move in floating point makes no progress: stop, never loop.
+        if new == tree.pos[cur] || !validity.segment_valid(&tree.pos[cur], &new) {
+            return (last, false, added);
         }
         cur = tree.add(new, cur);
+        added += 1;
         last = Some(cur);
         if new == *target {
-            return (last, true);
+            return (last, true, added);
         }
     }
+    (last, false, added)
 }
 
 impl Planner for RrtConnect {
@@ -72,7 +78,10 @@ impl Planner for RrtConnect {
             let new = steer(&a.pos[near], &sample, self.step);
             if new != a.pos[near] && validity.segment_valid(&a.pos[near], &new) {
                 let ia = a.add(new, near);
-                if let (Some(ib), true) = connect(&mut b, &new, self.step, validity) {
+                let (ib, reached, added) =
+                    connect(&mut b, &new, self.step, validity, clock.remaining(it));
+                it += added;
+                if let (Some(ib), true) = (ib, reached) {
                     let mut pa = a.path_to(ia);
                     let mut pb = b.path_to(ib);
                     pb.pop(); // the meeting point is in both halves

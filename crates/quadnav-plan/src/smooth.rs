@@ -45,9 +45,33 @@ pub struct Smoothed {
     pub outcome: SmoothingOutcome,
 }
 
+/// Most samples of a delivered path (the clip check, the timing grid and every plot walk them):
+/// a path length over `sample_spacing` above this is refused before anything is allocated.
+pub const MAX_PATH_SAMPLES: u64 = 2_000_000;
+
+/// Errors when the polyline through `points` sampled every `spacing` m would exceed
+/// [`MAX_PATH_SAMPLES`].
+fn check_sample_count(points: &[Vector3<f64>], spacing: f64) -> Result<(), PlanError> {
+    let length: f64 = points.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    let n = length / spacing + points.len() as f64;
+    if n.is_finite() && n <= MAX_PATH_SAMPLES as f64 {
+        Ok(())
+    } else {
+        Err(PlanError::config(
+            "planner.smoothing.sample_spacing",
+            format!(
+                "{spacing} m over a {length:.1} m path gives {n:.3e} samples, more than {MAX_PATH_SAMPLES}; use a larger spacing"
+            ),
+        ))
+    }
+}
+
 /// The straight polyline through `points`, densified to at most `spacing` (m) between samples.
 pub fn densify(points: &[Vector3<f64>], spacing: f64) -> Vec<Vector3<f64>> {
-    let mut out = vec![points[0]];
+    let Some(first) = points.first() else {
+        return Vec::new();
+    };
+    let mut out = vec![*first];
     for w in points.windows(2) {
         let n = (((w[1] - w[0]).norm() / spacing).ceil() as usize).max(1);
         out.extend((1..=n).map(|j| {
@@ -106,6 +130,8 @@ pub fn smooth_safe(
             "the raw path to smooth is itself invalid".into(),
         ));
     }
+    // PCHIP samples by chord, so the raw polyline's length bounds every round's sample count.
+    check_sample_count(&knots, spacing)?;
     let straight = |knots: Vec<Vector3<f64>>, naive_clipped, naive, inserted, outcome| Smoothed {
         path: Path::new(densify(&knots, spacing)),
         knots,

@@ -24,6 +24,12 @@ pub trait Validity {
     fn clearance(&self, p: &Vector3<f64>) -> f64;
     /// Number of point, segment and region checks answered so far.
     fn checks(&self) -> u64;
+    /// The obstacles as boxes, when this checker's obstacles are exactly boxes (then
+    /// `region_free(r)` ⇔ no box intersects the closed `r`): lets the occupancy grid rasterise
+    /// each box into the cells it covers instead of testing every cell against every box.
+    fn occupied_boxes(&self) -> Option<Vec<Aabb>> {
+        None
+    }
 }
 
 /// A named obstacle box.
@@ -138,6 +144,10 @@ impl Validity for BoxValidity {
 
     fn checks(&self) -> u64 {
         self.checks.get()
+    }
+
+    fn occupied_boxes(&self) -> Option<Vec<Aabb>> {
+        Some(self.boxes.iter().map(|b| b.aabb).collect())
     }
 }
 

@@ -91,5 +91,8 @@ fn bad_config_is_rejected_with_its_key() {
         &mut ChaCha8Rng::seed_from_u64(0),
     )
     .expect_err("bad step");
-    assert_eq!(e.to_string(), "planner.rrt.step must be > 0, got 0");
+    assert_eq!(
+        e.to_string(),
+        "planner.rrt.step must be in [0.001, 10000], got 0"
+    );
 }

@@ -24,7 +24,7 @@ fn bench(c: &mut Criterion) {
             }
             plant.step(black_box(&cmd));
             let st = plant.state();
-            black_box(world.contact(plant.time(), &st, &v))
+            black_box(world.contact(plant.time(), &st, &v).ok())
         })
     });
     // Hovering 5 cm from table_1's side: the exact (GJK) narrow phase runs every step.
@@ -42,7 +42,7 @@ fn bench(c: &mut Criterion) {
             }
             plant.step(black_box(&cmd));
             let st = plant.state();
-            black_box(world.contact(plant.time(), &st, &v))
+            black_box(world.contact(plant.time(), &st, &v).ok())
         })
     });
 }

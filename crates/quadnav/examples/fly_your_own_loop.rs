@@ -44,7 +44,8 @@ fn main() -> anyhow::Result<()> {
         let state = plant.state();
         let cmd = controller.update(t, &state, reference)?;
         plant.step(&cmd.rpm);
-        if let Some(c) = world.clearance(t, &plant.state(), &scn.vehicle) {
+        // The state after the step meets the obstacles where they are at t + dt.
+        if let Some(c) = world.clearance(t + plant.dt(), &plant.state(), &scn.vehicle)? {
             if world.name(c.obstacle).starts_with("student") {
                 closest = closest.min(c.distance);
             }

@@ -10,10 +10,35 @@ use quadnav_core::Shape;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use quadnav_core::limits::{MAX_PLAN_RUNS, MAX_SWEEP_EPISODES, MAX_THREADS, MAX_VARY_VALUES};
+
 use crate::metrics::percentile;
 use crate::report;
 use crate::runner::{episode_seed, run_episode, Episode, RunError, RunOptions};
 use crate::scenario::{Scenario, ScenarioError};
+
+/// Writes to stdout; a closed pipe (`quadnav world | head`) ends the output quietly instead of
+/// panicking as `print!` does.
+pub fn say(args: std::fmt::Arguments<'_>) -> std::io::Result<()> {
+    use std::io::Write as _;
+    match std::io::stdout().lock().write_fmt(args) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => r,
+    }
+}
+
+/// `print!` through [`say`], returning its error with `?`.
+#[macro_export]
+macro_rules! say {
+    ($($t:tt)*) => { $crate::cli::say(format_args!($($t)*))? };
+}
+
+/// `println!` through [`say`].
+#[macro_export]
+macro_rules! sayln {
+    () => { $crate::cli::say(format_args!("\n"))? };
+    ($($t:tt)*) => {{ $crate::cli::say(format_args!($($t)*))?; $crate::cli::say(format_args!("\n"))? }};
+}
 
 /// A command-line argument that cannot be used (exit code 2, like bad scenario input).
 #[derive(Debug, thiserror::Error)]
@@ -35,6 +60,47 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
     } else {
         1
     }
+}
+
+/// The error and its causes on one line, each cause once: a cause whose text its parent already
+/// quotes (an I/O error inside a message that prints it) is not repeated.
+pub fn error_text(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
+/// Writes `text` to a new file at `path`; an existing file is an error unless `force`.
+pub fn write_new_file(path: &Path, text: &str, force: bool) -> Result<()> {
+    use std::io::Write as _;
+    let mut opts = std::fs::OpenOptions::new();
+    opts.write(true);
+    if force {
+        opts.create(true).truncate(true);
+    } else {
+        opts.create_new(true);
+    }
+    let mut f = opts.open(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::AlreadyExists {
+            usage(format!(
+                "{} exists; pass --force to overwrite it",
+                path.display()
+            ))
+        } else {
+            anyhow::Error::new(e).context(format!("writing {}", path.display()))
+        }
+    })?;
+    f.write_all(text.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// Loads a scenario; the error names the file, the key and the problem.
@@ -142,9 +208,7 @@ pub fn check_summary(scn: &Scenario) -> String {
 }
 
 fn prepare_dir(out: &Path, force: bool) -> Result<PathBuf> {
-    let dir = report::fresh_dir(out, force);
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    Ok(dir)
+    report::claim_dir(out, force).with_context(|| format!("creating {}", out.display()))
 }
 
 fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
@@ -217,8 +281,8 @@ pub fn run_command(
     let ep = run_episode(scn, &opts).with_context(|| format!("running {}", scn.path.display()))?;
     let dir = prepare_dir(out, force)?;
     write_run_folder(scn, &ep, seed, &dir)?;
-    print!("{}", report::summary(scn, &ep));
-    println!("run folder {}", dir.display());
+    say!("{}", report::summary(scn, &ep));
+    sayln!("run folder {}", dir.display());
     Ok(())
 }
 
@@ -262,8 +326,8 @@ pub fn compare_command(
     )
     .map_err(anyhow::Error::msg)
     .context("drawing xy.png")?;
-    println!("{table}");
-    println!("folder {}", dir.display());
+    sayln!("{table}");
+    sayln!("folder {}", dir.display());
     Ok(())
 }
 
@@ -397,6 +461,12 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
         .collect::<Vec<_>>();
     if values.is_empty() || vals.trim().is_empty() {
         return Err(usage(format!("--vary `{text}`: no values")));
+    }
+    if values.len() > MAX_VARY_VALUES {
+        return Err(usage(format!(
+            "--vary `{key}`: at most {MAX_VARY_VALUES} values, got {}",
+            values.len()
+        )));
     }
     Ok(Vary {
         key: key.to_string(),
@@ -612,8 +682,24 @@ pub fn sweep_rows(
     controller: ControllerKind,
     progress: Option<&indicatif::ProgressBar>,
 ) -> Result<(Vec<SweepRow>, Vec<ComboLabel>)> {
+    if seeds == 0 {
+        return Err(usage("--seeds must be at least 1"));
+    }
     let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        quadnav_core::limits::read_text_capped(path).map_err(|problem| ScenarioError::Io {
+            file: path.display().to_string(),
+            problem,
+        })?;
+    let combos_n = vary
+        .iter()
+        .try_fold(1u64, |acc, v| acc.checked_mul(v.values.len() as u64))
+        .and_then(|c| c.checked_mul(seeds))
+        .filter(|&n| n <= MAX_SWEEP_EPISODES);
+    if combos_n.is_none() {
+        return Err(usage(format!(
+            "--seeds {seeds} × the --vary combinations is more than {MAX_SWEEP_EPISODES} episodes; split the sweep"
+        )));
+    }
     let base: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
         file: path.display().to_string(),
         message: e.to_string().trim().to_string(),
@@ -694,6 +780,11 @@ pub fn sweep_command(
     let vary: Vec<Vary> = vary.iter().map(|v| parse_vary(v)).collect::<Result<_>>()?;
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(t) = threads {
+        if t == 0 || t > MAX_THREADS {
+            return Err(usage(format!(
+                "--threads must be in 1..={MAX_THREADS}, got {t}"
+            )));
+        }
         builder = builder.num_threads(t);
     }
     let pool = builder.build().context("starting the worker threads")?;
@@ -743,7 +834,12 @@ pub fn sweep_command(
         .iter()
         .enumerate()
         .map(|(c, (label, x))| {
-            let rs: Vec<&SweepRow> = rows.iter().filter(|r| r.combo == c).collect();
+            // Rows come in combination order, `seeds` per combination.
+            let rs: Vec<&SweepRow> = rows
+                .iter()
+                .skip(c * seeds as usize)
+                .take(seeds as usize)
+                .collect();
             summarise(label, *x, &rs)
         })
         .collect();
@@ -762,10 +858,10 @@ pub fn sweep_command(
             .map_err(anyhow::Error::msg)
             .context("drawing sweep.png")?;
     }
-    println!("| params | episodes | success | 95% CI | collision eps | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    sayln!("| params | episodes | success | 95% CI | collision eps | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] |");
+    sayln!("|---|---|---|---|---|---|---|---|---|---|---|");
     for s in &summaries {
-        println!(
+        sayln!(
             "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} |",
             if s.params.is_empty() {
                 "(scenario)"
@@ -785,7 +881,7 @@ pub fn sweep_command(
             s.min_clearance_m
         );
     }
-    println!(
+    sayln!(
         "{} episodes in {wall:.1} s; folder {}",
         rows.len(),
         dir.display()
@@ -857,8 +953,10 @@ pub fn plan_command(
             .collect::<Result<_, _>>()
             .map_err(|e| usage(format!("--planner: {e}")))?,
     };
-    if runs == 0 {
-        return Err(usage("--runs must be at least 1"));
+    if runs == 0 || runs > MAX_PLAN_RUNS {
+        return Err(usage(format!(
+            "--runs must be in 1..={MAX_PLAN_RUNS}, got {runs}"
+        )));
     }
     let radius = scn.vehicle.collision_radius;
     let mut rows = Vec::new();
@@ -969,18 +1067,22 @@ pub fn plan_command(
         )
         .context("drawing paths.png")?;
     }
-    print!("{table}");
+    say!("{table}");
     for r in rows.iter().filter(|r| !r.first_error.is_empty()) {
-        println!(
+        sayln!(
             "{}: {} failed; first error: {}",
             r.planner,
             r.runs - r.successes,
             r.first_error
         );
     }
-    println!("folder {}", dir.display());
+    sayln!("folder {}", dir.display());
     if rows.iter().all(|r| r.successes == 0) {
-        anyhow::bail!("no planner found a path");
+        // An unreachable goal is bad input (exit 2), as for `run`.
+        return Err(usage(format!(
+            "no planner found a path (first error: {})",
+            rows.first().map_or("", |r| r.first_error.as_str())
+        )));
     }
     Ok(())
 }

@@ -23,16 +23,20 @@ enum Command {
         /// Scenario file (TOML).
         scenario: PathBuf,
     },
-    /// Write the resolved world (every obstacle's name, shape, size, pose and motion law).
+    /// Print the resolved world as JSON (every obstacle's name, shape, size, pose and motion
+    /// law; the mission, reference and vehicle), on stdout or into a file.
     World {
         /// Scenario file (TOML).
         scenario: PathBuf,
-        /// Write JSON (the only format).
+        /// Accepted for compatibility: JSON is the only format, written with or without it.
         #[arg(long)]
         json: bool,
-        /// Write to this file instead of stdout.
+        /// Write to this file instead of stdout (an existing file needs --force).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Overwrite an existing --out file.
+        #[arg(long)]
+        force: bool,
     },
     /// Plan N times per planner and report success, time, length and clearance (no flight).
     Plan {
@@ -119,8 +123,8 @@ enum Command {
         controller: ControllerKind,
         /// Controller updates per request, spread over the interval since the previous request
         /// (default 1: the attitude loop runs at the request rate; send requests at 240 Hz).
-        #[arg(long, default_value_t = 1)]
-        attitude_substeps: usize,
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=quadnav_core::limits::MAX_ATTITUDE_SUBSTEPS as u64))]
+        attitude_substeps: u64,
     },
 }
 
@@ -136,7 +140,7 @@ fn main() -> ExitCode {
     match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", cli::error_text(&e));
             ExitCode::from(cli::exit_code(&e))
         }
     }
@@ -146,24 +150,21 @@ fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check { scenario } => {
             let scn = cli::load(&scenario)?;
-            print!("{}", cli::check_summary(&scn));
+            quadnav::say!("{}", cli::check_summary(&scn));
             Ok(())
         }
         Command::World {
             scenario,
-            json,
+            json: _,
             out,
+            force,
         } => {
             let scn = cli::load(&scenario)?;
-            if !json {
-                return Err(cli::UsageError("`world` writes JSON only: pass --json".into()).into());
-            }
             let text =
                 serde_json::to_string_pretty(&quadnav::report::world_json(&scn, &scn.world))?;
             match out {
-                Some(p) => std::fs::write(&p, text + "\n")
-                    .with_context(|| format!("writing {}", p.display()))?,
-                None => println!("{text}"),
+                Some(p) => cli::write_new_file(&p, &(text + "\n"), force)?,
+                None => quadnav::sayln!("{text}"),
             }
             Ok(())
         }
@@ -223,13 +224,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             let mut server = quadnav::serve::Server::new(
                 &scn,
                 controller,
-                attitude_substeps,
+                attitude_substeps as usize,
                 &mut std::io::stderr(),
             )?;
             quadnav::serve::serve(
                 &mut server,
                 std::io::stdin().lock(),
                 std::io::stdout().lock(),
+                &mut std::io::stderr(),
             )
             .context("serving")
         }

@@ -133,15 +133,84 @@ pub struct WallJson {
     pub realtime_factor: f64,
 }
 
-/// Chooses the run folder: `dir` itself if it does not exist (or `force`), else `dir-2`, `dir-3`, …
-pub fn fresh_dir(dir: &Path, force: bool) -> PathBuf {
-    if force || !dir.exists() {
-        return dir.to_path_buf();
+/// Every file a quadnav command writes into an output folder (`--force` removes these, and
+/// only these, so a reused folder holds no stale output and no user file is ever deleted).
+pub const OUTPUT_FILES: [&str; 14] = [
+    "scenario.toml",
+    "world.json",
+    "metrics.json",
+    "trajectory.csv",
+    "plan.png",
+    "tracking.png",
+    "xy.png",
+    "table.md",
+    "episodes.csv",
+    "summary.json",
+    "sweep.png",
+    "planners.csv",
+    "planners.json",
+    "paths.png",
+];
+
+/// Most `-N` suffixes tried for a new output folder.
+const MAX_SUFFIX: u32 = 10_000;
+
+/// Creates the output folder for `dir` and returns it. Without `force` an existing folder is
+/// never touched: the first free `dir-2`, `dir-3`, … is claimed with an atomic `create_dir`, so
+/// parallel commands aimed at one `--out` each get their own folder. With `force` the folder is
+/// reused after the files in [`OUTPUT_FILES`] are removed from it and from its run subfolders
+/// (those holding a `metrics.json`, as `compare` writes). A trailing `/` in `dir` names the same folder.
+pub fn claim_dir(dir: &Path, force: bool) -> std::io::Result<PathBuf> {
+    // Components drop a trailing separator and `.` parts: `runs/x/` and `runs/x` are one folder.
+    let dir: PathBuf = dir.components().collect();
+    if dir.as_os_str().is_empty() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "the output folder is empty",
+        ));
     }
-    (2..)
-        .map(|k| PathBuf::from(format!("{}-{k}", dir.display())))
-        .find(|p| !p.exists())
-        .unwrap_or_else(|| dir.to_path_buf())
+    if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)?;
+    }
+    if force && dir.is_dir() {
+        clear_outputs(&dir)?;
+        // `compare` writes one run folder per controller (`mpc-riccati/`, `pid/`, …).
+        for entry in std::fs::read_dir(&dir)? {
+            let sub = entry?.path();
+            if sub.is_dir() && sub.join("metrics.json").is_file() {
+                clear_outputs(&sub)?;
+            }
+        }
+        return Ok(dir);
+    }
+    let name = dir.display().to_string();
+    for k in 1..=MAX_SUFFIX {
+        let candidate = if k == 1 {
+            dir.clone()
+        } else {
+            PathBuf::from(format!("{name}-{k}"))
+        };
+        match std::fs::create_dir(&candidate) {
+            Ok(()) => return Ok(candidate),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    Err(std::io::Error::new(
+        std::io::ErrorKind::AlreadyExists,
+        format!("{name}-2 … {name}-{MAX_SUFFIX} all exist; pass --force or another --out"),
+    ))
+}
+
+fn clear_outputs(dir: &Path) -> std::io::Result<()> {
+    for f in OUTPUT_FILES {
+        match std::fs::remove_file(dir.join(f)) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(())
 }
 
 /// Builds the `metrics.json` document of an episode.

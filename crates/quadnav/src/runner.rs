@@ -218,7 +218,8 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     let n_steps = (time_limit / dt).round() as usize;
     let goal = Vector3::from(mission.goal);
     let start = Vector3::from(mission.start);
-    let flight_bounds = world.bounds().inflated(0.5);
+    // Leaving the flight bounds is divergence, exactly as the scenario format says.
+    let flight_bounds = world.bounds();
     let weight = vehicle.weight(world.gravity());
 
     let analytic = scn.figure8().is_some();
@@ -254,7 +255,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         }
         if step % sample_every == 0 {
             let r = reference.sample(t);
-            let clearance = world.clearance(t, &state, vehicle);
+            let clearance = world.clearance(t, &state, vehicle)?;
             let rpy = state.rpy();
             let sample = Sample {
                 t,
@@ -296,9 +297,9 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
             .iter()
             .any(|p| (after.pos_world.xy() - p.xy()).norm() < mission.takeoff_zone_radius);
         let hit = if in_zone {
-            world.contact_obstacles(t_next, &after, vehicle)
+            world.contact_obstacles(t_next, &after, vehicle)?
         } else {
-            world.contact(t_next, &after, vehicle)
+            world.contact(t_next, &after, vehicle)?
         };
         // The run stops at the first contact event (SPEC §1), so each run has at most one.
         if let Some(id) = hit {

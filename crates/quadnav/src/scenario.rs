@@ -5,7 +5,10 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use quadnav_core::error::{finite, finite3, non_negative, positive};
+use quadnav_core::error::{non_negative, positive};
+use quadnav_core::limits::{
+    coord3, in_range, read_text_capped, MAX_COORD, MAX_OBSTACLES, MAX_SIZE, MAX_TIME_LIMIT,
+};
 use quadnav_core::urdf::load_urdf;
 use quadnav_core::{Aabb, CoreError, Figure8, Motion, Obstacle, Shape, State, Vehicle, World};
 use quadnav_sim::PlantConfig;
@@ -17,13 +20,13 @@ use thiserror::Error;
 /// Why a scenario was rejected. Displayed as `file: key: problem`.
 #[derive(Debug, Error)]
 pub enum ScenarioError {
-    /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
+    /// The file could not be read (or is larger than `limits::MAX_FILE_BYTES`).
+    #[error("{file}: cannot read: {problem}")]
     Io {
         /// The scenario file.
         file: String,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error or the size problem, in words.
+        problem: String,
     },
     /// TOML syntax, wrong type or unknown key (the message names the key and line).
     #[error("{file}: {message}")]
@@ -144,23 +147,41 @@ fn default_gravity() -> f64 {
     9.8
 }
 
-/// `[mission]`: where the flight starts and ends.
+/// `[mission]`: where the flight starts and ends. `start` and `goal` are required whenever the
+/// table is given (and the table is required for a planned reference).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
 pub struct MissionSpec {
     /// Start position (hovering at rest), m.
     pub start: [f64; 3],
     /// Goal position, m (planned references).
     pub goal: [f64; 3],
-    /// Goal reached within this distance, m.
+    /// Goal reached within this distance, m. Default 0.1.
+    #[serde(default = "default_goal_tolerance")]
     pub goal_tolerance: f64,
-    /// … and below this speed, m/s.
+    /// … and below this speed, m/s. Default 0.2.
+    #[serde(default = "default_goal_speed")]
     pub goal_speed: f64,
-    /// Run ends after this simulated time, s.
+    /// Run ends after this simulated time, s. Default 60.
+    #[serde(default = "default_time_limit")]
     pub time_limit: f64,
     /// Ground contacts within this horizontal distance of start or goal are take-off / landing,
-    /// not collisions, m.
+    /// not collisions, m. Default 0.3.
+    #[serde(default = "default_takeoff_zone")]
     pub takeoff_zone_radius: f64,
+}
+
+fn default_goal_tolerance() -> f64 {
+    0.1
+}
+fn default_goal_speed() -> f64 {
+    0.2
+}
+fn default_time_limit() -> f64 {
+    60.0
+}
+fn default_takeoff_zone() -> f64 {
+    0.3
 }
 
 impl Default for MissionSpec {
@@ -168,10 +189,10 @@ impl Default for MissionSpec {
         Self {
             start: [0.0, 0.0, 1.0],
             goal: [0.0, 0.0, 1.0],
-            goal_tolerance: 0.1,
-            goal_speed: 0.2,
-            time_limit: 60.0,
-            takeoff_zone_radius: 0.3,
+            goal_tolerance: default_goal_tolerance(),
+            goal_speed: default_goal_speed(),
+            time_limit: default_time_limit(),
+            takeoff_zone_radius: default_takeoff_zone(),
         }
     }
 }
@@ -254,9 +275,9 @@ impl Scenario {
     /// Reads, validates and resolves the scenario at `path`.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let text = read_text_capped(path).map_err(|problem| ScenarioError::Io {
             file: file.clone(),
-            source,
+            problem,
         })?;
         let value: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
             file: file.clone(),
@@ -265,9 +286,32 @@ impl Scenario {
         Self::from_table(path, value)
     }
 
+    /// Reads, validates and resolves a scenario given as TOML text; `path` names it in errors
+    /// and anchors the files it names (URDF, vehicle).
+    pub fn from_toml_str(path: &Path, text: &str) -> Result<Self, ScenarioError> {
+        let value: toml::Table = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            file: path.display().to_string(),
+            message: e.to_string().trim().to_string(),
+        })?;
+        Self::from_table(path, value)
+    }
+
     /// Resolves an already parsed TOML table (used by `--vary`, which edits the table first).
     pub fn from_table(path: &Path, value: toml::Table) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
+        let planned = match value.get("reference") {
+            None => true,
+            Some(r) => r.get("type").and_then(toml::Value::as_str) == Some("planned"),
+        };
+        if planned && !value.contains_key("mission") {
+            return Err(ScenarioError::Invalid {
+                file,
+                source: CoreError::invalid(
+                    "mission",
+                    "missing: a planned reference needs a [mission] table with `start` and `goal`",
+                ),
+            });
+        }
         let parsed: ScenarioFile =
             ScenarioFile::deserialize(toml::Value::Table(value)).map_err(|e| {
                 ScenarioError::Parse {
@@ -290,7 +334,7 @@ impl Scenario {
             Vehicle::cf2x()
         } else {
             let vpath = base.join(&file.vehicle);
-            let text = std::fs::read_to_string(&vpath).map_err(|e| {
+            let text = read_text_capped(&vpath).map_err(|e| {
                 invalid(CoreError::invalid(
                     "vehicle",
                     format!("cannot read `{}`: {e}", vpath.display()),
@@ -306,6 +350,7 @@ impl Scenario {
         file.controller
             .validate()
             .map_err(|e| invalid(CoreError::invalid("controller", e.to_string())))?;
+        validate_against_mission(&file).map_err(invalid)?;
         positive("sim.dt", file.sim.dt).map_err(invalid)?;
         if file.sim.dt > 0.05 {
             return Err(invalid(CoreError::invalid(
@@ -401,9 +446,31 @@ impl Scenario {
 fn build_world(file: &ScenarioFile, base: &Path) -> Result<(World, Aabb), CoreError> {
     let w = &file.world;
     let mut obstacles = Vec::new();
+    let generated = w.random_boxes.as_ref().map_or(0, |rb| rb.count);
+    if generated > MAX_RANDOM_BOXES {
+        return Err(CoreError::invalid(
+            "world.random_boxes.count",
+            format!("must be ≤ {MAX_RANDOM_BOXES}, got {generated}"),
+        ));
+    }
+    if w.obstacles.len().saturating_add(generated) > MAX_OBSTACLES {
+        return Err(CoreError::invalid(
+            "world.obstacles",
+            format!(
+                "at most {MAX_OBSTACLES} obstacles in all, got {} listed + {generated} random",
+                w.obstacles.len()
+            ),
+        ));
+    }
     for (i, o) in w.obstacles.iter().enumerate() {
         let key = format!("world.obstacles[{i}]");
         obstacles.extend(obstacle_from_spec(o, &key, base)?);
+        if obstacles.len() > MAX_OBSTACLES {
+            return Err(CoreError::invalid(
+                key,
+                format!("brings the world past {MAX_OBSTACLES} obstacles (URDF parts included)"),
+            ));
+        }
     }
     if let Some(rb) = &w.random_boxes {
         obstacles.extend(random_boxes(rb, &file.mission)?);
@@ -411,13 +478,22 @@ fn build_world(file: &ScenarioFile, base: &Path) -> Result<(World, Aabb), CoreEr
     let bounds: Aabb = w.bounds.into();
     let world = World::new(bounds, w.ground, w.gravity, obstacles)?;
     let planning: Aabb = w.planning_bounds.map(Aabb::from).unwrap_or(bounds);
-    finite3("world.planning_bounds.min", planning.min)?;
-    finite3("world.planning_bounds.max", planning.max)?;
+    coord3("world.planning_bounds.min", planning.min)?;
+    coord3("world.planning_bounds.max", planning.max)?;
     for k in 0..3 {
         if planning.min[k] >= planning.max[k] {
             return Err(CoreError::invalid(
                 "world.planning_bounds",
                 "min must be below max on every axis",
+            ));
+        }
+        if planning.min[k] < bounds.min[k] || planning.max[k] > bounds.max[k] {
+            return Err(CoreError::invalid(
+                "world.planning_bounds",
+                format!(
+                    "must lie inside world.bounds (min {:?} max {:?}): leaving those ends a run as diverged, got min {:?} max {:?}",
+                    bounds.min, bounds.max, planning.min, planning.max
+                ),
             ));
         }
     }
@@ -429,7 +505,9 @@ fn obstacle_from_spec(
     key: &str,
     base: &Path,
 ) -> Result<Vec<Obstacle>, CoreError> {
-    finite3(&format!("{key}.rpy"), o.rpy)?;
+    for k in 0..3 {
+        in_range(&format!("{key}.rpy[{k}]"), o.rpy[k], -1e3, 1e3, "rad")?;
+    }
     match (&o.shape, &o.urdf) {
         (Some(_), Some(_)) => {
             return Err(CoreError::invalid(
@@ -459,7 +537,7 @@ fn obstacle_from_spec(
             ))
         }
         (Some(p), None) => Motion::Fixed {
-            position: finite3(&format!("{key}.position"), *p)?,
+            position: coord3(&format!("{key}.position"), *p)?,
         },
         (None, Some(m)) => m.clone(),
     };
@@ -521,8 +599,6 @@ fn obstacle_from_spec(
 
 /// Largest `world.random_boxes.count` accepted.
 const MAX_RANDOM_BOXES: usize = 10_000;
-/// Longest `mission.time_limit` accepted, s (one hour of flight is 864 000 plant steps).
-const MAX_TIME_LIMIT: f64 = 3600.0;
 
 fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>, CoreError> {
     let key = "world.random_boxes";
@@ -534,6 +610,13 @@ fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>
     }
     for k in 0..3 {
         positive(&format!("{key}.size_min[{k}]"), rb.size_min[k])?;
+        in_range(
+            &format!("{key}.size_max[{k}]"),
+            rb.size_max[k],
+            0.0,
+            MAX_SIZE,
+            "m",
+        )?;
         positive(&format!("{key}.size_max[{k}]"), rb.size_max[k])?;
         if rb.size_min[k] > rb.size_max[k] {
             return Err(CoreError::invalid(
@@ -542,10 +625,16 @@ fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>
             ));
         }
     }
-    non_negative(&format!("{key}.keep_clear"), rb.keep_clear)?;
+    in_range(
+        &format!("{key}.keep_clear"),
+        rb.keep_clear,
+        0.0,
+        MAX_SIZE,
+        "m",
+    )?;
+    coord3(&format!("{key}.region.min"), rb.region.min)?;
+    coord3(&format!("{key}.region.max"), rb.region.max)?;
     for k in 0..2 {
-        finite(&format!("{key}.region"), rb.region.min[k])?;
-        finite(&format!("{key}.region"), rb.region.max[k])?;
         if rb.region.min[k] >= rb.region.max[k] {
             return Err(CoreError::invalid(
                 format!("{key}.region"),
@@ -629,10 +718,16 @@ fn validate_mission(
     vehicle: &Vehicle,
 ) -> Result<(), CoreError> {
     let m = &file.mission;
-    finite3("mission.start", m.start)?;
-    finite3("mission.goal", m.goal)?;
-    positive("mission.goal_tolerance", m.goal_tolerance)?;
-    positive("mission.goal_speed", m.goal_speed)?;
+    coord3("mission.start", m.start)?;
+    coord3("mission.goal", m.goal)?;
+    in_range(
+        "mission.goal_tolerance",
+        m.goal_tolerance,
+        1e-4,
+        MAX_SIZE,
+        "m",
+    )?;
+    in_range("mission.goal_speed", m.goal_speed, 1e-4, 100.0, "m/s")?;
     positive("mission.time_limit", m.time_limit)?;
     if m.time_limit > MAX_TIME_LIMIT {
         return Err(CoreError::invalid(
@@ -640,37 +735,40 @@ fn validate_mission(
             format!("must be ≤ {MAX_TIME_LIMIT} s, got {}", m.time_limit),
         ));
     }
-    non_negative("mission.takeoff_zone_radius", m.takeoff_zone_radius)?;
-    if let ReferenceSpec::Figure8 {
-        amplitude,
-        period,
-        height,
-        center,
-        hover_time,
-        flight_time,
-    } = file.reference
-    {
-        positive("reference.amplitude", amplitude)?;
-        positive("reference.period", period)?;
-        positive("reference.height", height)?;
-        finite("reference.center", center[0])?;
-        finite("reference.center", center[1])?;
-        non_negative("reference.hover_time", hover_time)?;
-        positive("reference.flight_time", flight_time)?;
-        if m.time_limit <= hover_time {
+    in_range(
+        "mission.takeoff_zone_radius",
+        m.takeoff_zone_radius,
+        0.0,
+        MAX_SIZE,
+        "m",
+    )?;
+    if let ReferenceSpec::Figure8 { .. } = file.reference {
+        return validate_figure8(file, world, vehicle);
+    }
+    let (start, goal) = (Vector3::from(m.start), Vector3::from(m.goal));
+    let gap = (goal - start).norm();
+    if gap <= m.goal_tolerance {
+        return Err(CoreError::invalid(
+            "mission.goal",
+            format!(
+                "{:?} is {gap:.3} m from mission.start, within mission.goal_tolerance = {} m: nothing to fly",
+                m.goal, m.goal_tolerance
+            ),
+        ));
+    }
+    let points = [("mission.start", m.start), ("mission.goal", m.goal)];
+    let flight = world.bounds();
+    for (key, p) in points {
+        let v = Vector3::from(p);
+        if !flight.contains(&v) {
             return Err(CoreError::invalid(
-                "mission.time_limit",
+                key,
                 format!(
-                    "{} s ends before the figure-8 starts (reference.hover_time = {hover_time} s)",
-                    m.time_limit
+                    "{p:?} is outside world.bounds min {:?} max {:?} (leaving them ends a run as diverged)",
+                    flight.min, flight.max
                 ),
             ));
         }
-        return Ok(());
-    }
-    let points = [("mission.start", m.start), ("mission.goal", m.goal)];
-    for (key, p) in points {
-        let v = Vector3::from(p);
         if !planning.contains(&v) {
             return Err(CoreError::invalid(
                 key,
@@ -681,7 +779,7 @@ fn validate_mission(
             ));
         }
         // Moving obstacles are checked where they are at t = 0.
-        if let Some(id) = world.contact(0.0, &State::at_rest(v), vehicle) {
+        if let Some(id) = world.contact(0.0, &State::at_rest(v), vehicle)? {
             return Err(CoreError::invalid(
                 key,
                 format!("{p:?} is inside obstacle `{}`", world.name(id)),
@@ -698,6 +796,121 @@ fn validate_mission(
                 format!(
                     "{p:?} is within {inflate:.3} m (drone radius + planner.margin) of obstacle `{}`",
                     world.obstacles()[i].name
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Points at which the figure-8 is checked against the bounds and the obstacles before a run.
+const FIGURE8_CHECK_SAMPLES: usize = 2000;
+
+/// The figure-8's parameters in range, and its whole curve (one period suffices: it repeats)
+/// inside the flight bounds and clear of every obstacle, moving ones where they are then.
+fn validate_figure8(
+    file: &ScenarioFile,
+    world: &World,
+    vehicle: &Vehicle,
+) -> Result<(), CoreError> {
+    let ReferenceSpec::Figure8 {
+        amplitude,
+        period,
+        height,
+        center,
+        hover_time,
+        flight_time,
+    } = file.reference
+    else {
+        return Ok(());
+    };
+    let m = &file.mission;
+    in_range("reference.amplitude", amplitude, 1e-3, MAX_COORD, "m")?;
+    in_range("reference.period", period, 0.1, 1e4, "s")?;
+    in_range("reference.height", height, -MAX_COORD, MAX_COORD, "m")?;
+    positive("reference.height", height)?;
+    in_range("reference.center[0]", center[0], -MAX_COORD, MAX_COORD, "m")?;
+    in_range("reference.center[1]", center[1], -MAX_COORD, MAX_COORD, "m")?;
+    in_range("reference.hover_time", hover_time, 0.0, MAX_TIME_LIMIT, "s")?;
+    in_range(
+        "reference.flight_time",
+        flight_time,
+        1e-3,
+        MAX_TIME_LIMIT,
+        "s",
+    )?;
+    non_negative("reference.hover_time", hover_time)?;
+    if m.time_limit <= hover_time {
+        return Err(CoreError::invalid(
+            "mission.time_limit",
+            format!(
+                "{} s ends before the figure-8 starts (reference.hover_time = {hover_time} s)",
+                m.time_limit
+            ),
+        ));
+    }
+    let curve = Figure8 {
+        amplitude,
+        period,
+        height,
+        center,
+        hover_time,
+        flight_time,
+    };
+    let end = hover_time + flight_time.min(period);
+    let bounds = world.bounds();
+    for k in 0..=FIGURE8_CHECK_SAMPLES {
+        let t = end * k as f64 / FIGURE8_CHECK_SAMPLES as f64;
+        let p = quadnav_core::Reference::sample(&curve, t).pos;
+        let r = vehicle.collision_radius;
+        let inside = (0..3).all(|i| p[i] - r >= bounds.min[i] && p[i] + r <= bounds.max[i]);
+        if !inside {
+            return Err(CoreError::invalid(
+                "reference",
+                format!(
+                    "the figure-8 leaves world.bounds (min {:?} max {:?}) at t = {t:.2} s, at ({:.2}, {:.2}, {:.2}) m: check amplitude, center and height",
+                    bounds.min, bounds.max, p.x, p.y, p.z
+                ),
+            ));
+        }
+        if let Some(id) = world.contact(t, &State::at_rest(p), vehicle)? {
+            return Err(CoreError::invalid(
+                "reference",
+                format!(
+                    "the figure-8 passes through obstacle `{}` at t = {t:.2} s, at ({:.2}, {:.2}, {:.2}) m",
+                    world.name(id),
+                    p.x,
+                    p.y,
+                    p.z
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Planner settings that only make sense against the mission: a goal tolerance that already
+/// holds at the start would deliver a path of one point.
+fn validate_against_mission(file: &ScenarioFile) -> Result<(), CoreError> {
+    if !matches!(file.reference, ReferenceSpec::Planned) {
+        return Ok(());
+    }
+    let m = &file.mission;
+    let gap = (Vector3::from(m.goal) - Vector3::from(m.start)).norm();
+    let p = &file.planner;
+    let tolerance = match p.algorithm {
+        quadnav_plan::Algorithm::Rrt => Some(("planner.rrt.goal_tolerance", p.rrt.goal_tolerance)),
+        quadnav_plan::Algorithm::RrtStar => {
+            Some(("planner.rrt_star.goal_tolerance", p.rrt_star.goal_tolerance))
+        }
+        _ => None,
+    };
+    if let Some((key, tol)) = tolerance {
+        if tol >= gap {
+            return Err(CoreError::invalid(
+                key,
+                format!(
+                    "{tol} m is not below the start–goal distance {gap:.3} m: the start itself would count as reaching the goal"
                 ),
             ));
         }

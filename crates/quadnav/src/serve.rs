@@ -9,6 +9,14 @@
 //! tracked at `t`, so that the client can compute the same metrics as `quadnav run`). A line
 //! that cannot be used gets `{"error": "..."}` and the server keeps serving; EOF ends it (exit 0).
 //!
+//! Limits and semantics (docs/serve.md): a line longer than [`MAX_LINE_BYTES`] gets an error
+//! reply and is skipped; a request with a number out of range (|coordinate| ≤ 1e4 m, |velocity|
+//! ≤ 100 m/s, |ang_vel| ≤ 1e3 rad/s, |t| ≤ 1e7 s) is rejected and changes nothing in the session;
+//! replies never hold `null` for a number. Every reply says which reference is tracked
+//! (`"reference": "scenario"` or `"client"`): the first `target_pos`/`target_vel` switches the
+//! session to the client's reference for good, which the reply and stderr say. A `t` below the
+//! previous one or below 0 is served, with a `"warning"` in the reply and on stderr.
+//!
 //! Rates: the controller is updated once per request, so the attitude loop runs at the request
 //! rate and the outer loop (MPC or DSLPIDControl) whenever its own period (1/48 s) has passed in
 //! the client's `t`. Send a request every physics step (240 Hz), as `quadnav run` does. With
@@ -23,6 +31,8 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use quadnav_control::{build_controller, Controller, ControllerKind};
 use quadnav_core::{Command, RefPoint, Reference, State};
 use serde::{Deserialize, Serialize};
+
+use quadnav_core::limits::{MAX_BODY_RATE, MAX_CLIENT_TIME, MAX_COORD, MAX_LINE_BYTES, MAX_SPEED};
 
 use crate::scenario::Scenario;
 
@@ -73,6 +83,35 @@ pub struct Reply {
     pub ref_pos: [f64; 3],
     /// The reference velocity at `t`, m/s.
     pub ref_vel: [f64; 3],
+    /// Which reference is tracked: `scenario` (planned or analytic) or `client` (the last
+    /// `target_pos`/`target_vel`, extrapolated at constant velocity).
+    pub reference: String,
+    /// Something the client should know (time going backwards, the reference switching).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warning: Option<String>,
+}
+
+impl Reply {
+    fn all_finite(&self) -> bool {
+        let c = &self.cmd;
+        self.rpm
+            .iter()
+            .chain(&self.ref_pos)
+            .chain(&self.ref_vel)
+            .chain(&[c.roll, c.pitch, c.yaw, c.thrust_n, self.solve_us])
+            .all(|x| x.is_finite())
+    }
+}
+
+/// Checks that every number of `v` is finite and at most `max` in magnitude.
+fn bounded(name: &str, v: &[f64], max: f64, unit: &str) -> Result<(), String> {
+    if v.iter().all(|x| x.is_finite() && x.abs() <= max) {
+        Ok(())
+    } else {
+        Err(format!(
+            "`{name}` must be finite numbers within ±{max:e} {unit}, got {v:?}"
+        ))
+    }
 }
 
 /// A client-given target, extrapolated at constant velocity.
@@ -156,23 +195,14 @@ impl Server {
         })
     }
 
-    /// Handles one request line.
+    /// Handles one request line. A rejected request leaves the session as it was.
     pub fn handle(&mut self, line: &str) -> LineResult {
         let req: Request = serde_json::from_str(line).map_err(|e| format!("bad request: {e}"))?;
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        for (name, v) in [
-            ("pos", &req.pos[..]),
-            ("quat", &req.quat[..]),
-            ("vel", &req.vel[..]),
-            ("ang_vel", &req.ang_vel[..]),
-        ] {
-            if !finite(v) {
-                return Err(format!("`{name}` must be finite numbers, got {v:?}"));
-            }
-        }
-        if !req.t.is_finite() {
-            return Err(format!("`t` must be a finite number, got {}", req.t));
-        }
+        bounded("t", &[req.t], MAX_CLIENT_TIME, "s")?;
+        bounded("pos", &req.pos, MAX_COORD, "m")?;
+        bounded("vel", &req.vel, MAX_SPEED, "m/s")?;
+        bounded("ang_vel", &req.ang_vel, MAX_BODY_RATE, "rad/s")?;
+        bounded("quat", &req.quat, 1e6, "")?;
         let q = Quaternion::new(req.quat[3], req.quat[0], req.quat[1], req.quat[2]);
         if q.norm() < 1e-6 {
             return Err("`quat` has zero norm".into());
@@ -184,27 +214,50 @@ impl Server {
             world_from_body,
             omega_body: world_from_body.inverse() * Vector3::from(req.ang_vel),
         };
-        if req.target_pos.is_some() || req.target_vel.is_some() {
-            let pos = req.target_pos.map(Vector3::from).unwrap_or(state.pos_world);
-            let vel = req
-                .target_vel
-                .map(Vector3::from)
-                .unwrap_or_else(Vector3::zeros);
-            if !finite(pos.as_slice()) || !finite(vel.as_slice()) {
-                return Err("`target_pos` and `target_vel` must be finite numbers".into());
+        let mut warnings = Vec::new();
+        // The new target is only a candidate until the whole request has succeeded.
+        let target = if req.target_pos.is_some() || req.target_vel.is_some() {
+            if let Some(p) = &req.target_pos {
+                bounded("target_pos", p, MAX_COORD, "m")?;
             }
-            self.target = Some(ClientTarget {
+            if let Some(v) = &req.target_vel {
+                bounded("target_vel", v, MAX_SPEED, "m/s")?;
+            }
+            if self.target.is_none() {
+                warnings.push(
+                    "target_pos/target_vel given: from now on this session tracks the client's target extrapolated at constant velocity, not the scenario's reference"
+                        .to_string(),
+                );
+            }
+            Some(ClientTarget {
                 t0: req.t,
-                pos,
-                vel,
-            });
+                pos: req.target_pos.map(Vector3::from).unwrap_or(state.pos_world),
+                vel: req
+                    .target_vel
+                    .map(Vector3::from)
+                    .unwrap_or_else(Vector3::zeros),
+            })
+        } else {
+            self.target
+        };
+        if req.t < 0.0 {
+            warnings.push(format!("t = {} s is negative", req.t));
         }
-        let reference: &dyn Reference = match &self.target {
+        if let Some(t0) = self.last_t.filter(|&t0| req.t < t0) {
+            warnings.push(format!(
+                "t = {} s went backwards from {t0} s: the controller's rates and integrators assume increasing time",
+                req.t
+            ));
+        }
+        let reference: &dyn Reference = match &target {
             Some(t) => t,
             None => self.reference.as_ref(),
         };
+        let r = reference.sample(req.t);
+        if !(r.pos.iter().chain(r.vel.iter()).all(|x| x.is_finite())) {
+            return Err("the reference is not finite at this `t`".into());
+        }
         let span = self.last_t.map_or(0.0, |t0| (req.t - t0).max(0.0));
-        self.last_t = Some(req.t);
         let mut solve: Option<quadnav_core::SolveInfo> = None;
         let mut cmd: Option<Command> = None;
         for k in 0..self.substeps {
@@ -220,8 +273,7 @@ impl Server {
         let Some(c) = cmd else {
             return Err("no controller update ran".into());
         };
-        let r = reference.sample(req.t);
-        Ok(Reply {
+        let reply = Reply {
             rpm: c.rpm,
             cmd: CmdJson {
                 roll: c.target.roll,
@@ -233,28 +285,92 @@ impl Server {
             status: solve.map_or("attitude".to_string(), |s| s.status.as_str().to_string()),
             ref_pos: r.pos.into(),
             ref_vel: r.vel.into(),
-        })
+            reference: if target.is_some() {
+                "client"
+            } else {
+                "scenario"
+            }
+            .to_string(),
+            warning: (!warnings.is_empty()).then(|| warnings.join("; ")),
+        };
+        if !reply.all_finite() {
+            // Never `null` on the wire; the controller restarts from this request's state.
+            self.controller.reset();
+            return Err("the controller produced a non-finite command; it was reset".into());
+        }
+        self.target = target;
+        self.last_t = Some(req.t);
+        Ok(reply)
     }
 }
 
+/// Reads one line of at most `max` bytes into `buf` (newline excluded from the limit). Returns
+/// `Ok(None)` at EOF, `Ok(Some(true))` for a line that fits, `Ok(Some(false))` for one that was
+/// too long: its remainder is read and dropped, never held in memory.
+fn read_line_capped(
+    input: &mut impl BufRead,
+    buf: &mut Vec<u8>,
+    max: usize,
+) -> std::io::Result<Option<bool>> {
+    buf.clear();
+    let n = std::io::Read::take(&mut *input, max as u64 + 1).read_until(b'\n', buf)?;
+    if n == 0 {
+        return Ok(None);
+    }
+    if buf.last() == Some(&b'\n') || buf.len() <= max {
+        return Ok(Some(true));
+    }
+    // Too long: skip to the end of the line.
+    loop {
+        let chunk = input.fill_buf()?;
+        if chunk.is_empty() {
+            break;
+        }
+        match chunk.iter().position(|&b| b == b'\n') {
+            Some(i) => {
+                input.consume(i + 1);
+                break;
+            }
+            None => {
+                let len = chunk.len();
+                input.consume(len);
+            }
+        }
+    }
+    buf.clear();
+    Ok(Some(false))
+}
+
 /// Serves `input` until EOF, one reply line per non-empty request line (a line that is not
-/// UTF-8 gets an error reply too).
+/// UTF-8 or longer than [`MAX_LINE_BYTES`] gets an error reply too). Warnings also go to `log`.
 pub fn serve(
     server: &mut Server,
     mut input: impl BufRead,
     mut output: impl Write,
+    log: &mut dyn Write,
 ) -> std::io::Result<()> {
     let mut buf = Vec::new();
     loop {
-        buf.clear();
-        if input.read_until(b'\n', &mut buf)? == 0 {
+        let Some(fits) = read_line_capped(&mut input, &mut buf, MAX_LINE_BYTES)? else {
             return Ok(());
-        }
-        let reply = match std::str::from_utf8(&buf) {
-            Ok(line) if line.trim().is_empty() => continue,
-            Ok(line) => server.handle(line),
-            Err(e) => Err(format!("bad request: not UTF-8 ({e})")),
         };
+        let reply = if !fits {
+            Err(format!(
+                "bad request: line longer than {MAX_LINE_BYTES} bytes, skipped"
+            ))
+        } else {
+            match std::str::from_utf8(&buf) {
+                Ok(line) if line.trim().is_empty() => continue,
+                Ok(line) => server.handle(line),
+                Err(e) => Err(format!("bad request: not UTF-8 ({e})")),
+            }
+        };
+        if let Ok(Reply {
+            warning: Some(w), ..
+        }) = &reply
+        {
+            let _ = writeln!(log, "quadnav serve: warning: {w}");
+        }
         let text = match reply {
             Ok(r) => serde_json::to_string(&r),
             Err(e) => serde_json::to_string(&serde_json::json!({ "error": e })),

@@ -78,7 +78,7 @@ case!(missing_radius, "world.obstacles[1].radius", "missing");
 case!(urdf_missing_file, "no_such.urdf", "cannot read");
 case!(urdf_does_not_parse, "broken.urdf", "does not parse");
 case!(urdf_mesh_geometry, "mesh.urdf", "legs", "mesh");
-case!(bad_motion_speed, "motion.speed", ">= 0");
+case!(bad_motion_speed, "motion.speed", "must be in");
 case!(inverted_bounds, "world.bounds");
 case!(negative_gravity, "world.gravity");
 case!(bad_vehicle_file, "vehicle.mass");
@@ -105,7 +105,7 @@ case!(huge_time_limit, "mission.time_limit");
 fn bad_arguments_exit_with_2() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     for args in [
-        vec!["world", "scenarios/corridor.toml"],
+        vec!["sweep", "scenarios/corridor.toml", "--seeds", "0"],
         vec!["plan", "scenarios/corridor.toml", "--runs", "0"],
         vec!["plan", "scenarios/corridor.toml", "--planner", "dijkstra"],
         vec!["plan", "scenarios/figure8.toml"],

@@ -1,0 +1,234 @@
+//! A fuzz test that stays: the shipped scenarios, mutated (keys deleted, duplicated, scaled, set
+//! to extreme floats, huge integers or the wrong type), are checked and — when accepted — flown
+//! for a second of simulated time with their run folder written (plots included), all in-process.
+//! It asserts: no panic, no hang past the budget, and a rejection names a key.
+//!
+//! `cargo test --release -p quadnav --test fuzzed_scenarios_never_panic` runs a fixed small case
+//! budget; `cargo test --release -p quadnav --test fuzzed_scenarios_never_panic -- --ignored`
+//! runs the deep variant (see the README).
+
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::Duration;
+
+use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+use quadnav::{run_episode, RunOptions, Scenario, ScenarioError};
+use quadnav_control::ControllerKind;
+
+/// The shipped scenarios the mutations start from.
+const SCENARIOS: [&str; 6] = [
+    "corridor.toml",
+    "figure8.toml",
+    "partition.toml",
+    "cluttered.toml",
+    "corridor_fast.toml",
+    "figure8_pybullet.toml",
+];
+
+/// Floats a hostile user tries.
+const EXTREME_FLOATS: [f64; 12] = [
+    0.0,
+    -0.0,
+    -1.0,
+    1e308,
+    -1e308,
+    1e-300,
+    -1e-300,
+    f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    1e19,
+    4.9e-324,
+];
+const EXTREME_INTS: [i64; 6] = [0, -1, i64::MAX, i64::MIN, 1_000_000_000_000, 4_294_967_296];
+
+/// Wall-clock budget of one case (a check plus a 1 s flight normally takes milliseconds).
+const CASE_BUDGET: Duration = Duration::from_secs(60);
+
+#[derive(Debug, Clone)]
+enum Op {
+    Delete,
+    /// Replace with another value found elsewhere in the file (the choice picks which).
+    Duplicate(u32),
+    Float(f64),
+    Int(i64),
+    Scale(f64),
+    Str,
+    Bool,
+    EmptyArray,
+    EmptyTable,
+}
+
+fn op() -> impl Strategy<Value = Op> {
+    prop_oneof![
+        2 => Just(Op::Delete),
+        1 => any::<u32>().prop_map(Op::Duplicate),
+        4 => prop::sample::select(EXTREME_FLOATS.to_vec()).prop_map(Op::Float),
+        1 => prop::sample::select(EXTREME_INTS.to_vec()).prop_map(Op::Int),
+        3 => (-4.0f64..4.0).prop_map(|e| Op::Scale(10f64.powf(e))),
+        1 => Just(Op::Str),
+        1 => Just(Op::Bool),
+        1 => Just(Op::EmptyArray),
+        1 => Just(Op::EmptyTable),
+    ]
+}
+
+/// One mutation: a walk into the document (each number picks a key or element) and what to do there.
+fn mutation() -> impl Strategy<Value = (Vec<u32>, Op)> {
+    (prop::collection::vec(any::<u32>(), 1..5), op())
+}
+
+/// Every leaf value of the document, in order (the pool `Duplicate` draws from).
+fn leaves(v: &toml::Value, out: &mut Vec<toml::Value>) {
+    match v {
+        toml::Value::Table(t) => t.values().for_each(|x| leaves(x, out)),
+        toml::Value::Array(a) => a.iter().for_each(|x| leaves(x, out)),
+        other => out.push(other.clone()),
+    }
+}
+
+fn replace(v: &mut toml::Value, op: &Op, pool: &[toml::Value]) {
+    *v = match op {
+        Op::Delete => return,
+        Op::Duplicate(k) => match pool.get(*k as usize % pool.len().max(1)) {
+            Some(x) => x.clone(),
+            None => return,
+        },
+        Op::Float(x) => toml::Value::Float(*x),
+        Op::Int(i) => toml::Value::Integer(*i),
+        Op::Scale(f) => match v {
+            toml::Value::Float(x) => toml::Value::Float(*x * f),
+            toml::Value::Integer(i) => toml::Value::Integer((*i as f64 * f) as i64),
+            _ => return,
+        },
+        Op::Str => toml::Value::String("fuzz".into()),
+        Op::Bool => toml::Value::Boolean(true),
+        Op::EmptyArray => toml::Value::Array(Vec::new()),
+        Op::EmptyTable => toml::Value::Table(toml::Table::new()),
+    };
+}
+
+/// Applies `op` at the place the walk `path` reaches in `v`.
+fn mutate(v: &mut toml::Value, path: &[u32], op: &Op, pool: &[toml::Value]) {
+    let Some((&first, rest)) = path.split_first() else {
+        replace(v, op, pool);
+        return;
+    };
+    match v {
+        toml::Value::Table(t) if !t.is_empty() => {
+            let key = t.keys().nth(first as usize % t.len()).cloned();
+            let Some(key) = key else { return };
+            if rest.is_empty() && matches!(op, Op::Delete) {
+                t.remove(&key);
+            } else if let Some(child) = t.get_mut(&key) {
+                mutate(child, rest, op, pool);
+            }
+        }
+        toml::Value::Array(a) if !a.is_empty() => {
+            let i = first as usize % a.len();
+            if rest.is_empty() && matches!(op, Op::Delete) {
+                a.remove(i);
+            } else if let Some(child) = a.get_mut(i) {
+                mutate(child, rest, op, pool);
+            }
+        }
+        leaf => replace(leaf, op, pool),
+    }
+}
+
+/// True when a rejection says where the problem is.
+fn names_a_key(e: &ScenarioError) -> bool {
+    match e {
+        ScenarioError::Parse { message, .. } => {
+            message.contains('`') || message.contains("field") || message.contains("key")
+        }
+        ScenarioError::Invalid { source, .. } => match source {
+            quadnav_core::CoreError::Invalid { key, .. } => !key.is_empty(),
+            quadnav_core::CoreError::Urdf { file, .. } => !file.is_empty(),
+        },
+        ScenarioError::Io { .. } => false,
+    }
+}
+
+/// Checks, and when accepted flies briefly and writes the run folder; `Err` says what went wrong.
+fn exercise(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<(), String> {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios")
+        .join(SCENARIOS[which % SCENARIOS.len()]);
+    let text = std::fs::read_to_string(&path).map_err(|e| e.to_string())?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| e.to_string())?;
+    let mut doc = toml::Value::Table(table);
+    let mut pool = Vec::new();
+    leaves(&doc, &mut pool);
+    for (walk, op) in &mutations {
+        mutate(&mut doc, walk, op, &pool);
+    }
+    let toml::Value::Table(table) = doc else {
+        return Ok(());
+    };
+    let mut scn = match Scenario::from_table(&path, table) {
+        Ok(s) => s,
+        Err(e) if names_a_key(&e) => return Ok(()),
+        Err(e) => return Err(format!("rejected without naming a key: {e}")),
+    };
+    let _ = quadnav::cli::check_summary(&scn);
+    // Time-capped: a second of flight, half a second of planning.
+    scn.file.mission.time_limit = scn.file.mission.time_limit.min(1.0);
+    scn.file.planner.time_limit = scn.file.planner.time_limit.min(0.5);
+    let opts = RunOptions {
+        controller: ControllerKind::Mpc,
+        seed: scn.file.seed,
+        randomize_phases: true,
+        keep_samples: true,
+    };
+    match run_episode(&scn, &opts) {
+        Ok(ep) => {
+            let dir = std::env::temp_dir().join(format!("quadnav-fuzz-{}", std::process::id()));
+            let dir = quadnav::report::claim_dir(&dir, true).map_err(|e| e.to_string())?;
+            quadnav::cli::write_run_folder(&scn, &ep, opts.seed, &dir)
+                .map_err(|e| format!("writing the run folder: {e:#}"))?;
+            Ok(())
+        }
+        Err(e) if !e.to_string().is_empty() => Ok(()),
+        Err(e) => Err(format!("empty error {e:?}")),
+    }
+}
+
+/// Runs one case on its own thread and fails it if it outlives [`CASE_BUDGET`].
+fn bounded(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<(), TestCaseError> {
+    let (tx, rx) = mpsc::channel();
+    let shown = format!("{:?} {mutations:?}", SCENARIOS[which % SCENARIOS.len()]);
+    std::thread::spawn(move || {
+        let _ = tx.send(exercise(which, mutations));
+    });
+    match rx.recv_timeout(CASE_BUDGET) {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(TestCaseError::fail(format!("{shown}: {e}"))),
+        Err(mpsc::RecvTimeoutError::Timeout) => Err(TestCaseError::fail(format!(
+            "{shown}: still running after {CASE_BUDGET:?}"
+        ))),
+        // The worker panicked (the channel closed without a result).
+        Err(mpsc::RecvTimeoutError::Disconnected) => {
+            Err(TestCaseError::fail(format!("{shown}: panicked")))
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, rng_seed: RngSeed::Fixed(0x9e37_79b9), ..ProptestConfig::default() })]
+    #[test]
+    fn mutated_scenarios_are_rejected_with_a_key_or_fly(which in 0usize..6, muts in prop::collection::vec(mutation(), 1..4)) {
+        bounded(which, muts)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3000, failure_persistence: None, rng_seed: RngSeed::Fixed(0x5eed), ..ProptestConfig::default() })]
+    /// The deep run: `cargo test --release -p quadnav --test fuzzed_scenarios_never_panic -- --ignored`.
+    #[test]
+    #[ignore = "deep fuzzing, minutes; run with --ignored"]
+    fn deep_mutated_scenarios_are_rejected_with_a_key_or_fly(which in 0usize..6, muts in prop::collection::vec(mutation(), 1..6)) {
+        bounded(which, muts)?;
+    }
+}
