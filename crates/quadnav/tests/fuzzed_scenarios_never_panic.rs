@@ -152,7 +152,7 @@ fn names_a_key(e: &ScenarioError) -> bool {
 }
 
 /// Checks, and when accepted flies briefly and writes the run folder; `Err` says what went wrong.
-fn exercise(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<(), String> {
+fn exercise(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<bool, String> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../scenarios")
         .join(SCENARIOS[which % SCENARIOS.len()]);
@@ -165,11 +165,11 @@ fn exercise(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<(), String> 
         mutate(&mut doc, walk, op, &pool);
     }
     let toml::Value::Table(table) = doc else {
-        return Ok(());
+        return Ok(false);
     };
     let mut scn = match Scenario::from_table(&path, table) {
         Ok(s) => s,
-        Err(e) if names_a_key(&e) => return Ok(()),
+        Err(e) if names_a_key(&e) => return Ok(false),
         Err(e) => return Err(format!("rejected without naming a key: {e}")),
     };
     let _ = quadnav::cli::check_summary(&scn);
@@ -188,22 +188,23 @@ fn exercise(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<(), String> 
             let dir = quadnav::report::claim_dir(&dir, true).map_err(|e| e.to_string())?;
             quadnav::cli::write_run_folder(&scn, &ep, opts.seed, &dir)
                 .map_err(|e| format!("writing the run folder: {e:#}"))?;
-            Ok(())
+            Ok(true)
         }
-        Err(e) if !e.to_string().is_empty() => Ok(()),
+        Err(e) if !e.to_string().is_empty() => Ok(false),
         Err(e) => Err(format!("empty error {e:?}")),
     }
 }
 
-/// Runs one case on its own thread and fails it if it outlives [`CASE_BUDGET`].
-fn bounded(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<(), TestCaseError> {
+/// Runs one case on its own thread and fails it if it outlives [`CASE_BUDGET`]; `Ok(true)` when
+/// the mutated scenario was accepted and flown.
+fn bounded(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<bool, TestCaseError> {
     let (tx, rx) = mpsc::channel();
     let shown = format!("{:?} {mutations:?}", SCENARIOS[which % SCENARIOS.len()]);
     std::thread::spawn(move || {
         let _ = tx.send(exercise(which, mutations));
     });
     match rx.recv_timeout(CASE_BUDGET) {
-        Ok(Ok(())) => Ok(()),
+        Ok(Ok(flew)) => Ok(flew),
         Ok(Err(e)) => Err(TestCaseError::fail(format!("{shown}: {e}"))),
         Err(mpsc::RecvTimeoutError::Timeout) => Err(TestCaseError::fail(format!(
             "{shown}: still running after {CASE_BUDGET:?}"
@@ -215,16 +216,43 @@ fn bounded(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<(), TestCaseE
     }
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, rng_seed: RngSeed::Fixed(0x9e37_79b9), ..ProptestConfig::default() })]
-    #[test]
-    fn mutated_scenarios_are_rejected_with_a_key_or_fly(which in 0usize..6, muts in prop::collection::vec(mutation(), 1..4)) {
-        bounded(which, muts)?;
+/// Cases of the quick run (every `cargo test`).
+const QUICK_CASES: u32 = 96;
+
+#[test]
+fn mutated_scenarios_are_rejected_with_a_key_or_fly() {
+    use proptest::test_runner::{Config, TestRunner};
+    let mut runner = TestRunner::new(Config {
+        cases: QUICK_CASES,
+        failure_persistence: None,
+        rng_seed: RngSeed::Fixed(0x9e37_79b9),
+        ..Config::default()
+    });
+    let flown = std::cell::Cell::new(0u32);
+    let strategy = (0usize..6, prop::collection::vec(mutation(), 1..4));
+    let result = runner.run(&strategy, |(which, muts)| {
+        if bounded(which, muts)? {
+            flown.set(flown.get() + 1);
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
     }
+    eprintln!(
+        "fuzz: {} of {QUICK_CASES} mutated scenarios flew",
+        flown.get()
+    );
+    // The mutations must leave enough scenarios valid that the flight and the plots are fuzzed too.
+    assert!(
+        flown.get() >= QUICK_CASES / 10,
+        "only {} of {QUICK_CASES} mutated scenarios flew",
+        flown.get()
+    );
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 3000, failure_persistence: None, rng_seed: RngSeed::Fixed(0x5eed), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 20_000, failure_persistence: None, rng_seed: RngSeed::Fixed(0x5eed), ..ProptestConfig::default() })]
     /// The deep run: `cargo test --release -p quadnav --test fuzzed_scenarios_never_panic -- --ignored`.
     #[test]
     #[ignore = "deep fuzzing, minutes; run with --ignored"]

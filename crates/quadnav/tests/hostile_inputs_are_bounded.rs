@@ -19,13 +19,20 @@ fn data() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/hostile")
 }
 
+/// True when `prlimit` can run; CI sets `QUADNAV_REQUIRE_PRLIMIT=1` so that a machine without it
+/// fails instead of silently skipping the memory limit.
 fn has_prlimit() -> bool {
-    Command::new("prlimit")
+    let ok = Command::new("prlimit")
         .arg("--version")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .status()
-        .is_ok_and(|s| s.success())
+        .is_ok_and(|s| s.success());
+    assert!(
+        ok || std::env::var_os("QUADNAV_REQUIRE_PRLIMIT").is_none(),
+        "prlimit (util-linux) is required here"
+    );
+    ok
 }
 
 /// What one command did.
