@@ -8,6 +8,7 @@
 //! R = Rz(yaw)·Ry(pitch)·Rx(roll).
 
 pub mod aabb;
+pub mod bvh;
 pub mod error;
 pub mod fixtures;
 pub mod limits;

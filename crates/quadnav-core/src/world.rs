@@ -9,6 +9,7 @@ use parry3d_f64::shape::{Ball, Cuboid, Cylinder, Shape as ParryShape};
 use serde::{Deserialize, Serialize};
 
 use crate::aabb::Aabb;
+use crate::bvh::BoxIndex;
 use crate::error::{positive, CoreError};
 use crate::limits::{
     coord3, in_range, GRAVITY_RANGE, MAX_ARC_OFFSET, MAX_LOOP_POINTS, MAX_OBSTACLES, MAX_SIZE,
@@ -319,6 +320,9 @@ pub struct Projection {
     pub inside: bool,
 }
 
+/// Half-size of the first cube searched for the nearest obstacle, m.
+const CLEARANCE_START: f64 = 1.0;
+
 /// Parry's cylinders stand along local y; ours along z.
 fn y_up_to_z_up() -> UnitQuaternion<f64> {
     UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2)
@@ -343,6 +347,11 @@ pub struct World {
     gravity: f64,
     obstacles: Vec<Obstacle>,
     prepared: Vec<Prepared>,
+    /// BVH over the fixed obstacles' AABBs; entry k is obstacle `fixed[k]`.
+    fixed_index: BoxIndex,
+    fixed: Vec<usize>,
+    /// Indices of the moving obstacles (checked one by one: they are few and move).
+    moving: Vec<usize>,
 }
 
 impl World {
@@ -448,13 +457,44 @@ impl World {
                 fixed_aabb,
             });
         }
+        let fixed: Vec<usize> = (0..prepared.len())
+            .filter(|&i| prepared[i].fixed_aabb.is_some())
+            .collect();
+        let fixed_index = BoxIndex::new(
+            fixed
+                .iter()
+                .filter_map(|&i| prepared[i].fixed_aabb)
+                .collect(),
+        );
+        let moving = (0..obstacles.len())
+            .filter(|&i| !obstacles[i].motion.is_fixed())
+            .collect();
         Ok(Self {
             bounds,
             ground,
             gravity,
             obstacles,
             prepared,
+            fixed_index,
+            fixed,
+            moving,
         })
+    }
+
+    /// Calls `f(i)` for every obstacle whose box at time `t` meets the closed `region`: the fixed
+    /// ones through the BVH, the moving ones one by one. Stops when `f` returns true; returns
+    /// whether it did.
+    pub fn any_obstacle_near(
+        &self,
+        t: f64,
+        region: &Aabb,
+        mut f: impl FnMut(usize) -> bool,
+    ) -> bool {
+        self.fixed_index.any_in(region, |k| f(self.fixed[k]))
+            || self
+                .moving
+                .iter()
+                .any(|&i| self.obstacle_aabb(i, t).intersects(region) && f(i))
     }
 
     /// Flight bounds, m.
@@ -522,9 +562,7 @@ impl World {
 
     /// Indices of the moving obstacles.
     pub fn moving_indices(&self) -> Vec<usize> {
-        (0..self.obstacles.len())
-            .filter(|&i| !self.obstacles[i].motion.is_fixed())
-            .collect()
+        self.moving.clone()
     }
 
     fn iso(&self, i: usize, t: f64) -> Isometry3<f64> {
@@ -596,19 +634,35 @@ impl World {
         drone: &DroneShape,
         pos: &Vector3<f64>,
     ) -> Result<Option<ObstacleId>, CoreError> {
-        for i in 0..self.obstacles.len() {
-            if self.obstacle_aabb(i, t).distance_to_point(pos) > drone.bounding_radius {
-                continue;
+        let r = drone.bounding_radius;
+        let region = Aabb::new(
+            [pos.x - r, pos.y - r, pos.z - r],
+            [pos.x + r, pos.y + r, pos.z + r],
+        );
+        // The first obstacle (lowest index) in contact, so that reports do not depend on the
+        // traversal order.
+        let mut hit: Option<usize> = None;
+        let mut error = None;
+        self.any_obstacle_near(t, &region, |i| {
+            if hit.is_some_and(|h| h < i) || self.obstacle_aabb(i, t).distance_to_point(pos) > r {
+                return false;
             }
             let iso = self.iso(i, t);
             let shape = self.prepared[i].parry.shape();
-            if query::intersection_test(&drone.iso, &drone.cylinder, &iso, shape)
-                .map_err(|_| self.unsupported(i))?
-            {
-                return Ok(Some(ObstacleId::Index(i)));
+            match query::intersection_test(&drone.iso, &drone.cylinder, &iso, shape) {
+                Ok(true) => hit = Some(i),
+                Ok(false) => {}
+                Err(_) => {
+                    error = Some(self.unsupported(i));
+                    return true;
+                }
             }
+            false
+        });
+        match error {
+            Some(e) => Err(e),
+            None => Ok(hit.map(ObstacleId::Index)),
         }
-        Ok(None)
     }
 
     /// Signed clearance between the drone's collision cylinder and the nearest obstacle (ground
@@ -627,41 +681,55 @@ impl World {
                 obstacle: ObstacleId::Ground,
             });
         }
-        // Visit obstacles nearest-box-first and stop once the box bound exceeds the best distance.
-        let mut order: Vec<(f64, usize)> = (0..self.obstacles.len())
-            .map(|i| {
-                (
-                    self.obstacle_aabb(i, t).distance_to_point(&state.pos_world)
-                        - drone.bounding_radius,
-                    i,
-                )
-            })
-            .collect();
-        order.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (bound, i) in order {
-            if let Some(b) = best {
-                if bound > b.distance {
-                    break;
+        // Candidates from a cube around the drone that grows until the best exact distance is
+        // inside it: an obstacle whose box misses a cube of half-size h is farther than
+        // h − bounding_radius from the drone, so nothing outside can beat a best below that.
+        let p = state.pos_world;
+        let reach = self
+            .bounds
+            .union(&self.fixed_index.extent().unwrap_or(self.bounds));
+        let far = reach.distance_to_point(&p) + reach.size().norm() + drone.bounding_radius;
+        let mut h = CLEARANCE_START.max(drone.bounding_radius * 2.0);
+        let mut candidates: Vec<(f64, usize)> = Vec::new();
+        loop {
+            candidates.clear();
+            let cube = Aabb::new([p.x - h, p.y - h, p.z - h], [p.x + h, p.y + h, p.z + h]);
+            self.any_obstacle_near(t, &cube, |i| {
+                let bound = self.obstacle_aabb(i, t).distance_to_point(&p) - drone.bounding_radius;
+                candidates.push((bound, i));
+                false
+            });
+            candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            for &(bound, i) in &candidates {
+                if let Some(b) = best {
+                    if bound > b.distance {
+                        break;
+                    }
+                }
+                let iso = self.iso(i, t);
+                let shape = self.prepared[i].parry.shape();
+                let d = query::distance(&drone.iso, &drone.cylinder, &iso, shape)
+                    .map_err(|_| self.unsupported(i))?;
+                let d = if d > 0.0 {
+                    d
+                } else {
+                    // In contact: the penetration depth (parry's contact distance is ≤ 0 then).
+                    query::contact(&drone.iso, &drone.cylinder, &iso, shape, 0.0)
+                        .map_err(|_| self.unsupported(i))?
+                        .map_or(0.0, |c| c.dist.min(0.0))
+                };
+                if best.is_none_or(|b| d < b.distance) {
+                    best = Some(Clearance {
+                        distance: d,
+                        obstacle: ObstacleId::Index(i),
+                    });
                 }
             }
-            let iso = self.iso(i, t);
-            let shape = self.prepared[i].parry.shape();
-            let d = query::distance(&drone.iso, &drone.cylinder, &iso, shape)
-                .map_err(|_| self.unsupported(i))?;
-            let d = if d > 0.0 {
-                d
-            } else {
-                // In contact: the penetration depth (parry's contact distance is ≤ 0 then).
-                query::contact(&drone.iso, &drone.cylinder, &iso, shape, 0.0)
-                    .map_err(|_| self.unsupported(i))?
-                    .map_or(0.0, |c| c.dist.min(0.0))
-            };
-            if best.is_none_or(|b| d < b.distance) {
-                best = Some(Clearance {
-                    distance: d,
-                    obstacle: ObstacleId::Index(i),
-                });
+            let settled = best.is_some_and(|b| b.distance <= h - drone.bounding_radius);
+            if settled || h >= far {
+                break;
             }
+            h *= 2.0;
         }
         Ok(best)
     }

@@ -6,6 +6,7 @@
 use std::cell::Cell;
 
 use nalgebra::Vector3;
+use quadnav_core::bvh::BoxIndex;
 use quadnav_core::{Aabb, World};
 
 /// Answers "may the drone's centre be here / move along this segment?".
@@ -41,12 +42,14 @@ pub struct NamedBox {
     pub aabb: Aabb,
 }
 
-/// [`Validity`] against inflated axis-aligned boxes (the paper's method). Not `Sync`: the check
-/// counter is a `Cell`; build one per planning thread.
+/// [`Validity`] against inflated axis-aligned boxes (the paper's method), with a BVH over them so
+/// that a check costs about the same with 10 boxes as with 1000. Not `Sync`: the check counter is
+/// a `Cell`; build one per planning thread.
 #[derive(Debug, Clone)]
 pub struct BoxValidity {
     bounds: Aabb,
     boxes: Vec<NamedBox>,
+    index: BoxIndex,
     inflation: f64,
     checks: Cell<u64>,
 }
@@ -54,9 +57,11 @@ pub struct BoxValidity {
 impl BoxValidity {
     /// From already-inflated boxes; `inflation` (m) is only reported in messages.
     pub fn new(bounds: Aabb, boxes: Vec<NamedBox>, inflation: f64) -> Self {
+        let index = BoxIndex::new(boxes.iter().map(|b| b.aabb).collect());
         Self {
             bounds,
             boxes,
+            index,
             inflation,
             checks: Cell::new(0),
         }
@@ -98,20 +103,30 @@ impl Validity for BoxValidity {
 
     fn point_valid(&self, p: &Vector3<f64>) -> bool {
         self.count();
-        self.bounds.contains(p) && self.boxes.iter().all(|b| !b.aabb.contains_strict(p))
+        let boxes = self.index.boxes();
+        self.bounds.contains(p)
+            && !self
+                .index
+                .any_in(&Aabb::new((*p).into(), (*p).into()), |i| {
+                    boxes[i].contains_strict(p)
+                })
     }
 
     fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
         self.count();
+        let boxes = self.index.boxes();
         // The bounds are convex: both ends inside means the segment is inside.
         self.bounds.contains(a)
             && self.bounds.contains(b)
-            && self.boxes.iter().all(|o| !o.aabb.intersects_segment(a, b))
+            && !self
+                .index
+                .any_near_segment(a, b, |i| boxes[i].intersects_segment(a, b))
     }
 
     fn region_free(&self, region: &Aabb) -> bool {
         self.count();
-        self.boxes.iter().all(|b| !b.aabb.intersects(region))
+        let boxes = self.index.boxes();
+        !self.index.any_in(region, |i| boxes[i].intersects(region))
     }
 
     fn why_invalid(&self, p: &Vector3<f64>) -> Option<String> {
@@ -136,10 +151,7 @@ impl Validity for BoxValidity {
     }
 
     fn clearance(&self, p: &Vector3<f64>) -> f64 {
-        self.boxes
-            .iter()
-            .map(|b| b.aabb.distance_to_point(p))
-            .fold(f64::INFINITY, f64::min)
+        self.index.nearest(p).map_or(f64::INFINITY, |(_, d)| d)
     }
 
     fn checks(&self) -> u64 {

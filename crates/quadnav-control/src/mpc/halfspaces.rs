@@ -44,17 +44,34 @@ pub(crate) fn select_obstacles(
     selected: &mut [Option<usize>],
 ) {
     candidates.clear();
-    let n = lin.len() - 1;
+    let Some(n) = lin.len().checked_sub(1) else {
+        selected.iter_mut().for_each(|s| *s = None);
+        return;
+    };
     let samples = [0, n / 2, n];
-    for i in 0..world.obstacles().len() {
-        let d = samples
-            .iter()
-            .map(|&k| world.point_distance(i, t + k as f64 * dt, &lin[k]))
-            .fold(f64::INFINITY, f64::min);
-        if d <= range {
-            candidates.push((d, i));
-        }
+    // Only obstacles whose box comes within `range` of a sample point can be within `range` of
+    // it: the BVH of the fixed obstacles (and the few moving ones) gives those; each gets its
+    // exact distance (the smallest over the samples) once.
+    for &k in &samples {
+        let p = lin[k];
+        let cube = quadnav_core::Aabb::new(
+            [p.x - range, p.y - range, p.z - range],
+            [p.x + range, p.y + range, p.z + range],
+        );
+        world.any_obstacle_near(t + k as f64 * dt, &cube, |i| {
+            candidates.push((f64::INFINITY, i));
+            false
+        });
     }
+    candidates.sort_unstable_by_key(|c| c.1);
+    candidates.dedup_by_key(|c| c.1);
+    for c in candidates.iter_mut() {
+        c.0 = samples
+            .iter()
+            .map(|&k| world.point_distance(c.1, t + k as f64 * dt, &lin[k]))
+            .fold(f64::INFINITY, f64::min);
+    }
+    candidates.retain(|c| c.0 <= range);
     candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     for (slot, s) in selected.iter_mut().enumerate() {
         *s = candidates.get(slot).map(|c| c.1);
