@@ -95,7 +95,7 @@ pub struct MpcConfig {
     pub obstacle_range: f64,
     /// Clearance kept beyond the drone's bounding radius, m (default 0.05).
     pub obstacle_margin: f64,
-    /// Linear slack penalty, per m (default 100).
+    /// Linear slack penalty, per m (default 1000).
     pub slack_linear: f64,
     /// Quadratic slack penalty, per m² (default 1000).
     pub slack_quadratic: f64,

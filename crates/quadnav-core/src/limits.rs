@@ -100,6 +100,95 @@ pub fn read_text_capped(path: &std::path::Path) -> Result<String, String> {
     Ok(text)
 }
 
+/// Deepest bracket nesting (`[`/`{`) accepted in a TOML file.
+pub const MAX_TOML_BRACKETS: usize = 16;
+/// Most dotted parts of one TOML key (`a.b.c` has 3).
+pub const MAX_TOML_KEY_PARTS: usize = 16;
+
+/// Refuses TOML text whose tables would nest deeper than the parser and the code after it can
+/// recurse (a 13 KB file of nested dotted keys overflowed the stack): bracket depth at most
+/// [`MAX_TOML_BRACKETS`], keys of at most [`MAX_TOML_KEY_PARTS`] parts. A linear scan that skips
+/// strings and comments; `Err` names the line.
+pub fn check_toml_nesting(text: &str) -> Result<(), String> {
+    let bytes = text.as_bytes();
+    let mut depth = 0usize;
+    let mut line = 1usize;
+    // Dots seen in the key being read (reset at the start of each key, ended by `=`/`]`).
+    let mut key_dots = 0usize;
+    let mut in_key = true;
+    let mut i = 0;
+    while i < bytes.len() {
+        let c = bytes[i];
+        match c {
+            b'\n' => {
+                line += 1;
+                if depth == 0 {
+                    in_key = true;
+                    key_dots = 0;
+                }
+            }
+            b'#' => {
+                while i < bytes.len() && bytes[i] != b'\n' {
+                    i += 1;
+                }
+                continue;
+            }
+            b'"' | b'\'' => {
+                let triple = bytes.get(i..i + 3) == Some(&[c, c, c][..]);
+                let quote_len = if triple { 3 } else { 1 };
+                i += quote_len;
+                while i < bytes.len() {
+                    if c == b'"' && bytes[i] == b'\\' {
+                        i += 2;
+                        continue;
+                    }
+                    if bytes[i] == b'\n' {
+                        line += 1;
+                    }
+                    if bytes[i] == c && (!triple || bytes.get(i..i + 3) == Some(&[c, c, c][..])) {
+                        i += quote_len;
+                        break;
+                    }
+                    i += 1;
+                }
+                continue;
+            }
+            b'[' | b'{' => {
+                depth += 1;
+                if depth > MAX_TOML_BRACKETS {
+                    return Err(format!(
+                        "line {line}: nested deeper than {MAX_TOML_BRACKETS} brackets"
+                    ));
+                }
+                if c == b'{' {
+                    in_key = true;
+                    key_dots = 0;
+                }
+            }
+            b']' | b'}' => {
+                depth = depth.saturating_sub(1);
+                in_key = false;
+            }
+            b',' => {
+                in_key = true;
+                key_dots = 0;
+            }
+            b'=' => in_key = false,
+            b'.' if in_key => {
+                key_dots += 1;
+                if key_dots + 1 > MAX_TOML_KEY_PARTS {
+                    return Err(format!(
+                        "line {line}: a key with more than {MAX_TOML_KEY_PARTS} dotted parts"
+                    ));
+                }
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -113,5 +202,27 @@ mod tests {
         assert!(coord3("p", [0.0, 1e4, -1e4]).is_ok());
         assert!(coord3("p", [0.0, 1e5, 0.0]).is_err());
         assert!(count("n", 11, 10).is_err());
+    }
+
+    #[test]
+    fn deep_toml_is_refused_and_ordinary_toml_passes() {
+        let ok = "a.b.c = 1.5 # x.y.z.w\n[t.u]\nv = { w.x = [1.0, 2.0], s = \"a.b.c.d\" }\n";
+        assert!(check_toml_nesting(ok).is_ok());
+        let key = vec!["a"; 20].join(".");
+        assert!(check_toml_nesting(&format!("{key} = 1\n")).is_err());
+        let deep = format!("x = {}1{}\n", "[".repeat(20), "]".repeat(20));
+        assert!(check_toml_nesting(&deep).is_err());
+        for f in [
+            "corridor",
+            "figure8",
+            "partition",
+            "cluttered",
+            "corridor_fast",
+        ] {
+            let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join(format!("../../scenarios/{f}.toml"));
+            let text = std::fs::read_to_string(p).unwrap();
+            assert!(check_toml_nesting(&text).is_ok(), "{f}");
+        }
     }
 }

@@ -320,6 +320,9 @@ pub struct Projection {
     pub inside: bool,
 }
 
+/// Most loop-motion vertices in one world (each costs memory and a search step).
+const MAX_LOOP_VERTICES_PER_WORLD: usize = 100_000;
+
 /// Half-size of the first cube searched for the nearest obstacle, m.
 const CLEARANCE_START: f64 = 1.0;
 
@@ -337,6 +340,9 @@ struct Prepared {
     half_extents: Vector3<f64>,
     /// Fixed obstacles: their world AABB.
     fixed_aabb: Option<Aabb>,
+    /// Loop motions: cumulative arc length at each vertex (first 0, last the closing length), so
+    /// a position is a binary search, not a walk round the loop.
+    loop_arc: Option<Vec<f64>>,
 }
 
 /// The world of a scenario. Build it with [`World::new`]; it is immutable afterwards.
@@ -393,6 +399,7 @@ impl World {
             ));
         }
         let mut prepared = Vec::with_capacity(obstacles.len());
+        let mut loop_vertices = 0usize;
         let mut names: std::collections::HashMap<&str, usize> =
             std::collections::HashMap::with_capacity(obstacles.len());
         for (i, o) in obstacles.iter().enumerate() {
@@ -450,11 +457,36 @@ impl World {
                     "the collision library cannot test this shape against the drone",
                 ));
             }
+            let loop_arc = match &o.motion {
+                Motion::Loop { points, .. } => {
+                    loop_vertices += points.len();
+                    if loop_vertices > MAX_LOOP_VERTICES_PER_WORLD {
+                        return Err(CoreError::invalid(
+                            format!("{key}.motion.points"),
+                            format!(
+                                "the world's loop motions have more than {MAX_LOOP_VERTICES_PER_WORLD} vertices in all"
+                            ),
+                        ));
+                    }
+                    let n = points.len();
+                    let mut arc = Vec::with_capacity(n + 1);
+                    arc.push(0.0);
+                    for i in 0..n {
+                        let a = Vector3::from(points[i]);
+                        let b = Vector3::from(points[(i + 1) % n]);
+                        let last = arc.last().copied().unwrap_or(0.0);
+                        arc.push(last + (b - a).norm());
+                    }
+                    Some(arc)
+                }
+                _ => None,
+            };
             prepared.push(Prepared {
                 parry,
                 rotation,
                 half_extents,
                 fixed_aabb,
+                loop_arc,
             });
         }
         let fixed: Vec<usize> = (0..prepared.len())
@@ -525,9 +557,35 @@ impl World {
         }
     }
 
-    /// Centre of obstacle `i` at time `t`, m.
+    /// Centre of obstacle `i` at time `t`, m (the motion law, with loops looked up in their
+    /// precomputed arc lengths).
     pub fn obstacle_position(&self, i: usize, t: f64) -> Vector3<f64> {
-        self.obstacles[i].motion.position(t)
+        match (&self.obstacles[i].motion, &self.prepared[i].loop_arc) {
+            (Motion::Loop { points, speed, s0 }, Some(arc)) => {
+                let total = arc.last().copied().unwrap_or(0.0);
+                let n = points.len();
+                if n == 0 || total <= 0.0 {
+                    return points
+                        .first()
+                        .map_or(Vector3::zeros(), |p| Vector3::from(*p));
+                }
+                let s = (s0 + speed * t).rem_euclid(total);
+                // The segment k with arc[k] ≤ s < arc[k + 1].
+                let k = arc
+                    .partition_point(|&a| a <= s)
+                    .saturating_sub(1)
+                    .min(n - 1);
+                let a = Vector3::from(points[k]);
+                let b = Vector3::from(points[(k + 1) % n]);
+                let l = arc[k + 1] - arc[k];
+                if l > 0.0 {
+                    a + (b - a) * ((s - arc[k]) / l)
+                } else {
+                    a
+                }
+            }
+            (m, _) => m.position(t),
+        }
     }
 
     /// World AABB of obstacle `i` at time `t`.
@@ -836,6 +894,26 @@ mod tests {
         };
         assert!((m.position(2.5) - Vector3::new(0.5, 1.0, 0.0)).norm() < 1e-12);
         assert!((m.position(4.25) - Vector3::new(0.25, 0.0, 0.0)).norm() < 1e-12);
+        // The world's precomputed lookup agrees with the motion law everywhere.
+        let w = World::new(
+            Aabb::new([-5.0; 3], [5.0; 3]),
+            false,
+            9.8,
+            vec![Obstacle {
+                name: "walker".into(),
+                shape: Shape::Sphere { radius: 0.1 },
+                rpy: [0.0; 3],
+                motion: m.clone(),
+            }],
+        )
+        .expect("valid");
+        for k in 0..400 {
+            let t = k as f64 * 0.037 - 3.0;
+            assert!(
+                (w.obstacle_position(0, t) - m.position(t)).norm() < 1e-12,
+                "t = {t}"
+            );
+        }
     }
 
     #[test]

@@ -13,6 +13,8 @@ use crate::planner::{Clock, Plan, PlanStatus, Planner};
 use crate::problem::PlanProblem;
 use crate::validity::Validity;
 
+/// Times grid A* halves its resolution and searches again when the grid holds no path.
+const REFINEMENTS: usize = 2;
 /// Cells around the start or goal searched for a free, visible cell to join the grid.
 const ATTACH_RINGS: usize = 3;
 
@@ -39,12 +41,18 @@ pub(crate) fn astar(
     let mut g = vec![f64::INFINITY; n];
     let mut parent = vec![usize::MAX; n];
     let mut closed = vec![false; n];
-    // Costs are ≥ 0, so their IEEE bits order like the values; ties break on the index.
+    // Costs are ≥ 0, so their IEEE bits order like the values. Among equal f the deepest node
+    // (largest g) goes first, which keeps A* from fanning out over equal-cost grid paths; then the
+    // index.
     let mut open = BinaryHeap::new();
     g[source] = 0.0;
-    open.push(Reverse(((pos(source) - goal).norm().to_bits(), source)));
+    open.push(Reverse((
+        (pos(source) - goal).norm().to_bits(),
+        u64::MAX,
+        source,
+    )));
     let mut buf = Vec::new();
-    while let Some(Reverse((_, i))) = open.pop() {
+    while let Some(Reverse((_, _, i))) = open.pop() {
         if closed[i] {
             continue;
         }
@@ -69,7 +77,11 @@ pub(crate) fn astar(
             if !closed[j] && cand < g[j] {
                 g[j] = cand;
                 parent[j] = i;
-                open.push(Reverse(((cand + (pos(j) - goal).norm()).to_bits(), j)));
+                open.push(Reverse((
+                    (cand + (pos(j) - goal).norm()).to_bits(),
+                    u64::MAX - cand.to_bits(),
+                    j,
+                )));
             }
         }
     }
@@ -116,48 +128,77 @@ impl Planner for GridAstar {
     ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
-        let Some(grid) =
-            OccupancyGrid::build_until(&problem.bounds, self.resolution, validity, &|| {
-                clock.timed_out()
-            })?
-        else {
-            return Ok(clock.finish(PlanStatus::Timeout, Vec::new(), 0, 0, validity));
-        };
-        let (Some(s), Some(t)) = (
-            grid.attach(&problem.start, ATTACH_RINGS, validity),
-            grid.attach(&problem.goal, ATTACH_RINGS, validity),
-        ) else {
-            return Ok(clock.finish(PlanStatus::Exhausted, Vec::new(), 0, 0, validity));
-        };
         let mut expansions = 0;
-        let search = astar(
-            grid.len(),
-            s,
-            t,
-            |i, out| {
-                grid.neighbours(i, out);
-                out.retain(|&(j, _)| !grid.is_occupied(j));
-            },
-            |i| grid.center(i),
-            &clock,
-            &mut expansions,
-        );
-        Ok(match search {
-            Search::Found(cells) => {
-                let mut pts = vec![problem.start];
-                pts.extend(cells.iter().map(|&c| grid.center(c)));
-                pts.push(problem.goal);
-                clock.finish(
-                    PlanStatus::Exact,
-                    drop_collinear(pts),
+        let mut resolution = self.resolution;
+        let mut last = PlanStatus::Exhausted;
+        // A passage narrower than a cell can hide every cell centre: when the grid holds no path,
+        // search again on a grid twice as fine (at most `REFINEMENTS` times, within the cell cap
+        // and the shared budget).
+        for level in 0..=REFINEMENTS {
+            if level > 0 {
+                resolution *= 0.5;
+                let cells: f64 = (0..3)
+                    .map(|k| {
+                        ((problem.bounds.max[k] - problem.bounds.min[k]) / resolution)
+                            .floor()
+                            .max(1.0)
+                    })
+                    .product();
+                if cells > crate::grid::MAX_CELLS as f64 {
+                    break;
+                }
+            }
+            let Some(grid) =
+                OccupancyGrid::build_until(&problem.bounds, resolution, validity, &|| {
+                    clock.timed_out()
+                })?
+            else {
+                return Ok(clock.finish(
+                    PlanStatus::Timeout,
+                    Vec::new(),
                     expansions,
                     expansions,
                     validity,
-                )
+                ));
+            };
+            let (Some(s), Some(t)) = (
+                grid.attach(&problem.start, ATTACH_RINGS, validity),
+                grid.attach(&problem.goal, ATTACH_RINGS, validity),
+            ) else {
+                last = PlanStatus::Exhausted;
+                continue;
+            };
+            let search = astar(
+                grid.len(),
+                s,
+                t,
+                |i, out| {
+                    grid.neighbours(i, out);
+                    out.retain(|&(j, _)| !grid.is_blocked(j) && grid.edge_valid(i, j, validity));
+                },
+                |i| grid.center(i),
+                &clock,
+                &mut expansions,
+            );
+            match search {
+                Search::Found(cells) => {
+                    let mut pts = vec![problem.start];
+                    pts.extend(cells.iter().map(|&c| grid.center(c)));
+                    pts.push(problem.goal);
+                    return Ok(clock.finish(
+                        PlanStatus::Exact,
+                        drop_collinear(pts),
+                        expansions,
+                        expansions,
+                        validity,
+                    ));
+                }
+                Search::Failed(PlanStatus::Exhausted) => last = PlanStatus::Exhausted,
+                Search::Failed(status) => {
+                    return Ok(clock.finish(status, Vec::new(), expansions, expansions, validity))
+                }
             }
-            Search::Failed(status) => {
-                clock.finish(status, Vec::new(), expansions, expansions, validity)
-            }
-        })
+        }
+        Ok(clock.finish(last, Vec::new(), expansions, expansions, validity))
     }
 }

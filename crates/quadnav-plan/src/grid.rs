@@ -1,7 +1,15 @@
-//! The 3-D occupancy grid of SPEC §6, built from the inflated boxes over the planning bounds.
-//! A cell is occupied when its closed box touches an inflated obstacle, so a free cell's centre is
-//! valid and the straight segment between the centres of two 26-adjacent free cells is valid too
-//! (it stays inside the union of the two closed cells).
+//! The 3-D occupancy grid of SPEC §6, built from the inflated obstacles over the planning
+//! bounds. Each cell is one of three kinds:
+//! - *clear*: its closed box touches no inflated obstacle, so its centre is valid and the straight
+//!   segment between the centres of two 26-adjacent clear cells is valid too (it stays inside the
+//!   union of the two closed cells);
+//! - *partial*: it touches an obstacle but its centre is valid — usable, with every edge to or
+//!   from it checked exactly ([`OccupancyGrid::edge_needs_check`]);
+//! - *blocked*: its centre is invalid.
+//!
+//! Treating partial cells as usable (the paper's grid marks them occupied) makes grid A* find
+//! passages whose free width is as small as one cell, at the cost of exact checks near obstacles
+//! only.
 
 use nalgebra::Vector3;
 use quadnav_core::Aabb;
@@ -20,13 +28,29 @@ const CLOCK_EVERY_BOXES: usize = 16;
 /// Cells tested per look at the clock when every cell is asked (no obstacle boxes known).
 const CLOCK_EVERY_CELLS: usize = 4096;
 
+/// The boxes touching each partial cell: `list[cell]` indexes `lists` (`NO_LIST` for none).
+#[derive(Debug, Clone, PartialEq)]
+struct Touching {
+    boxes: Vec<Aabb>,
+    list: Vec<u32>,
+    lists: Vec<Vec<u32>>,
+}
+
+const NO_LIST: u32 = u32::MAX;
+
 /// A regular grid of cubic cells over the planning bounds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OccupancyGrid {
     origin: Vector3<f64>,
     resolution: f64,
     dims: [usize; 3],
+    /// The cell's closed box touches an inflated obstacle.
     occupied: Vec<bool>,
+    /// The cell's centre is invalid (a subset of `occupied`).
+    blocked: Vec<bool>,
+    /// For partial cells, when the obstacles are known boxes: the boxes touching the cell, so
+    /// that an edge check tests those few boxes instead of asking the validity checker.
+    touching: Option<Touching>,
 }
 
 impl OccupancyGrid {
@@ -79,6 +103,8 @@ impl OccupancyGrid {
             resolution,
             dims,
             occupied: Vec::new(),
+            blocked: Vec::new(),
+            touching: None,
         };
         let cell_box = |g: &Self, c: [usize; 3]| {
             let lo = g.origin + Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64) * resolution;
@@ -116,6 +142,12 @@ impl OccupancyGrid {
                     ));
                 }
                 g.occupied = vec![false; cells];
+                g.blocked = vec![false; cells];
+                let mut touching = Touching {
+                    boxes: ranges.iter().map(|(b, _)| **b).collect(),
+                    list: vec![NO_LIST; cells],
+                    lists: Vec::new(),
+                };
                 for (k, (b, r)) in ranges.iter().enumerate() {
                     if k % CLOCK_EVERY_BOXES == 0 && stop() {
                         return Ok(None);
@@ -124,22 +156,44 @@ impl OccupancyGrid {
                         for y in r[1].0..=r[1].1 {
                             for x in r[0].0..=r[0].1 {
                                 let idx = g.index([x, y, z]);
-                                if !g.occupied[idx] && b.intersects(&cell_box(&g, [x, y, z])) {
+                                if g.blocked[idx] {
+                                    continue;
+                                }
+                                let cell = cell_box(&g, [x, y, z]);
+                                if b.intersects(&cell) {
                                     g.occupied[idx] = true;
+                                    // A box holding the centre touches the cell, so every invalid
+                                    // centre is found here: no point check is needed afterwards.
+                                    g.blocked[idx] = b.contains_strict(&cell.center());
+                                    if !g.blocked[idx] {
+                                        if touching.list[idx] == NO_LIST {
+                                            touching.list[idx] = touching.lists.len() as u32;
+                                            touching.lists.push(Vec::new());
+                                        }
+                                        if let Some(l) =
+                                            touching.lists.get_mut(touching.list[idx] as usize)
+                                        {
+                                            l.push(k as u32);
+                                        }
+                                    }
                                 }
                             }
                         }
                     }
                 }
+                g.touching = Some(touching);
             }
             None => {
                 g.occupied = vec![false; cells];
+                g.blocked = vec![false; cells];
                 for idx in 0..cells {
                     if idx % CLOCK_EVERY_CELLS == 0 && stop() {
                         return Ok(None);
                     }
                     let c = g.coords(idx);
                     g.occupied[idx] = !validity.region_free(&cell_box(&g, c));
+                    // Touching cells whose centre is still valid stay usable (partial).
+                    g.blocked[idx] = g.occupied[idx] && !validity.point_valid(&g.center(idx));
                 }
             }
         }
@@ -206,14 +260,52 @@ impl OccupancyGrid {
                 * self.resolution
     }
 
-    /// True when cell `idx` is occupied.
+    /// True when cell `idx`'s closed box touches an inflated obstacle (partial or blocked).
     pub fn is_occupied(&self, idx: usize) -> bool {
         self.occupied[idx]
     }
 
-    /// True when `p` lies in a free cell (then `p` is valid).
+    /// True when cell `idx`'s centre is invalid: the search never enters it.
+    pub fn is_blocked(&self, idx: usize) -> bool {
+        self.blocked[idx]
+    }
+
+    /// True when the edge between the centres of neighbouring cells `i` and `j` must be checked
+    /// exactly (one of them touches an obstacle); edges between clear cells are valid.
+    pub fn edge_needs_check(&self, i: usize, j: usize) -> bool {
+        self.occupied[i] || self.occupied[j]
+    }
+
+    /// True when the straight edge between the centres of the neighbouring, unblocked cells `i`
+    /// and `j` is valid: free for two clear cells, else an exact test — against the few boxes
+    /// touching the two cells when the grid knows them, else by `validity`.
+    pub fn edge_valid(&self, i: usize, j: usize, validity: &dyn Validity) -> bool {
+        if !self.edge_needs_check(i, j) {
+            return true;
+        }
+        let (a, b) = (self.center(i), self.center(j));
+        match &self.touching {
+            Some(t) => [i, j].iter().all(|&c| {
+                t.lists.get(t.list[c] as usize).is_none_or(|list| {
+                    list.iter().all(|&k| {
+                        t.boxes
+                            .get(k as usize)
+                            .is_none_or(|bx| !bx.intersects_segment(&a, &b))
+                    })
+                })
+            }),
+            None => validity.segment_valid(&a, &b),
+        }
+    }
+
+    /// True when `p` lies in a clear cell (then `p` is valid without a check).
     pub fn is_free_at(&self, p: &Vector3<f64>) -> bool {
         !self.occupied[self.index(self.cell_of(p))]
+    }
+
+    /// True when `p` lies in a cell that is not blocked (then `p` may be valid: check it).
+    pub fn may_be_free_at(&self, p: &Vector3<f64>) -> bool {
+        !self.blocked[self.index(self.cell_of(p))]
     }
 
     /// The up to 26 neighbours of cell `idx` with their step lengths, m.
@@ -237,8 +329,8 @@ impl OccupancyGrid {
         }
     }
 
-    /// The free cell, within `rings` cells of `p`'s cell, whose centre is nearest `p` among those
-    /// reachable from `p` by a valid segment: how a start or goal joins the grid.
+    /// The unblocked cell, within `rings` cells of `p`'s cell, whose centre is nearest `p` among
+    /// those reachable from `p` by a valid segment: how a start or goal joins the grid.
     pub fn attach(&self, p: &Vector3<f64>, rings: usize, validity: &dyn Validity) -> Option<usize> {
         let c = self.cell_of(p);
         let mut best: Option<(f64, usize)> = None;
@@ -248,7 +340,7 @@ impl OccupancyGrid {
             for y in lo(1)..=hi(1) {
                 for x in lo(0)..=hi(0) {
                     let idx = self.index([x, y, z]);
-                    if self.occupied[idx] {
+                    if self.blocked[idx] {
                         continue;
                     }
                     let d = (self.center(idx) - p).norm();
@@ -281,12 +373,14 @@ mod tests {
         assert_eq!(g.dims(), [20, 10, 10]);
         for idx in 0..g.len() {
             assert_eq!(g.index(g.coords(idx)), idx);
-            if !g.is_occupied(idx) {
-                assert!(v.point_valid(&g.center(idx)));
-            }
+            assert_eq!(g.is_blocked(idx), !v.point_valid(&g.center(idx)));
+            assert!(!g.is_blocked(idx) || g.is_occupied(idx));
         }
-        // The cell [1.1, 1.2] touches the box's face at 1.13: occupied.
+        // The cell [1.1, 1.2] touches the box's face at 1.13 (occupied) but its centre 1.15 is
+        // outside the box: partial, usable with checked edges.
         assert!(g.is_occupied(g.index([11, 0, 0])));
+        assert!(!g.is_blocked(g.index([11, 0, 0])));
+        assert!(g.is_blocked(g.index([10, 0, 0])));
         assert!(!g.is_occupied(g.index([12, 0, 0])));
     }
 
@@ -347,7 +441,9 @@ mod tests {
             let b = OccupancyGrid::build(&bounds, res, &slow).expect("grid");
             assert_eq!(a.dims(), b.dims());
             let diff: Vec<usize> = (0..a.len())
-                .filter(|&i| a.is_occupied(i) != b.is_occupied(i))
+                .filter(|&i| {
+                    a.is_occupied(i) != b.is_occupied(i) || a.is_blocked(i) != b.is_blocked(i)
+                })
                 .collect();
             assert!(
                 diff.is_empty(),

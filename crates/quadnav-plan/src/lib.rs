@@ -179,8 +179,9 @@ pub fn plan_reference(
 
 /// Smallest distance from the points of `path` to `boxes`, m.
 pub fn min_distance(path: &Path, boxes: &[Aabb]) -> f64 {
+    let index = quadnav_core::bvh::BoxIndex::new(boxes.to_vec());
     path.points
         .iter()
-        .flat_map(|p| boxes.iter().map(move |b| b.distance_to_point(p)))
+        .filter_map(|p| index.nearest(p).map(|(_, d)| d))
         .fold(f64::INFINITY, f64::min)
 }

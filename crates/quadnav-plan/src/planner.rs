@@ -199,10 +199,16 @@ impl Tree {
             .item as usize
     }
 
-    /// Indices of the nodes within `radius` (m) of `p`, nearest first.
-    pub(crate) fn within(&self, p: &Vector3<f64>, radius: f64) -> Vec<usize> {
+    /// Indices of the nodes within `radius` (m) of `p`, nearest first, at most `max` of them (a
+    /// cap on the work per sample, however large the radius).
+    pub(crate) fn within(
+        &self,
+        p: &Vector3<f64>,
+        radius: f64,
+        max: std::num::NonZeroUsize,
+    ) -> Vec<usize> {
         self.kd
-            .within::<SquaredEuclidean>(&[p.x, p.y, p.z], radius * radius)
+            .nearest_n_within::<SquaredEuclidean>(&[p.x, p.y, p.z], radius * radius, max, true)
             .into_iter()
             .map(|n| n.item as usize)
             .collect()

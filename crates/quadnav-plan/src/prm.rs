@@ -55,7 +55,7 @@ impl Planner for Prm {
             }
             it += 1;
             let p = sample_uniform(&problem.bounds, rng);
-            if grid.is_free_at(&p) {
+            if grid.is_free_at(&p) || (grid.may_be_free_at(&p) && validity.point_valid(&p)) {
                 pts.push(p);
             }
         }

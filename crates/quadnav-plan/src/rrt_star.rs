@@ -46,6 +46,12 @@ impl RrtStar {
     }
 }
 
+/// Most neighbours considered for the parent choice and the rewiring of one sample: beyond
+/// k-nearest RRT*'s k = e(1 + 1/d)·ln n (≈ 40 at 10⁵ nodes), so the radius rule is unchanged in
+/// practice but a huge `step` or `gamma_scale` cannot make the search quadratic.
+const MAX_REWIRE_NEIGHBOURS: std::num::NonZeroUsize =
+    std::num::NonZeroUsize::MIN.saturating_add(63);
+
 /// Adds `delta` to the cost of every descendant of `root` (after `root`'s own cost changed).
 fn propagate(children: &[Vec<usize>], cost: &mut [f64], root: usize, delta: f64) {
     let mut stack = children[root].clone();
@@ -100,7 +106,7 @@ impl Planner for RrtStar {
                 continue;
             }
             let r = self.radius(gamma, tree.len() + 1);
-            let neighbours = tree.within(&new, r);
+            let neighbours = tree.within(&new, r, MAX_REWIRE_NEIGHBOURS);
             // Cheapest valid parent (the nearest node is valid already).
             let mut parent = near;
             let mut best = cost[near] + (new - tree.pos[near]).norm();

@@ -95,12 +95,45 @@ fn shortest_chain(p: &[Vector3<f64>], validity: &dyn Validity) -> Path {
     Path::new(out)
 }
 
+/// A long raw path (a tree grown with a tiny step has one vertex per step) first thinned
+/// greedily: from each kept vertex, the farthest later vertex it sees, found by doubling the jump
+/// and then halving back (O(log n) checks per kept vertex, not O(n²)); every kept link is checked.
+fn thin(points: &[Vector3<f64>], validity: &dyn Validity) -> Vec<Vector3<f64>> {
+    let n = points.len();
+    let mut out = vec![points[0]];
+    let mut i = 0;
+    while i + 1 < n {
+        let mut good = 1;
+        let mut jump = 2;
+        while i + jump < n && validity.segment_valid(&points[i], &points[i + jump]) {
+            good = jump;
+            jump *= 2;
+        }
+        let mut bad = jump.min(n - i);
+        while bad - good > 1 {
+            let mid = good + (bad - good) / 2;
+            if validity.segment_valid(&points[i], &points[i + mid]) {
+                good = mid;
+            } else {
+                bad = mid;
+            }
+        }
+        i += good;
+        out.push(points[i]);
+    }
+    out
+}
+
 /// The shortcut path: same ends, never longer, every segment valid when `path`'s were.
 pub fn shortcut(path: &Path, validity: &dyn Validity) -> Path {
     if path.points.len() <= 2 {
         return path.clone();
     }
-    let mut best = path.clone();
+    let mut best = if path.points.len() > MAX_CANDIDATES {
+        Path::new(thin(&path.points, validity))
+    } else {
+        path.clone()
+    };
     for _ in 0..MAX_PASSES {
         let spacing = SHORTCUT_SPACING.max(best.length() / MAX_CANDIDATES as f64);
         let mut next = shortest_chain(&densify(&best.points, spacing), validity);

@@ -47,7 +47,7 @@ pub struct Smoothed {
 
 /// Most samples of a delivered path (the clip check, the timing grid and every plot walk them):
 /// a path length over `sample_spacing` above this is refused before anything is allocated.
-pub const MAX_PATH_SAMPLES: u64 = 2_000_000;
+pub const MAX_PATH_SAMPLES: u64 = 500_000;
 
 /// Errors when the polyline through `points` sampled every `spacing` m would exceed
 /// [`MAX_PATH_SAMPLES`].

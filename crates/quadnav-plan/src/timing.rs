@@ -69,13 +69,20 @@ impl PathReference {
         crate::error::positive("planner.timing.max_speed", limits.max_speed)?;
         crate::error::positive("planner.timing.max_accel", limits.max_accel)?;
         crate::error::positive("planner.timing.max_lateral_accel", limits.max_lateral_accel)?;
-        let pos = dedup(&path.points);
-        let n = pos.len();
-        if n < 2 {
+        let mut pos = dedup(&path.points);
+        if pos.len() < 2 {
             return Err(PlanError::Path(format!(
-                "needs two distinct points to time-parametrize, got {n}"
+                "needs two distinct points to time-parametrize, got {}",
+                pos.len()
             )));
         }
+        // Both ends are at rest: a single segment would take 2Δs/(0 + 0). Its midpoint gives
+        // the speed profile somewhere to rise.
+        if pos.len() == 2 {
+            let mid = 0.5 * (pos[0] + pos[1]);
+            pos.insert(1, mid);
+        }
+        let n = pos.len();
         let ds: Vec<f64> = pos.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
         let mut s = vec![0.0];
         for d in &ds {

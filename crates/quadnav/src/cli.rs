@@ -671,6 +671,9 @@ fn summarise(params: &str, x: Option<f64>, rows: &[&SweepRow]) -> SweepSummary {
     }
 }
 
+/// Obstacles (over all combinations) up to which a sweep keeps every resolved scenario in memory.
+const SWEEP_KEPT_OBSTACLES: usize = 200_000;
+
 /// A parameter combination's label (`key=value;...`) and its first varied value, if numeric.
 pub type ComboLabel = (String, Option<f64>);
 
@@ -690,6 +693,10 @@ pub fn sweep_rows(
             file: path.display().to_string(),
             problem,
         })?;
+    quadnav_core::limits::check_toml_nesting(&text).map_err(|message| ScenarioError::Parse {
+        file: path.display().to_string(),
+        message,
+    })?;
     let combos_n = vary
         .iter()
         .try_fold(1u64, |acc, v| acc.checked_mul(v.values.len() as u64))
@@ -718,8 +725,13 @@ pub fn sweep_rows(
             })
             .collect();
     }
-    let mut scenarios = Vec::new();
+    // Every combination is resolved once here (so a bad one fails before any episode runs), but
+    // kept only while the combinations' worlds are small together; otherwise each episode
+    // resolves its own again, so memory does not grow with the number of combinations.
+    let mut scenarios: Vec<Option<Scenario>> = Vec::new();
+    let mut tables: Vec<toml::Table> = Vec::new();
     let mut labels = Vec::new();
+    let mut kept_obstacles = 0usize;
     for c in &combos {
         let mut table = base.clone();
         for (k, v) in c {
@@ -733,9 +745,16 @@ pub fn sweep_rows(
         let x = c
             .first()
             .and_then(|(_, v)| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)));
-        let scn =
-            Scenario::from_table(path, table).with_context(|| format!("scenario with {label}"))?;
-        scenarios.push(scn);
+        let scn = Scenario::from_table(path, table.clone())
+            .with_context(|| format!("scenario with {label}"))?;
+        kept_obstacles += scn.world.obstacles().len() + 1;
+        if kept_obstacles <= SWEEP_KEPT_OBSTACLES {
+            scenarios.push(Some(scn));
+            tables.push(toml::Table::new());
+        } else {
+            scenarios.push(None);
+            tables.push(table);
+        }
         labels.push((label, x));
     }
     let jobs: Vec<(usize, u64)> = (0..scenarios.len())
@@ -747,7 +766,28 @@ pub fn sweep_rows(
     let rows: Vec<SweepRow> = jobs
         .par_iter()
         .map(|&(c, i)| {
-            let scn = &scenarios[c];
+            let owned;
+            let scn = match &scenarios[c] {
+                Some(s) => s,
+                None => match Scenario::from_table(path, tables[c].clone()) {
+                    Ok(s) => {
+                        owned = s;
+                        &owned
+                    }
+                    Err(e) => {
+                        return row_of(
+                            c,
+                            &labels[c].0,
+                            i,
+                            0,
+                            Err(RunError::World(quadnav_core::CoreError::invalid(
+                                "scenario",
+                                e.to_string(),
+                            ))),
+                        )
+                    }
+                },
+            };
             let seed = episode_seed(scn.file.seed, i);
             let opts = RunOptions {
                 controller,
@@ -780,9 +820,13 @@ pub fn sweep_command(
     let vary: Vec<Vary> = vary.iter().map(|v| parse_vary(v)).collect::<Result<_>>()?;
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(t) = threads {
-        if t == 0 || t > MAX_THREADS {
+        // Each worker holds one episode (up to a few hundred MB for the largest accepted grid),
+        // so more workers than a few per core only adds memory.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let max = MAX_THREADS.min(4 * cores);
+        if t == 0 || t > max {
             return Err(usage(format!(
-                "--threads must be in 1..={MAX_THREADS}, got {t}"
+                "--threads must be in 1..={max} (4 per core on this machine), got {t}"
             )));
         }
         builder = builder.num_threads(t);

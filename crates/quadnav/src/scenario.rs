@@ -279,6 +279,12 @@ impl Scenario {
             file: file.clone(),
             problem,
         })?;
+        quadnav_core::limits::check_toml_nesting(&text).map_err(|message| {
+            ScenarioError::Parse {
+                file: file.clone(),
+                message,
+            }
+        })?;
         let value: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
             file: file.clone(),
             message: e.to_string().trim().to_string(),
@@ -289,6 +295,10 @@ impl Scenario {
     /// Reads, validates and resolves a scenario given as TOML text; `path` names it in errors
     /// and anchors the files it names (URDF, vehicle).
     pub fn from_toml_str(path: &Path, text: &str) -> Result<Self, ScenarioError> {
+        quadnav_core::limits::check_toml_nesting(text).map_err(|message| ScenarioError::Parse {
+            file: path.display().to_string(),
+            message,
+        })?;
         let value: toml::Table = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             file: path.display().to_string(),
             message: e.to_string().trim().to_string(),
@@ -340,7 +350,18 @@ impl Scenario {
                     format!("cannot read `{}`: {e}", vpath.display()),
                 ))
             })?;
-            Vehicle::from_toml_str(&text, &vpath.display().to_string()).map_err(invalid)?
+            quadnav_core::limits::check_toml_nesting(&text).map_err(|e| {
+                invalid(CoreError::invalid(
+                    "vehicle",
+                    format!("`{}`: {e}", vpath.display()),
+                ))
+            })?;
+            Vehicle::from_toml_str(&text, &vpath.display().to_string()).map_err(|e| {
+                invalid(CoreError::invalid(
+                    "vehicle",
+                    format!("in `{}`: {e}", vpath.display()),
+                ))
+            })?
         };
         let (world, planning_bounds) = build_world(&file, base).map_err(invalid)?;
         validate_mission(&file, &world, &planning_bounds, &vehicle).map_err(invalid)?;
@@ -352,6 +373,7 @@ impl Scenario {
             .map_err(|e| invalid(CoreError::invalid("controller", e.to_string())))?;
         validate_against_mission(&file).map_err(invalid)?;
         positive("sim.dt", file.sim.dt).map_err(invalid)?;
+        in_range("sim.dt", file.sim.dt, 1e-5, 0.05, "s").map_err(invalid)?;
         if file.sim.dt > 0.05 {
             return Err(invalid(CoreError::invalid(
                 "sim.dt",
@@ -362,6 +384,14 @@ impl Scenario {
             )));
         }
         validate_rates(&file).map_err(invalid)?;
+        validate_work(&file, &vehicle, &world, &planning_bounds).map_err(invalid)?;
+        // Build the controllers once, so that a Riccati equation that cannot be solved (or any
+        // other set-up failure) is found by `check`, not by `run`.
+        let shared = std::sync::Arc::new(world.clone());
+        for kind in quadnav_control::ControllerKind::ALL {
+            quadnav_control::build_controller(kind, &file.controller, &vehicle, shared.clone())
+                .map_err(|e| invalid(CoreError::invalid("controller", e.to_string())))?;
+        }
         Ok(Self {
             path: path.to_path_buf(),
             file,
@@ -805,6 +835,121 @@ fn validate_mission(
 
 /// Points at which the figure-8 is checked against the bounds and the obstacles before a run.
 const FIGURE8_CHECK_SAMPLES: usize = 2000;
+/// Fastest figure-8 accepted (peak speed), m/s.
+const MAX_FIGURE8_SPEED: f64 = 20.0;
+/// Most planner extension steps across the planning bounds' diagonal.
+const MAX_STEPS_ACROSS: f64 = 1.0e4;
+/// Most plant steps in one run (`mission.time_limit` / `sim.dt`): ~1 s of CPU per 10⁶.
+const MAX_PLANT_STEPS: f64 = 2.0e6;
+/// Most control steps (recorded samples) in one run (`mission.time_limit` × the outer rate):
+/// each sample is ~230 B in memory and a CSV row.
+const MAX_CONTROL_STEPS: f64 = 5.0e5;
+
+/// Work a run will do, and numerical stability, checked before it starts.
+fn validate_work(
+    file: &ScenarioFile,
+    vehicle: &Vehicle,
+    world: &World,
+    planning: &Aabb,
+) -> Result<(), CoreError> {
+    let m = &file.mission;
+    let dt = file.sim.dt;
+    let plant_steps = m.time_limit / dt;
+    if plant_steps > MAX_PLANT_STEPS {
+        return Err(CoreError::invalid(
+            "mission.time_limit",
+            format!(
+                "{} s at sim.dt = {dt} s is {plant_steps:.3e} plant steps, more than {MAX_PLANT_STEPS:e}",
+                m.time_limit
+            ),
+        ));
+    }
+    let c = &file.controller;
+    let rate = c.mpc.rate_hz.max(c.pid.rate_hz);
+    let control_steps = m.time_limit * rate;
+    if control_steps > MAX_CONTROL_STEPS {
+        return Err(CoreError::invalid(
+            "mission.time_limit",
+            format!(
+                "{} s at the outer loop's {rate} Hz is {control_steps:.3e} control steps, more than {MAX_CONTROL_STEPS:e}",
+                m.time_limit
+            ),
+        ));
+    }
+    // The motor speed at this gravity, not only at cf2x's 9.8 m/s².
+    let max_rpm = vehicle.max_rpm(world.gravity());
+    if !(max_rpm.is_finite() && max_rpm <= 1e6) {
+        return Err(CoreError::invalid(
+            "world.gravity",
+            format!(
+                "{} m/s² asks {max_rpm:.3e} RPM of the vehicle's rotors (at most 1e6)",
+                world.gravity()
+            ),
+        ));
+    }
+    // RK4 is stable for h·λ up to ~2.8: keep the stiff parts well inside it.
+    if file.sim.motor_lag && dt > vehicle.motor_time_constant {
+        return Err(CoreError::invalid(
+            "vehicle.motor_time_constant",
+            format!(
+                "{} s is shorter than sim.dt = {dt} s: the motor lag would make the integration unstable (use a smaller sim.dt or switch sim.motor_lag off)",
+                vehicle.motor_time_constant
+            ),
+        ));
+    }
+    if file.sim.drag {
+        let omega_sum = 4.0 * vehicle.max_rpm(world.gravity()) * 2.0 * std::f64::consts::PI / 60.0;
+        let rate = vehicle.drag_xy.max(vehicle.drag_z) * omega_sum / vehicle.mass;
+        if rate * dt > 1.0 {
+            return Err(CoreError::invalid(
+                "vehicle.drag_xy",
+                format!(
+                    "rotor drag decays velocity at {rate:.3e} 1/s, too stiff for sim.dt = {dt} s"
+                ),
+            ));
+        }
+    }
+    let p = &file.planner;
+    // A tree extended in steps far smaller than the region grows long straight chains (RRT-
+    // Connect adds one node per step), which make its kd-tree degenerate: bound the steps needed
+    // to cross the planning bounds.
+    let diagonal = Vector3::from(planning.max) - Vector3::from(planning.min);
+    for (key, step) in [
+        ("planner.rrt.step", p.rrt.step),
+        ("planner.rrt_connect.step", p.rrt_connect.step),
+        ("planner.rrt_star.step", p.rrt_star.step),
+    ] {
+        let steps = diagonal.norm() / step;
+        if steps > MAX_STEPS_ACROSS {
+            return Err(CoreError::invalid(
+                key,
+                format!(
+                    "{step} m needs {steps:.3e} steps to cross the {:.1} m planning bounds, more than {MAX_STEPS_ACROSS:e}",
+                    diagonal.norm()
+                ),
+            ));
+        }
+    }
+    // A grid coarser than the planning region has no usable cell.
+    if matches!(
+        p.algorithm,
+        quadnav_plan::Algorithm::Prm | quadnav_plan::Algorithm::Astar
+    ) {
+        let smallest = (0..3)
+            .map(|k| planning.max[k] - planning.min[k])
+            .fold(f64::INFINITY, f64::min);
+        if p.grid.resolution > smallest {
+            return Err(CoreError::invalid(
+                "planner.grid.resolution",
+                format!(
+                    "{} m is larger than the planning bounds' smallest extent {smallest} m",
+                    p.grid.resolution
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
 
 /// The figure-8's parameters in range, and its whole curve (one period suffices: it repeats)
 /// inside the flight bounds and clear of every obstacle, moving ones where they are then.
@@ -857,10 +1002,26 @@ fn validate_figure8(
         hover_time,
         flight_time,
     };
-    let end = hover_time + flight_time.min(period);
+    // Peak speed of the curve: |ṗ| ≤ Aω·√(1 + 1) (x = A sin ωt, y = A/2 sin 2ωt).
+    let omega = 2.0 * std::f64::consts::PI / period;
+    let peak = amplitude * omega * 2f64.sqrt();
+    if peak > MAX_FIGURE8_SPEED {
+        return Err(CoreError::invalid(
+            "reference.period",
+            format!(
+                "with amplitude {amplitude} m the figure-8 peaks near {peak:.1} m/s, faster than {MAX_FIGURE8_SPEED} m/s"
+            ),
+        ));
+    }
+    // The hover point, then one period of the curve itself (it repeats).
+    let span = flight_time.min(period);
     let bounds = world.bounds();
-    for k in 0..=FIGURE8_CHECK_SAMPLES {
-        let t = end * k as f64 / FIGURE8_CHECK_SAMPLES as f64;
+    for k in 0..=FIGURE8_CHECK_SAMPLES + 1 {
+        let t = if k == 0 {
+            0.0
+        } else {
+            hover_time + span * (k - 1) as f64 / FIGURE8_CHECK_SAMPLES as f64
+        };
         let p = quadnav_core::Reference::sample(&curve, t).pos;
         let r = vehicle.collision_radius;
         let inside = (0..3).all(|i| p[i] - r >= bounds.min[i] && p[i] + r <= bounds.max[i]);
