@@ -166,6 +166,9 @@ pub struct PrmConfig {
     pub nodes: usize,
     /// δ_PRM: nodes closer than this are joined when their segment is valid, m. Default 1.2.
     pub connect_radius: f64,
+    /// Share of the samples drawn by the bridge test (two invalid points close together whose
+    /// midpoint is valid: a point in a narrow passage), in [0, 1]. Default 0.25.
+    pub bridge_fraction: f64,
 }
 
 impl Default for PrmConfig {
@@ -173,6 +176,7 @@ impl Default for PrmConfig {
         Self {
             nodes: 500,
             connect_radius: 1.2,
+            bridge_fraction: 0.25,
         }
     }
 }
@@ -377,6 +381,12 @@ impl PlannerConfig {
             MAX_PRM_NODES as u64,
         )?;
         length("planner.prm.connect_radius", self.prm.connect_radius)?;
+        in_range(
+            "planner.prm.bridge_fraction",
+            self.prm.bridge_fraction,
+            0.0,
+            1.0,
+        )?;
         length("planner.grid.resolution", self.grid.resolution)?;
         in_range(
             "planner.smoothing.sample_spacing",

@@ -67,6 +67,7 @@ pub fn planner_for(algorithm: Algorithm, cfg: &PlannerConfig) -> Box<dyn Planner
             nodes: cfg.prm.nodes,
             connect_radius: cfg.prm.connect_radius,
             resolution: cfg.grid.resolution,
+            bridge_fraction: cfg.prm.bridge_fraction,
         }),
         Algorithm::Astar => Box::new(GridAstar {
             resolution: cfg.grid.resolution,

@@ -1,9 +1,13 @@
-//! PRM + A* as the paper builds it (SPEC §6): the occupancy grid from the inflated boxes, nodes
-//! sampled uniformly in its free cells, edges between nodes closer than δ_PRM whose straight
-//! segment is valid (exact check), then A* with the Euclidean heuristic from start to goal.
+//! PRM + A* (SPEC §6): the occupancy grid from the inflated boxes, nodes sampled in free space,
+//! edges between nodes closer than δ_PRM whose straight segment is valid (exact check), then A*
+//! with the Euclidean heuristic from start to goal. Beyond the paper, for narrow passages: a share
+//! of the nodes comes from the bridge test, each node joins at most its 32 nearest neighbours, and
+//! a roadmap that does not join start and goal is grown (twice the nodes) and searched again,
+//! within the iteration budget.
 
 use kiddo::{KdTree, SquaredEuclidean};
 use nalgebra::Vector3;
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::astar::{astar, Search};
@@ -16,6 +20,23 @@ use crate::validity::Validity;
 /// Most neighbours each roadmap node tries to join (the nearest within δ_PRM).
 const MAX_NEIGHBOURS: std::num::NonZeroUsize = std::num::NonZeroUsize::MIN.saturating_add(31);
 
+/// Standard deviation of the bridge test's second point, m (at most half of δ_PRM).
+const BRIDGE_SIGMA: f64 = 0.5;
+
+/// A position's bits, to find identical samples.
+fn bits(p: &Vector3<f64>) -> [u64; 3] {
+    [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
+}
+
+/// A standard normal 3-vector (Box–Muller on the planner's own generator).
+fn gaussian3(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    Vector3::from_fn(|_, _| {
+        let u1: f64 = rng.gen_range(f64::MIN_POSITIVE..1.0);
+        let u2: f64 = rng.gen();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    })
+}
+
 /// PRM parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Prm {
@@ -25,6 +46,8 @@ pub struct Prm {
     pub connect_radius: f64,
     /// Occupancy grid cell edge, m.
     pub resolution: f64,
+    /// Share of samples drawn by the bridge test (narrow passages), in [0, 1].
+    pub bridge_fraction: f64,
 }
 
 impl Planner for Prm {
@@ -47,71 +70,119 @@ impl Planner for Prm {
         else {
             return Ok(clock.finish(PlanStatus::Timeout, Vec::new(), 0, 0, validity));
         };
+        let free = |p: &Vector3<f64>| {
+            grid.is_free_at(p) || (grid.may_be_free_at(p) && validity.point_valid(p))
+        };
         let mut pts = vec![problem.start, problem.goal];
-        let mut it = 0;
-        while pts.len() < self.nodes + 2 {
-            if let Some(status) = clock.over(it) {
-                return Ok(clock.finish(status, Vec::new(), it, pts.len() as u64, validity));
-            }
-            it += 1;
-            let p = sample_uniform(&problem.bounds, rng);
-            if grid.is_free_at(&p) || (grid.may_be_free_at(&p) && validity.point_valid(&p)) {
-                pts.push(p);
-            }
+        let mut seen = std::collections::HashSet::new();
+        for p in &pts {
+            seen.insert(bits(p));
         }
-        // Identical samples (possible in a degenerate region) would be one node twice, and more
-        // than a leaf's worth of them would overflow the kd-tree: keep the first of each.
-        let mut seen = std::collections::HashSet::with_capacity(pts.len());
-        pts.retain(|p| seen.insert([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]));
-        let mut kd: KdTree<f64, 3> = KdTree::with_capacity(pts.len());
+        let mut kd: KdTree<f64, 3> = KdTree::new();
         for (i, p) in pts.iter().enumerate() {
             kd.add(&[p.x, p.y, p.z], i as u64);
         }
-        let r2 = self.connect_radius * self.connect_radius;
         let mut adj: Vec<Vec<(usize, f64)>> = vec![Vec::new(); pts.len()];
-        // Every edge test counts against the iteration budget, and no node tests more than its
-        // nearest `MAX_NEIGHBOURS` within δ_PRM, so a large radius cannot make the roadmap quadratic.
-        for i in 0..pts.len() {
-            if let Some(status) = clock.over(it) {
-                return Ok(clock.finish(status, Vec::new(), it, pts.len() as u64, validity));
-            }
-            let p = pts[i];
-            for nb in
-                kd.nearest_n_within::<SquaredEuclidean>(&[p.x, p.y, p.z], r2, MAX_NEIGHBOURS, true)
-            {
-                let j = nb.item as usize;
-                if j <= i {
-                    continue;
+        let r2 = self.connect_radius * self.connect_radius;
+        let sigma = (0.5 * self.connect_radius).min(BRIDGE_SIGMA);
+        let mut connected = 0;
+        let mut target = self.nodes + 2;
+        let mut it = 0;
+        // Rounds: sample up to `target` nodes, join the new ones, search; a roadmap that does not
+        // yet join start and goal gets twice the nodes (the iteration budget bounds the rounds).
+        loop {
+            while pts.len() < target {
+                if let Some(status) = clock.over(it) {
+                    return Ok(clock.finish(status, Vec::new(), it, pts.len() as u64, validity));
                 }
                 it += 1;
-                if validity.segment_valid(&p, &pts[j]) {
-                    let d = nb.distance.sqrt();
-                    adj[i].push((j, d));
-                    adj[j].push((i, d));
+                let p = sample_uniform(&problem.bounds, rng);
+                let node = if rng.gen::<f64>() < self.bridge_fraction {
+                    // Bridge test (Hsu et al. 2003): two invalid points close together whose
+                    // midpoint is valid lie across a narrow passage.
+                    if free(&p) {
+                        None
+                    } else {
+                        let q = p + gaussian3(rng) * sigma;
+                        let mid = 0.5 * (p + q);
+                        (!free(&q) && problem.bounds.contains(&mid) && free(&mid)).then_some(mid)
+                    }
+                } else {
+                    free(&p).then_some(p)
+                };
+                // Identical samples would be one node twice (and overflow a kd-tree leaf).
+                if let Some(n) = node.filter(|n| seen.insert(bits(n))) {
+                    kd.add(&[n.x, n.y, n.z], pts.len() as u64);
+                    pts.push(n);
+                    adj.push(Vec::new());
+                }
+            }
+            // Join each new node to its nearest (at most `MAX_NEIGHBOURS`) nodes within δ_PRM;
+            // every edge test counts against the iteration budget.
+            for i in connected..pts.len() {
+                if let Some(status) = clock.over(it) {
+                    return Ok(clock.finish(status, Vec::new(), it, pts.len() as u64, validity));
+                }
+                let p = pts[i];
+                for nb in kd.nearest_n_within::<SquaredEuclidean>(
+                    &[p.x, p.y, p.z],
+                    r2,
+                    MAX_NEIGHBOURS,
+                    true,
+                ) {
+                    let j = nb.item as usize;
+                    // Each pair is tried once, from its later node.
+                    if j >= i {
+                        continue;
+                    }
+                    it += 1;
+                    if validity.segment_valid(&p, &pts[j]) {
+                        let d = nb.distance.sqrt();
+                        adj[i].push((j, d));
+                        adj[j].push((i, d));
+                    }
+                }
+            }
+            connected = pts.len();
+            // Sampling, edge tests and A* expansions share the iteration budget.
+            let mut expansions = it;
+            let search = astar(
+                pts.len(),
+                0,
+                1,
+                |i, out| {
+                    out.clear();
+                    out.extend_from_slice(&adj[i]);
+                },
+                |i| pts[i],
+                &clock,
+                &mut expansions,
+            );
+            let nodes = pts.len() as u64;
+            match search {
+                Search::Found(ids) => {
+                    let path: Vec<Vector3<f64>> = ids.iter().map(|&i| pts[i]).collect();
+                    return Ok(clock.finish(PlanStatus::Exact, path, expansions, nodes, validity));
+                }
+                Search::Failed(PlanStatus::Exhausted) => {
+                    it = expansions;
+                    target = target
+                        .saturating_mul(2)
+                        .min(crate::config::MAX_PRM_NODES * 8);
+                    if pts.len() >= target {
+                        return Ok(clock.finish(
+                            PlanStatus::Exhausted,
+                            Vec::new(),
+                            it,
+                            nodes,
+                            validity,
+                        ));
+                    }
+                }
+                Search::Failed(status) => {
+                    return Ok(clock.finish(status, Vec::new(), expansions, nodes, validity))
                 }
             }
         }
-        // Sampling iterations and A* expansions share the iteration budget.
-        let mut expansions = it;
-        let search = astar(
-            pts.len(),
-            0,
-            1,
-            |i, out| {
-                out.clear();
-                out.extend_from_slice(&adj[i]);
-            },
-            |i| pts[i],
-            &clock,
-            &mut expansions,
-        );
-        let nodes = pts.len() as u64;
-        Ok(match search {
-            Search::Found(ids) => {
-                let path: Vec<Vector3<f64>> = ids.iter().map(|&i| pts[i]).collect();
-                clock.finish(PlanStatus::Exact, path, expansions, nodes, validity)
-            }
-            Search::Failed(status) => clock.finish(status, Vec::new(), expansions, nodes, validity),
-        })
     }
 }

@@ -117,6 +117,10 @@ pub struct RandomBoxes {
     pub keep_clear: f64,
     /// Seed of the generator (independent of the scenario seed, so sweeps keep the same room).
     pub seed: u64,
+    /// Share of the obstacles made upright cylinders ("pillars", radius half the smaller of the
+    /// drawn x and y sizes, height the drawn z size) instead of boxes, in [0, 1]. Default 0.
+    #[serde(default)]
+    pub cylinder_fraction: f64,
 }
 
 /// `[world]`.
@@ -691,9 +695,17 @@ fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>
         let size = [0, 1, 2].map(|k| rng.gen_range(rb.size_min[k]..=rb.size_max[k]));
         let x = rng.gen_range(rb.region.min[0]..rb.region.max[0]);
         let y = rng.gen_range(rb.region.min[1]..rb.region.max[1]);
+        // Drawn only when pillars are asked for, so box-only rooms keep their old layout.
+        let pillar = rb.cylinder_fraction > 0.0 && rng.gen::<f64>() < rb.cylinder_fraction;
+        let half = if pillar {
+            let r = 0.5 * size[0].min(size[1]);
+            [r, r]
+        } else {
+            [size[0] / 2.0, size[1] / 2.0]
+        };
         let aabb = Aabb::new(
-            [x - size[0] / 2.0, y - size[1] / 2.0, 0.0],
-            [x + size[0] / 2.0, y + size[1] / 2.0, size[2]],
+            [x - half[0], y - half[1], 0.0],
+            [x + half[0], y + half[1], size[2]],
         );
         if clear
             .iter()
@@ -701,11 +713,19 @@ fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>
         {
             continue;
         }
-        out.push(Obstacle::fixed(
-            format!("box_{}", out.len() + 1),
-            Shape::Box { size },
-            [x, y, size[2] / 2.0],
-        ));
+        let k = out.len() + 1;
+        let (name, shape) = if pillar {
+            (
+                format!("pillar_{k}"),
+                Shape::Cylinder {
+                    radius: half[0],
+                    height: size[2],
+                },
+            )
+        } else {
+            (format!("box_{k}"), Shape::Box { size })
+        };
+        out.push(Obstacle::fixed(name, shape, [x, y, size[2] / 2.0]));
     }
     Ok(out)
 }
