@@ -9,10 +9,13 @@
 // algorithms be compared independently of the checkers' speed.
 //
 // Build: g++ -O2 -std=c++17 -I/usr/include/ompl-1.5 -I/usr/include/eigen3 driver.cpp -lompl
-// Usage: driver WORLD_FILE PLANNER TRIALS SEED RANGE GOAL_BIAS GOAL_THRESHOLD TIME_LIMIT_S
+// Usage: driver WORLD_FILE PLANNER TRIALS SEED RANGE GOAL_BIAS GOAL_THRESHOLD TIME_LIMIT_S ITERATIONS
 //   PLANNER: rrt | rrt_connect | prm | rrt_star; RANGE <= 0 keeps OMPL's default range.
+//   ITERATIONS > 0 stops after that many planner iterations (RRT*, as quadnav's fixed budget:
+//   OMPL's RRT* reports its solution only when it stops); 0 stops at the first exact solution.
 #include <ompl/base/MotionValidator.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/base/terminationconditions/IterationTerminationCondition.h>
 #include <ompl/geometric/PathSimplifier.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/prm/PRM.h>
@@ -117,8 +120,8 @@ static World read_world(const std::string &path) {
 }
 
 int main(int argc, char **argv) {
-  if (argc != 9) {
-    std::cerr << "usage: driver WORLD PLANNER TRIALS SEED RANGE GOAL_BIAS GOAL_THRESHOLD TIME_LIMIT_S\n";
+  if (argc != 10) {
+    std::cerr << "usage: driver WORLD PLANNER TRIALS SEED RANGE GOAL_BIAS GOAL_THRESHOLD TIME_LIMIT_S ITERATIONS\n";
     return 2;
   }
   ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
@@ -128,6 +131,7 @@ int main(int argc, char **argv) {
   ompl::RNG::setSeed(std::stoul(argv[4]));
   const double range = std::stod(argv[5]), goal_bias = std::stod(argv[6]);
   const double threshold = std::stod(argv[7]), time_limit = std::stod(argv[8]);
+  const unsigned iterations = std::stoul(argv[9]);
 
   auto space = std::make_shared<ob::RealVectorStateSpace>(3);
   ob::RealVectorBounds bounds(3);
@@ -176,8 +180,13 @@ int main(int argc, char **argv) {
     state_checks = 0;
     motion_checks = 0;
     auto pdef = ss.getProblemDefinition();
-    auto ptc = ob::plannerOrTerminationCondition(ob::timedPlannerTerminationCondition(time_limit),
-                                                 ob::exactSolnPlannerTerminationCondition(pdef));
+    auto ptc = iterations > 0
+                   ? ob::plannerOrTerminationCondition(
+                         ob::timedPlannerTerminationCondition(time_limit),
+                         ob::PlannerTerminationCondition(ob::IterationTerminationCondition(iterations)))
+                   : ob::plannerOrTerminationCondition(
+                         ob::timedPlannerTerminationCondition(time_limit),
+                         ob::exactSolnPlannerTerminationCondition(pdef));
     auto t0 = std::chrono::steady_clock::now();
     ob::PlannerStatus status = p->solve(ptc);
     auto t1 = std::chrono::steady_clock::now();

@@ -79,6 +79,10 @@ def main():
         "step = 1.0",
         "iterations = 10000",
         "",
+        "[planner.prm]",
+        "nodes = 200",
+        "connect_radius = 3.0",
+        "",
     ]
     with open("scenarios/warehouse.toml", "w") as f:
         f.write("\n".join(lines))

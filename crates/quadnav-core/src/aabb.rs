@@ -4,6 +4,28 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+/// A segment a→b prepared for slab tests against many boxes ([`Aabb::hit_by`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentProbe {
+    a: [f64; 3],
+    inv: [f64; 3],
+    /// The segment does not move along this axis (|d| < 1e-15).
+    flat: [bool; 3],
+}
+
+impl SegmentProbe {
+    /// Prepares the segment from `a` to `b` (m).
+    #[inline]
+    pub fn new(a: &Vector3<f64>, b: &Vector3<f64>) -> Self {
+        let d = b - a;
+        Self {
+            a: [a.x, a.y, a.z],
+            inv: [1.0 / d.x, 1.0 / d.y, 1.0 / d.z],
+            flat: [d.x.abs() < 1e-15, d.y.abs() < 1e-15, d.z.abs() < 1e-15],
+        }
+    }
+}
+
 /// An axis-aligned box [min, max], m.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Aabb {
@@ -20,6 +42,7 @@ impl Aabb {
     }
 
     /// The box grown by `r` on every side (shrunk when negative).
+    #[inline]
     pub fn inflated(&self, r: f64) -> Self {
         Self {
             min: self.min.map(|v| v - r),
@@ -46,16 +69,19 @@ impl Aabb {
     }
 
     /// True when `p` lies inside or on the box.
+    #[inline]
     pub fn contains(&self, p: &Vector3<f64>) -> bool {
         (0..3).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
     }
 
     /// True when `p` lies strictly inside the box.
+    #[inline]
     pub fn contains_strict(&self, p: &Vector3<f64>) -> bool {
         (0..3).all(|i| p[i] > self.min[i] && p[i] < self.max[i])
     }
 
     /// Euclidean distance from `p` to the box (0 inside), m.
+    #[inline]
     pub fn distance_to_point(&self, p: &Vector3<f64>) -> f64 {
         let mut d2 = 0.0;
         for i in 0..3 {
@@ -66,24 +92,32 @@ impl Aabb {
     }
 
     /// True when the two boxes overlap (touching counts).
+    #[inline]
     pub fn intersects(&self, other: &Aabb) -> bool {
         (0..3).all(|i| self.min[i] <= other.max[i] && other.min[i] <= self.max[i])
     }
 
     /// Exact segment test (slab method): true when the closed segment a→b meets the open box.
     /// Touching a face from outside does not count, so paths may run along an inflated face.
+    #[inline]
     pub fn intersects_segment(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
-        let d = b - a;
+        self.hit_by(&SegmentProbe::new(a, b))
+    }
+
+    /// [`Aabb::intersects_segment`] with the segment's per-axis inverses computed once, for
+    /// testing one segment against many boxes (the same arithmetic, so the same answers).
+    #[inline]
+    pub fn hit_by(&self, s: &SegmentProbe) -> bool {
         let mut t0: f64 = 0.0;
         let mut t1: f64 = 1.0;
         for i in 0..3 {
-            if d[i].abs() < 1e-15 {
-                if a[i] <= self.min[i] || a[i] >= self.max[i] {
+            if s.flat[i] {
+                if s.a[i] <= self.min[i] || s.a[i] >= self.max[i] {
                     return false;
                 }
             } else {
-                let inv = 1.0 / d[i];
-                let (mut ta, mut tb) = ((self.min[i] - a[i]) * inv, (self.max[i] - a[i]) * inv);
+                let inv = s.inv[i];
+                let (mut ta, mut tb) = ((self.min[i] - s.a[i]) * inv, (self.max[i] - s.a[i]) * inv);
                 if ta > tb {
                     std::mem::swap(&mut ta, &mut tb);
                 }
@@ -98,6 +132,7 @@ impl Aabb {
     }
 
     /// Smallest box holding both.
+    #[inline]
     pub fn union(&self, other: &Aabb) -> Aabb {
         Aabb {
             min: [0, 1, 2].map(|i| self.min[i].min(other.min[i])),

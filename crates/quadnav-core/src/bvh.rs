@@ -125,13 +125,18 @@ impl BoxIndex {
     }
 
     /// Calls `hit(i)` for the boxes near the segment a→b (those meeting the bounding box of one of
-    /// its pieces; a box may be offered more than once) until it returns true.
+    /// its pieces, or every box when there are few; a box may be offered more than once) until it
+    /// returns true.
     pub fn any_near_segment(
         &self,
         a: &Vector3<f64>,
         b: &Vector3<f64>,
         mut hit: impl FnMut(usize) -> bool,
     ) -> bool {
+        if self.boxes.len() < LINEAR_BELOW {
+            // Few boxes: the exact test on each is cheaper than any prefilter.
+            return (0..self.boxes.len()).any(hit);
+        }
         let len = (b - a).norm();
         let pieces = (len / self.piece).ceil().clamp(1.0, SEGMENT_PIECES * 4.0) as usize;
         (0..pieces).any(|k| {

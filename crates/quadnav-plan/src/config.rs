@@ -20,7 +20,7 @@
 //! gamma_scale = 1.1
 //! iterations = 3000
 //! [planner.prm]
-//! nodes = 500
+//! nodes = 50
 //! connect_radius = 1.2
 //! [planner.grid]
 //! resolution = 0.1
@@ -162,7 +162,8 @@ impl Default for RrtStarConfig {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct PrmConfig {
-    /// Roadmap nodes sampled in the grid's free space (start and goal come on top). Default 500.
+    /// Nodes of the first roadmap, sampled in free space (start and goal come on top); a roadmap
+    /// that does not join start and goal is grown to twice as many. Default 50.
     pub nodes: usize,
     /// δ_PRM: nodes closer than this are joined when their segment is valid, m. Default 1.2.
     pub connect_radius: f64,
@@ -174,7 +175,7 @@ pub struct PrmConfig {
 impl Default for PrmConfig {
     fn default() -> Self {
         Self {
-            nodes: 500,
+            nodes: 50,
             connect_radius: 1.2,
             bridge_fraction: 0.25,
         }

@@ -66,7 +66,6 @@ pub fn planner_for(algorithm: Algorithm, cfg: &PlannerConfig) -> Box<dyn Planner
         Algorithm::Prm => Box::new(Prm {
             nodes: cfg.prm.nodes,
             connect_radius: cfg.prm.connect_radius,
-            resolution: cfg.grid.resolution,
             bridge_fraction: cfg.prm.bridge_fraction,
         }),
         Algorithm::Astar => Box::new(GridAstar {

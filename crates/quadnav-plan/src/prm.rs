@@ -1,9 +1,10 @@
-//! PRM + A* (SPEC §6): the occupancy grid from the inflated boxes, nodes sampled in free space,
-//! edges between nodes closer than δ_PRM whose straight segment is valid (exact check), then A*
-//! with the Euclidean heuristic from start to goal. Beyond the paper, for narrow passages: a share
-//! of the nodes comes from the bridge test, each node joins at most its 32 nearest neighbours, and
-//! a roadmap that does not join start and goal is grown (twice the nodes) and searched again,
-//! within the iteration budget.
+//! PRM + A* (SPEC §6): nodes sampled in free space (each sample checked exactly; the paper
+//! filters them through its occupancy grid, which a cheap exact check makes unnecessary), edges
+//! between nodes closer than δ_PRM whose straight segment is valid (exact check), then A* with the
+//! Euclidean heuristic from start to goal. Beyond the paper, as OMPL's PRM grows its roadmap until
+//! it joins start and goal: the first roadmap has `nodes` nodes, and one that does not join them is
+//! grown (twice the nodes) and searched again, within the iteration budget; a share of the nodes
+//! comes from the bridge test (narrow passages); each node joins at most its 32 nearest neighbours.
 
 use kiddo::{KdTree, SquaredEuclidean};
 use nalgebra::Vector3;
@@ -12,7 +13,6 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::astar::{astar, Search};
 use crate::error::PlanError;
-use crate::grid::OccupancyGrid;
 use crate::planner::{sample_uniform, Clock, Plan, PlanStatus, Planner};
 use crate::problem::PlanProblem;
 use crate::validity::Validity;
@@ -44,8 +44,6 @@ pub struct Prm {
     pub nodes: usize,
     /// δ_PRM, m.
     pub connect_radius: f64,
-    /// Occupancy grid cell edge, m.
-    pub resolution: f64,
     /// Share of samples drawn by the bridge test (narrow passages), in [0, 1].
     pub bridge_fraction: f64,
 }
@@ -63,16 +61,9 @@ impl Planner for Prm {
     ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
-        let Some(grid) =
-            OccupancyGrid::build_until(&problem.bounds, self.resolution, validity, &|| {
-                clock.timed_out()
-            })?
-        else {
-            return Ok(clock.finish(PlanStatus::Timeout, Vec::new(), 0, 0, validity));
-        };
-        let free = |p: &Vector3<f64>| {
-            grid.is_free_at(p) || (grid.may_be_free_at(p) && validity.point_valid(p))
-        };
+        // Samples are checked exactly (the BVH makes a point check cheap), so no occupancy grid
+        // has to be built first.
+        let free = |p: &Vector3<f64>| validity.point_valid(p);
         let mut pts = vec![problem.start, problem.goal];
         let mut seen = std::collections::HashSet::new();
         for p in &pts {

@@ -115,12 +115,13 @@ impl Validity for BoxValidity {
     fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
         self.count();
         let boxes = self.index.boxes();
+        let probe = quadnav_core::aabb::SegmentProbe::new(a, b);
         // The bounds are convex: both ends inside means the segment is inside.
         self.bounds.contains(a)
             && self.bounds.contains(b)
             && !self
                 .index
-                .any_near_segment(a, b, |i| boxes[i].intersects_segment(a, b))
+                .any_near_segment(a, b, |i| boxes[i].hit_by(&probe))
     }
 
     fn region_free(&self, region: &Aabb) -> bool {

@@ -108,6 +108,36 @@ pub fn load(path: &Path) -> Result<Scenario> {
     Ok(Scenario::load(path)?)
 }
 
+/// Loads a scenario with `--set KEY=VALUE` overrides applied to its table first (each value read
+/// as TOML, as `--vary` reads its values); the result is validated like any scenario.
+pub fn load_with(path: &Path, sets: &[String]) -> Result<Scenario> {
+    if sets.is_empty() {
+        return load(path);
+    }
+    let text =
+        quadnav_core::limits::read_text_capped(path).map_err(|problem| ScenarioError::Io {
+            file: path.display().to_string(),
+            problem,
+        })?;
+    quadnav_core::limits::check_toml_nesting(&text).map_err(|message| ScenarioError::Parse {
+        file: path.display().to_string(),
+        message,
+    })?;
+    let mut table: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
+        file: path.display().to_string(),
+        message: e.to_string().trim().to_string(),
+    })?;
+    for set in sets {
+        let v = parse_vary(set).map_err(|e| usage(format!("--set: {e}")))?;
+        let [value] = v.values.as_slice() else {
+            return Err(usage(format!("--set `{set}`: give one value")));
+        };
+        set_key(&mut table, &v.key, value.clone())?;
+    }
+    let label = sets.join(", ");
+    Scenario::from_table(path, table).with_context(|| format!("with --set {label}"))
+}
+
 fn shape_text(s: &Shape) -> String {
     match s {
         Shape::Box { size } => format!("box {:.2} x {:.2} x {:.2} m", size[0], size[1], size[2]),

@@ -55,6 +55,9 @@ enum Command {
         /// Overwrite an existing output folder.
         #[arg(long)]
         force: bool,
+        /// Override a scenario key, e.g. `planner.rrt_connect.step=1.0` (repeatable).
+        #[arg(long = "set")]
+        set: Vec<String>,
     },
     /// Plan once and fly the closed loop; write the run folder and print a summary.
     Run {
@@ -72,6 +75,9 @@ enum Command {
         /// Overwrite an existing run folder.
         #[arg(long)]
         force: bool,
+        /// Override a scenario key, e.g. `controller.mpc.horizon=30` (repeatable).
+        #[arg(long = "set")]
+        set: Vec<String>,
     },
     /// Fly several controllers on one scenario: the paper's Table I and the XY plot (Fig. 7).
     Compare {
@@ -174,8 +180,9 @@ fn dispatch(cli: Cli) -> Result<()> {
             runs,
             out,
             force,
+            set,
         } => {
-            let scn = cli::load(&scenario)?;
+            let scn = cli::load_with(&scenario, &set)?;
             let out = out.unwrap_or_else(|| default_out(&scenario, "plan"));
             cli::plan_command(&scn, planner.as_deref(), runs, &out, force)
         }
@@ -185,8 +192,9 @@ fn dispatch(cli: Cli) -> Result<()> {
             seed,
             out,
             force,
+            set,
         } => {
-            let scn = cli::load(&scenario)?;
+            let scn = cli::load_with(&scenario, &set)?;
             let out = out.unwrap_or_else(|| default_out(&scenario, controller.as_str()));
             cli::run_command(&scn, controller, seed.unwrap_or(scn.file.seed), &out, force)
         }
