@@ -125,7 +125,7 @@ def main():
                 step, bias, tol = s[planner]
                 iters = s["rrt_star_iterations"] if planner == "rrt_star" else 0
                 o = ompl(world, planner, args.runs, step, bias, tol, iters)
-                rows = [("matched", o, q[planner])]
+                rows = [("own settings" if planner == "prm" else "matched", o, q[planner])]
                 if planner in ("rrt", "rrt_connect"):
                     steps = sorted({step, 1.0, round(0.2 * extent, 3)})
                     best_o = min((ompl(world, planner, args.runs, st, bias, tol) | {"step": st}
