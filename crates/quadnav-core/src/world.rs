@@ -513,6 +513,52 @@ impl World {
         })
     }
 
+    /// Calls `f(i)` for every fixed obstacle whose box meets the closed `region` (through the
+    /// BVH) until it returns true; returns whether it did.
+    pub fn any_fixed_near(&self, region: &Aabb, mut f: impl FnMut(usize) -> bool) -> bool {
+        self.fixed_index.any_in(region, |k| f(self.fixed[k]))
+    }
+
+    /// Exact distance between the segment a→b (m) and obstacle `i` at time `t`, m (0 when they
+    /// touch or overlap): the planners' test against real shapes, inflated by a sphere.
+    pub fn segment_distance(
+        &self,
+        i: usize,
+        t: f64,
+        a: &Vector3<f64>,
+        b: &Vector3<f64>,
+    ) -> Result<f64, CoreError> {
+        if a == b {
+            return Ok(self.point_distance(i, t, a).max(0.0));
+        }
+        let seg = parry3d_f64::shape::Segment::new(Point3::from(*a), Point3::from(*b));
+        query::distance(
+            &Isometry3::identity(),
+            &seg,
+            &self.iso(i, t),
+            self.prepared[i].parry.shape(),
+        )
+        .map_err(|_| self.unsupported(i))
+    }
+
+    /// Exact distance between the closed box `region` and obstacle `i` at time `t`, m (0 when
+    /// they touch or overlap).
+    pub fn region_distance(&self, i: usize, t: f64, region: &Aabb) -> Result<f64, CoreError> {
+        let cuboid = Cuboid::new(region.size() * 0.5);
+        let iso = Isometry3::from_parts(
+            Translation3::from(region.center()),
+            UnitQuaternion::identity(),
+        );
+        // GJK on the support maps, not parry 0.17's cuboid–cuboid special case: that one answered
+        // 0.27 m for two axis-aligned boxes 0.1 m apart whose faces share a plane.
+        let shape = self.prepared[i].parry.shape();
+        let obstacle = shape.as_support_map().ok_or_else(|| self.unsupported(i))?;
+        let pos12 = iso.inv_mul(&self.iso(i, t));
+        Ok(query::details::distance_support_map_support_map(
+            &pos12, &cuboid, obstacle,
+        ))
+    }
+
     /// Calls `f(i)` for every obstacle whose box at time `t` meets the closed `region`: the fixed
     /// ones through the BVH, the moving ones one by one. Stops when `f` returns true; returns
     /// whether it did.
@@ -979,6 +1025,35 @@ mod tests {
         assert!((d - 0.75).abs() < 1e-9, "{d}");
         let sw = w.obstacle_swept_aabb(1);
         assert!((sw.min[1] + 1.25).abs() < 1e-12 && (sw.max[1] - 1.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn region_and_segment_distances_are_exact() {
+        let w = World::new(
+            Aabb::new([0.0; 3], [5.0; 3]),
+            false,
+            9.8,
+            vec![Obstacle::fixed(
+                "table",
+                Shape::Box {
+                    size: [1.2, 0.8, 0.75],
+                },
+                [3.0, -0.5, 0.375],
+            )],
+        )
+        .expect("valid");
+        // A cell 0.1 m short of the table in x whose face shares the plane y = −0.1 with it
+        // (parry's cuboid–cuboid distance said 0.27 m here).
+        let cell = Aabb::new([2.2, -0.1, 0.4], [2.3, 0.0, 0.5]);
+        let d = w.region_distance(0, 0.0, &cell).expect("supported");
+        assert!((d - 0.1).abs() < 1e-9, "{d}");
+        let a = Vector3::new(0.45, -0.05, 0.45);
+        let b = Vector3::new(2.25, -0.05, 0.45);
+        let d = w.segment_distance(0, 0.0, &a, &b).expect("supported");
+        assert!(
+            (d - (0.15f64.powi(2) + 0.05f64.powi(2)).sqrt()).abs() < 1e-9,
+            "{d}"
+        );
     }
 
     #[test]

@@ -4,6 +4,7 @@
 //! [planner]
 //! algorithm = "rrt"        # rrt | rrt_connect | rrt_star | prm | astar
 //! margin = 0.1             # m, added to the drone radius to inflate the obstacle boxes
+//! obstacles = "aabb"       # aabb (inflated bounding boxes, the paper's) | exact (real shapes)
 //! shortcut = true
 //! max_iterations = 200000
 //! time_limit = 5.0         # s
@@ -90,6 +91,19 @@ impl Algorithm {
                 )
             })
     }
+}
+
+/// What the planners check paths against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstacleModel {
+    /// The static obstacles' axis-aligned bounding boxes, inflated by the drone radius + margin
+    /// on every side (the paper's model, SPEC §6). Default.
+    #[default]
+    Aabb,
+    /// Their real shapes (rotated boxes, cylinders, spheres, each URDF part) inflated by a sphere
+    /// of radius drone radius + margin: exact distances, no bounding-box corners.
+    Exact,
 }
 
 /// `[planner.rrt]`.
@@ -265,6 +279,8 @@ pub struct PlannerConfig {
     pub algorithm: Algorithm,
     /// Added to the drone radius to inflate the obstacle boxes, m. Default 0.1.
     pub margin: f64,
+    /// `"aabb"` (default: the paper's inflated bounding boxes) or `"exact"` (the real shapes).
+    pub obstacles: ObstacleModel,
     /// Greedy shortcutting of the raw path before smoothing. Default true.
     pub shortcut: bool,
     /// Iteration budget (samples; node expansions for A*). Default 200000.
@@ -292,6 +308,7 @@ impl Default for PlannerConfig {
         Self {
             algorithm: Algorithm::Rrt,
             margin: 0.1,
+            obstacles: ObstacleModel::Aabb,
             shortcut: true,
             max_iterations: 200_000,
             time_limit: 5.0,

@@ -186,14 +186,70 @@ impl OccupancyGrid {
             None => {
                 g.occupied = vec![false; cells];
                 g.blocked = vec![false; cells];
-                for idx in 0..cells {
-                    if idx % CLOCK_EVERY_CELLS == 0 && stop() {
-                        return Ok(None);
-                    }
+                // Cells to ask about: those inside some obstacle's bounds when the checker knows
+                // them (cost ∝ covered cells), else every cell.
+                let regions: Option<Vec<[(usize, usize); 3]>> =
+                    validity.obstacle_bounds().map(|bounds| {
+                        bounds
+                            .iter()
+                            .filter_map(|b| {
+                                let r = [0, 1, 2].map(|i| g.index_range(b.min[i], b.max[i], i));
+                                r.iter()
+                                    .all(Option::is_some)
+                                    .then(|| r.map(|x| x.unwrap_or((0, 0))))
+                            })
+                            .collect()
+                    });
+                let mut asked = vec![false; if regions.is_some() { cells } else { 0 }];
+                let ask = |g: &mut Self, idx: usize| {
                     let c = g.coords(idx);
-                    g.occupied[idx] = !validity.region_free(&cell_box(&g, c));
+                    g.occupied[idx] = !validity.region_free(&cell_box(g, c));
                     // Touching cells whose centre is still valid stay usable (partial).
                     g.blocked[idx] = g.occupied[idx] && !validity.point_valid(&g.center(idx));
+                };
+                match &regions {
+                    Some(rs) => {
+                        let work: u64 = rs
+                            .iter()
+                            .map(|r| {
+                                r.iter()
+                                    .map(|(lo, hi)| (hi - lo + 1) as u64)
+                                    .product::<u64>()
+                            })
+                            .fold(0u64, u64::saturating_add);
+                        if work > MAX_RASTER_CELLS {
+                            return Err(PlanError::config(
+                                "planner.grid.resolution",
+                                format!(
+                                    "{resolution} m: the obstacles' bounds cover {work} cells, more than {MAX_RASTER_CELLS}; use a coarser resolution"
+                                ),
+                            ));
+                        }
+                        for (k, r) in rs.iter().enumerate() {
+                            if k % CLOCK_EVERY_BOXES == 0 && stop() {
+                                return Ok(None);
+                            }
+                            for z in r[2].0..=r[2].1 {
+                                for y in r[1].0..=r[1].1 {
+                                    for x in r[0].0..=r[0].1 {
+                                        let idx = g.index([x, y, z]);
+                                        if !asked[idx] {
+                                            asked[idx] = true;
+                                            ask(&mut g, idx);
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    None => {
+                        for idx in 0..cells {
+                            if idx % CLOCK_EVERY_CELLS == 0 && stop() {
+                                return Ok(None);
+                            }
+                            ask(&mut g, idx);
+                        }
+                    }
                 }
             }
         }

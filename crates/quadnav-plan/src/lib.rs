@@ -30,7 +30,7 @@ use quadnav_core::{Aabb, Path, World};
 use rand_chacha::ChaCha8Rng;
 
 pub use astar::GridAstar;
-pub use config::{Algorithm, PlannerConfig};
+pub use config::{Algorithm, ObstacleModel, PlannerConfig};
 pub use error::PlanError;
 pub use grid::OccupancyGrid;
 pub use pchip::Pchip;
@@ -43,7 +43,7 @@ pub use rrt_star::RrtStar;
 pub use shortcut::shortcut;
 pub use smooth::{smooth_safe, Smoothed, SmoothingOutcome};
 pub use timing::{PathReference, TimingLimits, YawMode};
-pub use validity::{BoxValidity, NamedBox, Validity};
+pub use validity::{BoxValidity, ExactValidity, NamedBox, Validity};
 
 /// The planner `algorithm` configured by `cfg`.
 pub fn planner_for(algorithm: Algorithm, cfg: &PlannerConfig) -> Box<dyn Planner> {
@@ -92,8 +92,9 @@ pub struct PlanResult {
     pub smoothed: Smoothed,
     /// Inflation of the obstacle boxes: drone radius + margin, m.
     pub inflation: f64,
-    /// Smallest distance from the delivered path's samples to the raw static obstacle boxes, m
-    /// (drone centre; subtract the drone radius for body clearance). Infinite with no obstacles.
+    /// Smallest distance from the delivered path's samples to the raw static obstacles, m — their
+    /// boxes under the AABB model, their shapes under the exact one (drone centre; subtract the
+    /// drone radius for body clearance). Infinite with no obstacles.
     pub min_clearance: f64,
     /// Smallest distance from the delivered path's samples to the inflated boxes, m (≥ 0).
     pub min_clearance_inflated: f64,
@@ -120,7 +121,11 @@ pub fn plan_reference(
     cfg.validate()?;
     error::non_negative("vehicle.collision_radius", drone_radius)?;
     let inflation = drone_radius + cfg.margin;
-    let validity = BoxValidity::from_world(world, bounds, inflation);
+    let validity: Box<dyn Validity + '_> = match cfg.obstacles {
+        ObstacleModel::Aabb => Box::new(BoxValidity::from_world(world, bounds, inflation)),
+        ObstacleModel::Exact => Box::new(ExactValidity::new(world, bounds, inflation)),
+    };
+    let validity = validity.as_ref();
     let problem = PlanProblem {
         start,
         goal,
@@ -131,7 +136,7 @@ pub fn plan_reference(
         },
     };
     let planner = planner_from_config(cfg);
-    let plan = planner.plan(&problem, &validity, rng)?;
+    let plan = planner.plan(&problem, validity, rng)?;
     if !plan.status.is_solved() {
         return Err(PlanError::NoPath {
             planner: planner.name().into(),
@@ -141,13 +146,13 @@ pub fn plan_reference(
         });
     }
     let short = if cfg.shortcut {
-        shortcut(&plan.path, &validity)
+        shortcut(&plan.path, validity)
     } else {
         plan.path.clone()
     };
     let smoothed = smooth_safe(
         &short,
-        &validity,
+        validity,
         cfg.smoothing.enabled,
         cfg.smoothing.sample_spacing,
         cfg.smoothing.max_rounds,
@@ -158,13 +163,17 @@ pub fn plan_reference(
         .into_iter()
         .map(|(_, b)| b)
         .collect();
-    let min_clearance = min_distance(&smoothed.path, &raw_boxes);
     let min_clearance_inflated = smoothed
         .path
         .points
         .iter()
         .map(|p| validity.clearance(p))
         .fold(f64::INFINITY, f64::min);
+    // Against what the planner checked: the raw boxes, or (exact model) the shapes themselves.
+    let min_clearance = match cfg.obstacles {
+        ObstacleModel::Aabb => min_distance(&smoothed.path, &raw_boxes),
+        ObstacleModel::Exact => min_clearance_inflated + inflation,
+    };
     Ok(PlanResult {
         algorithm: cfg.algorithm,
         plan,

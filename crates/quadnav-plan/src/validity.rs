@@ -31,6 +31,12 @@ pub trait Validity {
     fn occupied_boxes(&self) -> Option<Vec<Aabb>> {
         None
     }
+    /// Boxes that hold every obstacle's inflated region (a superset of the occupied space), when
+    /// known: the occupancy grid then tests only the cells inside them, each with
+    /// [`Validity::region_free`] and [`Validity::point_valid`].
+    fn obstacle_bounds(&self) -> Option<Vec<Aabb>> {
+        None
+    }
 }
 
 /// A named obstacle box.
@@ -161,6 +167,142 @@ impl Validity for BoxValidity {
 
     fn occupied_boxes(&self) -> Option<Vec<Aabb>> {
         Some(self.boxes.iter().map(|b| b.aabb).collect())
+    }
+}
+
+/// [`Validity`] against the static obstacles' real shapes (rotated boxes, cylinders, spheres,
+/// each URDF part), inflated by a sphere of radius `inflation`: a point is valid when it is at
+/// least `inflation` from every shape, a segment when every point of it is (exact distances,
+/// parry's GJK), a region free when it is farther than `inflation` from every shape. The paper's
+/// AABB model is over-conservative for rotated or round obstacles ("axis-aligned bounding boxes
+/// cause paths to be over-conservative"); this one is not. Candidates come from the world's BVH.
+pub struct ExactValidity<'w> {
+    world: &'w World,
+    bounds: Aabb,
+    inflation: f64,
+    checks: Cell<u64>,
+}
+
+impl<'w> ExactValidity<'w> {
+    /// The static obstacles of `world`, inflated by `inflation` (m), within the planning `bounds`.
+    pub fn new(world: &'w World, bounds: Aabb, inflation: f64) -> Self {
+        Self {
+            world,
+            bounds,
+            inflation,
+            checks: Cell::new(0),
+        }
+    }
+
+    fn count(&self) {
+        self.checks.set(self.checks.get() + 1);
+    }
+
+    fn around(&self, lo: [f64; 3], hi: [f64; 3]) -> Aabb {
+        Aabb::new(lo, hi).inflated(self.inflation)
+    }
+
+    /// True when some obstacle is closer than the inflation to `p` (or as close, when `closed`).
+    fn point_blocked(&self, p: &Vector3<f64>) -> Option<usize> {
+        let mut hit = None;
+        self.world
+            .any_fixed_near(&self.around((*p).into(), (*p).into()), |i| {
+                let blocked = self.world.point_distance(i, 0.0, p) < self.inflation;
+                if blocked {
+                    hit = Some(i);
+                }
+                blocked
+            });
+        hit
+    }
+}
+
+impl Validity for ExactValidity<'_> {
+    fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    fn point_valid(&self, p: &Vector3<f64>) -> bool {
+        self.count();
+        self.bounds.contains(p) && self.point_blocked(p).is_none()
+    }
+
+    fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
+        self.count();
+        if !(self.bounds.contains(a) && self.bounds.contains(b)) {
+            return false;
+        }
+        let lo = [a.x.min(b.x), a.y.min(b.y), a.z.min(b.z)];
+        let hi = [a.x.max(b.x), a.y.max(b.y), a.z.max(b.z)];
+        // A shape the collision library cannot measure counts as blocking (safe side).
+        !self.world.any_fixed_near(&self.around(lo, hi), |i| {
+            self.world
+                .segment_distance(i, 0.0, a, b)
+                .map_or(true, |d| d < self.inflation)
+        })
+    }
+
+    fn region_free(&self, region: &Aabb) -> bool {
+        self.count();
+        !self
+            .world
+            .any_fixed_near(&region.inflated(self.inflation), |i| {
+                self.world
+                    .region_distance(i, 0.0, region)
+                    .map_or(true, |d| d <= self.inflation)
+            })
+    }
+
+    fn why_invalid(&self, p: &Vector3<f64>) -> Option<String> {
+        if !p.iter().all(|v| v.is_finite()) {
+            return Some("is not finite".into());
+        }
+        if !self.bounds.contains(p) {
+            return Some(format!(
+                "is outside the planning bounds [{:?}, {:?}]",
+                self.bounds.min, self.bounds.max
+            ));
+        }
+        self.point_blocked(p).map(|i| {
+            format!(
+                "is within {:.3} m (drone radius + margin) of obstacle `{}`",
+                self.inflation,
+                self.world.obstacles()[i].name
+            )
+        })
+    }
+
+    fn clearance(&self, p: &Vector3<f64>) -> f64 {
+        // Grow a cube until the nearest shape found is inside it.
+        let extent = self.bounds.union(&self.world.bounds());
+        let far = extent.distance_to_point(p) + extent.size().norm() + self.inflation;
+        let mut h = 1.0_f64;
+        loop {
+            let mut best = f64::INFINITY;
+            self.world
+                .any_fixed_near(&self.around((*p).into(), (*p).into()).inflated(h), |i| {
+                    best = best.min(self.world.point_distance(i, 0.0, p));
+                    false
+                });
+            if best <= h || h >= far {
+                return (best - self.inflation).max(0.0);
+            }
+            h *= 2.0;
+        }
+    }
+
+    fn checks(&self) -> u64 {
+        self.checks.get()
+    }
+
+    fn obstacle_bounds(&self) -> Option<Vec<Aabb>> {
+        Some(
+            self.world
+                .static_aabbs(self.inflation)
+                .into_iter()
+                .map(|(_, b)| b)
+                .collect(),
+        )
     }
 }
 

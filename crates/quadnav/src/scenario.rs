@@ -836,11 +836,18 @@ fn validate_mission(
             ));
         }
         let inflate = vehicle.collision_radius + file.planner.margin;
-        if let Some((i, _)) = world
-            .static_aabbs(inflate)
-            .into_iter()
-            .find(|(_, b)| b.contains_strict(&v))
-        {
+        // Against the planners' obstacle model: the inflated boxes, or the shapes themselves.
+        let blocking = match file.planner.obstacles {
+            quadnav_plan::ObstacleModel::Aabb => world
+                .static_aabbs(inflate)
+                .into_iter()
+                .find(|(_, b)| b.contains_strict(&v))
+                .map(|(i, _)| i),
+            quadnav_plan::ObstacleModel::Exact => (0..world.obstacles().len()).find(|&i| {
+                world.obstacles()[i].motion.is_fixed() && world.point_distance(i, 0.0, &v) < inflate
+            }),
+        };
+        if let Some(i) = blocking {
             return Err(CoreError::invalid(
                 key,
                 format!(
