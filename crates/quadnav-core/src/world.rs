@@ -513,6 +513,11 @@ impl World {
         })
     }
 
+    /// The union of the fixed obstacles' boxes (`None` without fixed obstacles).
+    pub fn fixed_extent(&self) -> Option<Aabb> {
+        self.fixed_index.extent()
+    }
+
     /// Calls `f(i)` for every fixed obstacle whose box meets the closed `region` (through the
     /// BVH) until it returns true; returns whether it did.
     pub fn any_fixed_near(&self, region: &Aabb, mut f: impl FnMut(usize) -> bool) -> bool {
@@ -789,9 +794,12 @@ impl World {
         // inside it: an obstacle whose box misses a cube of half-size h is farther than
         // h − bounding_radius from the drone, so nothing outside can beat a best below that.
         let p = state.pos_world;
-        let reach = self
-            .bounds
-            .union(&self.fixed_index.extent().unwrap_or(self.bounds));
+        // Everything there is to find: the bounds, the fixed obstacles and the moving ones now.
+        let reach = self.moving.iter().map(|&i| self.obstacle_aabb(i, t)).fold(
+            self.bounds
+                .union(&self.fixed_index.extent().unwrap_or(self.bounds)),
+            |r, b| r.union(&b),
+        );
         let far = reach.distance_to_point(&p) + reach.size().norm() + drone.bounding_radius;
         let mut h = CLEARANCE_START.max(drone.bounding_radius * 2.0);
         let mut candidates: Vec<(f64, usize)> = Vec::new();

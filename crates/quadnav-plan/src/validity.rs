@@ -275,6 +275,10 @@ impl Validity for ExactValidity<'_> {
     fn clearance(&self, p: &Vector3<f64>) -> f64 {
         // Grow a cube until the nearest shape found is inside it.
         let extent = self.bounds.union(&self.world.bounds());
+        let extent = self
+            .world
+            .fixed_extent()
+            .map_or(extent, |e| extent.union(&e));
         let far = extent.distance_to_point(p) + extent.size().norm() + self.inflation;
         let mut h = 1.0_f64;
         loop {
