@@ -233,7 +233,7 @@ pub const MAX_OBSTACLES: usize = 32;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum AttitudeLaw {
-    /// Torque-space PD(+I) on the rotation-matrix error, τ = J·(−kp∘e_R − kd∘ω + ki∘∫e_R) + ω×Jω,
+    /// Torque-space PD(+I) on the rotation-matrix error, τ = J·(−kp∘e_R − kd∘ω − ki∘∫e_R) + ω×Jω,
     /// then the vehicle's mixer (default).
     #[default]
     Torque,
