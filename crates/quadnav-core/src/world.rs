@@ -813,8 +813,10 @@ impl World {
             });
             candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             for &(bound, i) in &candidates {
+                // `bound` is a lower bound of the distance only outside contact: an obstacle
+                // the drone may touch (bound ≤ 0) can be penetrated deeper than the best so far.
                 if let Some(b) = best {
-                    if bound > b.distance {
+                    if bound > b.distance.max(0.0) {
                         break;
                     }
                 }

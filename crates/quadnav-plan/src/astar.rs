@@ -148,11 +148,16 @@ impl Planner for GridAstar {
                     break;
                 }
             }
-            let Some(grid) =
-                OccupancyGrid::build_until(&problem.bounds, resolution, validity, &|| {
-                    clock.timed_out()
-                })?
-            else {
+            let built = OccupancyGrid::build_until(&problem.bounds, resolution, validity, &|| {
+                clock.timed_out()
+            });
+            let built = match built {
+                // A refined grid over the work caps: the search ends as it stood (no path), it is
+                // not the user's resolution that is wrong.
+                Err(PlanError::Config { .. }) if level > 0 => break,
+                other => other?,
+            };
+            let Some(grid) = built else {
                 return Ok(clock.finish(
                     PlanStatus::Timeout,
                     Vec::new(),

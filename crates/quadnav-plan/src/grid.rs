@@ -164,7 +164,9 @@ impl OccupancyGrid {
                                     g.occupied[idx] = true;
                                     // A box holding the centre touches the cell, so every invalid
                                     // centre is found here: no point check is needed afterwards.
-                                    g.blocked[idx] = b.contains_strict(&cell.center());
+                                    // The waypoint A* uses (`center`), not the box midpoint,
+                                    // which can differ by one ulp.
+                                    g.blocked[idx] = b.contains_strict(&g.center(idx));
                                     if !g.blocked[idx] {
                                         if touching.list[idx] == NO_LIST {
                                             touching.list[idx] = touching.lists.len() as u32;
@@ -201,6 +203,7 @@ impl OccupancyGrid {
                             .collect()
                     });
                 let mut asked = vec![false; if regions.is_some() { cells } else { 0 }];
+                let mut n_asked = 0usize;
                 let ask = |g: &mut Self, idx: usize| {
                     let c = g.coords(idx);
                     g.occupied[idx] = !validity.region_free(&cell_box(g, c));
@@ -236,6 +239,10 @@ impl OccupancyGrid {
                                         if !asked[idx] {
                                             asked[idx] = true;
                                             ask(&mut g, idx);
+                                            n_asked += 1;
+                                            if n_asked % CLOCK_EVERY_CELLS == 0 && stop() {
+                                                return Ok(None);
+                                            }
                                         }
                                     }
                                 }
@@ -354,14 +361,22 @@ impl OccupancyGrid {
         }
     }
 
+    /// True when `p` lies inside the cells (the grid covers whole cells only, so a strip at the
+    /// far side of the bounds may be left out).
+    fn covers(&self, p: &Vector3<f64>) -> bool {
+        (0..3).all(|i| {
+            p[i] >= self.origin[i] && p[i] <= self.origin[i] + self.dims[i] as f64 * self.resolution
+        })
+    }
+
     /// True when `p` lies in a clear cell (then `p` is valid without a check).
     pub fn is_free_at(&self, p: &Vector3<f64>) -> bool {
-        !self.occupied[self.index(self.cell_of(p))]
+        self.covers(p) && !self.occupied[self.index(self.cell_of(p))]
     }
 
     /// True when `p` lies in a cell that is not blocked (then `p` may be valid: check it).
     pub fn may_be_free_at(&self, p: &Vector3<f64>) -> bool {
-        !self.blocked[self.index(self.cell_of(p))]
+        !self.covers(p) || !self.blocked[self.index(self.cell_of(p))]
     }
 
     /// The up to 26 neighbours of cell `idx` with their step lengths, m.

@@ -19,6 +19,8 @@ use crate::validity::Validity;
 
 /// Most neighbours each roadmap node tries to join (the nearest within δ_PRM).
 const MAX_NEIGHBOURS: std::num::NonZeroUsize = std::num::NonZeroUsize::MIN.saturating_add(31);
+/// Nodes asked of the kd-tree to find `MAX_NEIGHBOURS` earlier ones.
+const QUERY_NEIGHBOURS: std::num::NonZeroUsize = std::num::NonZeroUsize::MIN.saturating_add(64);
 
 /// Standard deviation of the bridge test's second point, m (at most half of δ_PRM).
 const BRIDGE_SIGMA: f64 = 0.5;
@@ -115,17 +117,21 @@ impl Planner for Prm {
                     return Ok(clock.finish(status, Vec::new(), it, pts.len() as u64, validity));
                 }
                 let p = pts[i];
-                for nb in kd.nearest_n_within::<SquaredEuclidean>(
-                    &[p.x, p.y, p.z],
-                    r2,
-                    MAX_NEIGHBOURS,
-                    true,
-                ) {
+                // Its nearest earlier nodes (each pair is tried once, from its later node); the
+                // query asks for enough to find `MAX_NEIGHBOURS` of them besides itself and the
+                // later ones.
+                let earlier = kd
+                    .nearest_n_within::<SquaredEuclidean>(
+                        &[p.x, p.y, p.z],
+                        r2,
+                        QUERY_NEIGHBOURS,
+                        true,
+                    )
+                    .into_iter()
+                    .filter(|nb| (nb.item as usize) < i)
+                    .take(MAX_NEIGHBOURS.get());
+                for nb in earlier {
                     let j = nb.item as usize;
-                    // Each pair is tried once, from its later node.
-                    if j >= i {
-                        continue;
-                    }
                     it += 1;
                     if validity.segment_valid(&p, &pts[j]) {
                         let d = nb.distance.sqrt();

@@ -170,6 +170,9 @@ impl Validity for BoxValidity {
     }
 }
 
+/// Longest piece of a segment whose bounding box gathers candidates for the exact check, m.
+const EXACT_PIECE: f64 = 1.0;
+
 /// [`Validity`] against the static obstacles' real shapes (rotated boxes, cylinders, spheres,
 /// each URDF part), inflated by a sphere of radius `inflation`: a point is valid when it is at
 /// least `inflation` from every shape, a segment when every point of it is (exact distances,
@@ -204,14 +207,16 @@ impl<'w> ExactValidity<'w> {
 
     /// True when some obstacle is closer than the inflation to `p` (or as close, when `closed`).
     fn point_blocked(&self, p: &Vector3<f64>) -> Option<usize> {
-        let mut hit = None;
+        // The lowest-index blocking obstacle, whatever the traversal order.
+        let mut hit: Option<usize> = None;
         self.world
             .any_fixed_near(&self.around((*p).into(), (*p).into()), |i| {
-                let blocked = self.world.point_distance(i, 0.0, p) < self.inflation;
-                if blocked {
+                if hit.is_none_or(|h| i < h)
+                    && self.world.point_distance(i, 0.0, p) < self.inflation
+                {
                     hit = Some(i);
                 }
-                blocked
+                false
             });
         hit
     }
@@ -232,13 +237,20 @@ impl Validity for ExactValidity<'_> {
         if !(self.bounds.contains(a) && self.bounds.contains(b)) {
             return false;
         }
-        let lo = [a.x.min(b.x), a.y.min(b.y), a.z.min(b.z)];
-        let hi = [a.x.max(b.x), a.y.max(b.y), a.z.max(b.z)];
-        // A shape the collision library cannot measure counts as blocking (safe side).
-        !self.world.any_fixed_near(&self.around(lo, hi), |i| {
-            self.world
-                .segment_distance(i, 0.0, a, b)
-                .map_or(true, |d| d < self.inflation)
+        // Candidates piece by piece, so a long diagonal segment does not ask every obstacle in
+        // its bounding box; each candidate is measured against the whole segment.
+        let pieces = ((b - a).norm() / EXACT_PIECE).ceil().clamp(1.0, 256.0) as usize;
+        !(0..pieces).any(|k| {
+            let p = a + (b - a) * (k as f64 / pieces as f64);
+            let q = a + (b - a) * ((k + 1) as f64 / pieces as f64);
+            let lo = [p.x.min(q.x), p.y.min(q.y), p.z.min(q.z)];
+            let hi = [p.x.max(q.x), p.y.max(q.y), p.z.max(q.z)];
+            // A shape the collision library cannot measure counts as blocking (safe side).
+            self.world.any_fixed_near(&self.around(lo, hi), |i| {
+                self.world
+                    .segment_distance(i, 0.0, a, b)
+                    .map_or(true, |d| d < self.inflation)
+            })
         })
     }
 

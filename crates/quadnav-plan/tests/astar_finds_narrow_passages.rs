@@ -68,7 +68,8 @@ fn a_gap_narrower_than_a_cell_is_found_and_the_path_is_valid() {
 
 #[test]
 fn a_closed_wall_is_reported_exhausted() {
-    let (status, path, _) = solve(0.0, 0.0, 0.1);
+    // The two halves overlap by 2 cm: no gap at all (touching faces would count as free).
+    let (status, path, _) = solve(-0.02, 0.0, 0.1);
     assert_eq!(status, PlanStatus::Exhausted);
     assert!(path.is_empty());
 }

@@ -666,6 +666,13 @@ fn random_boxes(rb: &RandomBoxes, mission: &MissionSpec) -> Result<Vec<Obstacle>
         MAX_SIZE,
         "m",
     )?;
+    in_range(
+        &format!("{key}.cylinder_fraction"),
+        rb.cylinder_fraction,
+        0.0,
+        1.0,
+        "",
+    )?;
     coord3(&format!("{key}.region.min"), rb.region.min)?;
     coord3(&format!("{key}.region.max"), rb.region.max)?;
     for k in 0..2 {
