@@ -81,6 +81,19 @@ impl Shape {
     }
 }
 
+/// A motion's `speed` (m/s) and arc-length offset `s0` (m) within their ranges.
+fn speed_and_offset(key: &str, speed: f64, s0: f64) -> Result<(), CoreError> {
+    in_range(&format!("{key}.speed"), speed, 0.0, MAX_SPEED, "m/s")?;
+    in_range(
+        &format!("{key}.s0"),
+        s0,
+        -MAX_ARC_OFFSET,
+        MAX_ARC_OFFSET,
+        "m",
+    )?;
+    Ok(())
+}
+
 /// A size: finite, > 0 and at most [`MAX_SIZE`] m.
 fn size_ok(key: &str, v: f64) -> Result<f64, CoreError> {
     positive(key, v)?;
@@ -205,14 +218,7 @@ impl Motion {
             } => {
                 coord3(&format!("{key}.from"), *from)?;
                 coord3(&format!("{key}.to"), *to)?;
-                in_range(&format!("{key}.speed"), *speed, 0.0, MAX_SPEED, "m/s")?;
-                in_range(
-                    &format!("{key}.s0"),
-                    *s0,
-                    -MAX_ARC_OFFSET,
-                    MAX_ARC_OFFSET,
-                    "m",
-                )?;
+                speed_and_offset(key, *speed, *s0)?;
             }
             Motion::Loop { points, speed, s0 } => {
                 if points.len() < 2 {
@@ -233,14 +239,7 @@ impl Motion {
                 for (i, p) in points.iter().enumerate() {
                     coord3(&format!("{key}.points[{i}]"), *p)?;
                 }
-                in_range(&format!("{key}.speed"), *speed, 0.0, MAX_SPEED, "m/s")?;
-                in_range(
-                    &format!("{key}.s0"),
-                    *s0,
-                    -MAX_ARC_OFFSET,
-                    MAX_ARC_OFFSET,
-                    "m",
-                )?;
+                speed_and_offset(key, *speed, *s0)?;
             }
         }
         Ok(())
@@ -670,8 +669,8 @@ impl World {
     }
 
     /// Indices of the moving obstacles.
-    pub fn moving_indices(&self) -> Vec<usize> {
-        self.moving.clone()
+    pub fn moving_indices(&self) -> &[usize] {
+        &self.moving
     }
 
     fn iso(&self, i: usize, t: f64) -> Isometry3<f64> {

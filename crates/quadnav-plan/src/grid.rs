@@ -38,6 +38,9 @@ struct Touching {
 
 const NO_LIST: u32 = u32::MAX;
 
+/// Inclusive cell-index ranges along x, y and z.
+type CellRanges = [(usize, usize); 3];
+
 /// A regular grid of cubic cells over the planning bounds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OccupancyGrid {
@@ -113,34 +116,7 @@ impl OccupancyGrid {
         };
         match validity.occupied_boxes() {
             Some(boxes) => {
-                // The candidate range of each box, one cell wider on each side than the exact
-                // index arithmetic says, so rounding can only add cells to test, never drop one.
-                let ranges: Vec<(&Aabb, [(usize, usize); 3])> = boxes
-                    .iter()
-                    .filter_map(|b| {
-                        let r = [0, 1, 2].map(|i| g.index_range(b.min[i], b.max[i], i));
-                        r.iter()
-                            .all(Option::is_some)
-                            .then(|| (b, r.map(|x| x.unwrap_or((0, 0)))))
-                    })
-                    .collect();
-                let work: u64 = ranges
-                    .iter()
-                    .map(|(_, r)| {
-                        r.iter()
-                            .map(|(lo, hi)| (hi - lo + 1) as u64)
-                            .product::<u64>()
-                    })
-                    .fold(0u64, u64::saturating_add);
-                if work > MAX_RASTER_CELLS {
-                    return Err(PlanError::config(
-                        "planner.grid.resolution",
-                        format!(
-                            "{resolution} m: rasterising the {} obstacles would test {work} cells, more than {MAX_RASTER_CELLS}; use a coarser resolution",
-                            boxes.len()
-                        ),
-                    ));
-                }
+                let ranges = g.candidate_ranges(&boxes)?;
                 g.occupied = vec![false; cells];
                 g.blocked = vec![false; cells];
                 let mut touching = Touching {
@@ -190,18 +166,11 @@ impl OccupancyGrid {
                 g.blocked = vec![false; cells];
                 // Cells to ask about: those inside some obstacle's bounds when the checker knows
                 // them (cost ∝ covered cells), else every cell.
-                let regions: Option<Vec<[(usize, usize); 3]>> =
-                    validity.obstacle_bounds().map(|bounds| {
-                        bounds
-                            .iter()
-                            .filter_map(|b| {
-                                let r = [0, 1, 2].map(|i| g.index_range(b.min[i], b.max[i], i));
-                                r.iter()
-                                    .all(Option::is_some)
-                                    .then(|| r.map(|x| x.unwrap_or((0, 0))))
-                            })
-                            .collect()
-                    });
+                let bounds = validity.obstacle_bounds();
+                let regions = match &bounds {
+                    Some(b) => Some(g.candidate_ranges(b)?),
+                    None => None,
+                };
                 let mut asked = vec![false; if regions.is_some() { cells } else { 0 }];
                 let mut n_asked = 0usize;
                 let ask = |g: &mut Self, idx: usize| {
@@ -212,23 +181,7 @@ impl OccupancyGrid {
                 };
                 match &regions {
                     Some(rs) => {
-                        let work: u64 = rs
-                            .iter()
-                            .map(|r| {
-                                r.iter()
-                                    .map(|(lo, hi)| (hi - lo + 1) as u64)
-                                    .product::<u64>()
-                            })
-                            .fold(0u64, u64::saturating_add);
-                        if work > MAX_RASTER_CELLS {
-                            return Err(PlanError::config(
-                                "planner.grid.resolution",
-                                format!(
-                                    "{resolution} m: the obstacles' bounds cover {work} cells, more than {MAX_RASTER_CELLS}; use a coarser resolution"
-                                ),
-                            ));
-                        }
-                        for (k, r) in rs.iter().enumerate() {
+                        for (k, (_, r)) in rs.iter().enumerate() {
                             if k % CLOCK_EVERY_BOXES == 0 && stop() {
                                 return Ok(None);
                             }
@@ -261,6 +214,43 @@ impl OccupancyGrid {
             }
         }
         Ok(Some(g))
+    }
+
+    /// For each box meeting the grid, the cells it can touch along each axis, one cell wider on
+    /// each side than the exact index arithmetic says (rounding can only add cells to test,
+    /// never drop one). Errors when testing them all would exceed [`MAX_RASTER_CELLS`].
+    fn candidate_ranges<'b>(
+        &self,
+        boxes: &'b [Aabb],
+    ) -> Result<Vec<(&'b Aabb, CellRanges)>, PlanError> {
+        let ranges: Vec<(&Aabb, CellRanges)> = boxes
+            .iter()
+            .filter_map(|b| {
+                let r = [0, 1, 2].map(|i| self.index_range(b.min[i], b.max[i], i));
+                r.iter()
+                    .all(Option::is_some)
+                    .then(|| (b, r.map(|x| x.unwrap_or((0, 0)))))
+            })
+            .collect();
+        let work: u64 = ranges
+            .iter()
+            .map(|(_, r)| {
+                r.iter()
+                    .map(|(lo, hi)| (hi - lo + 1) as u64)
+                    .product::<u64>()
+            })
+            .fold(0u64, u64::saturating_add);
+        if work > MAX_RASTER_CELLS {
+            return Err(PlanError::config(
+                "planner.grid.resolution",
+                format!(
+                    "{} m: the {} obstacles cover {work} cells, more than {MAX_RASTER_CELLS} to test; use a coarser resolution",
+                    self.resolution,
+                    boxes.len()
+                ),
+            ));
+        }
+        Ok(ranges)
     }
 
     /// Cells along axis `i` whose closed extent may touch [lo, hi] (m), widened by one cell,

@@ -167,7 +167,7 @@ fn draw_view(
                 .map(|b| Rectangle::new(corners(b), STATIC_FILL.filled())),
         )
         .map_err(|e| e.to_string())?;
-    for i in world.moving_indices() {
+    for &i in world.moving_indices() {
         let b = world.obstacle_swept_aabb(i);
         if !visible(&b) {
             continue;

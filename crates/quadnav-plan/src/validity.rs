@@ -39,6 +39,20 @@ pub trait Validity {
     }
 }
 
+/// Why `p` cannot be planned at before any obstacle is asked: not finite, or outside `bounds`.
+fn outside(bounds: &Aabb, p: &Vector3<f64>) -> Option<String> {
+    if !p.iter().all(|v| v.is_finite()) {
+        Some("is not finite".into())
+    } else if !bounds.contains(p) {
+        Some(format!(
+            "is outside the planning bounds [{:?}, {:?}]",
+            bounds.min, bounds.max
+        ))
+    } else {
+        None
+    }
+}
+
 /// A named obstacle box.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NamedBox {
@@ -137,14 +151,8 @@ impl Validity for BoxValidity {
     }
 
     fn why_invalid(&self, p: &Vector3<f64>) -> Option<String> {
-        if !p.iter().all(|v| v.is_finite()) {
-            return Some("is not finite".into());
-        }
-        if !self.bounds.contains(p) {
-            return Some(format!(
-                "is outside the planning bounds [{:?}, {:?}]",
-                self.bounds.min, self.bounds.max
-            ));
+        if let Some(why) = outside(&self.bounds, p) {
+            return Some(why);
         }
         self.boxes
             .iter()
@@ -266,14 +274,8 @@ impl Validity for ExactValidity<'_> {
     }
 
     fn why_invalid(&self, p: &Vector3<f64>) -> Option<String> {
-        if !p.iter().all(|v| v.is_finite()) {
-            return Some("is not finite".into());
-        }
-        if !self.bounds.contains(p) {
-            return Some(format!(
-                "is outside the planning bounds [{:?}, {:?}]",
-                self.bounds.min, self.bounds.max
-            ));
+        if let Some(why) = outside(&self.bounds, p) {
+            return Some(why);
         }
         self.point_blocked(p).map(|i| {
             format!(

@@ -114,19 +114,7 @@ pub fn load_with(path: &Path, sets: &[String]) -> Result<Scenario> {
     if sets.is_empty() {
         return load(path);
     }
-    let text =
-        quadnav_core::limits::read_text_capped(path).map_err(|problem| ScenarioError::Io {
-            file: path.display().to_string(),
-            problem,
-        })?;
-    quadnav_core::limits::check_toml_nesting(&text).map_err(|message| ScenarioError::Parse {
-        file: path.display().to_string(),
-        message,
-    })?;
-    let mut table: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
-        file: path.display().to_string(),
-        message: e.to_string().trim().to_string(),
-    })?;
+    let mut table = Scenario::read_table(path)?;
     for set in sets {
         let v = parse_vary(set).map_err(|e| usage(format!("--set: {e}")))?;
         let [value] = v.values.as_slice() else {
@@ -718,15 +706,6 @@ pub fn sweep_rows(
     if seeds == 0 {
         return Err(usage("--seeds must be at least 1"));
     }
-    let text =
-        quadnav_core::limits::read_text_capped(path).map_err(|problem| ScenarioError::Io {
-            file: path.display().to_string(),
-            problem,
-        })?;
-    quadnav_core::limits::check_toml_nesting(&text).map_err(|message| ScenarioError::Parse {
-        file: path.display().to_string(),
-        message,
-    })?;
     let combos_n = vary
         .iter()
         .try_fold(1u64, |acc, v| acc.checked_mul(v.values.len() as u64))
@@ -737,10 +716,7 @@ pub fn sweep_rows(
             "--seeds {seeds} × the --vary combinations is more than {MAX_SWEEP_EPISODES} episodes; split the sweep"
         )));
     }
-    let base: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
-        file: path.display().to_string(),
-        message: e.to_string().trim().to_string(),
-    })?;
+    let base = Scenario::read_table(path)?;
     // Crossed combinations of the varied values.
     let mut combos: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
     for v in vary {

@@ -278,36 +278,23 @@ pub struct Scenario {
 impl Scenario {
     /// Reads, validates and resolves the scenario at `path`.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let file = path.display().to_string();
+        Self::from_table(path, Self::read_table(path)?)
+    }
+
+    /// Reads the scenario file at `path` as a TOML table, unvalidated (for `--vary` and `--set`,
+    /// which edit it first): at most `limits::MAX_FILE_BYTES`, nesting bounded, syntax checked.
+    pub fn read_table(path: &Path) -> Result<toml::Table, ScenarioError> {
         let text = read_text_capped(path).map_err(|problem| ScenarioError::Io {
-            file: file.clone(),
+            file: path.display().to_string(),
             problem,
         })?;
-        quadnav_core::limits::check_toml_nesting(&text).map_err(|message| {
-            ScenarioError::Parse {
-                file: file.clone(),
-                message,
-            }
-        })?;
-        let value: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
-            file: file.clone(),
-            message: e.to_string().trim().to_string(),
-        })?;
-        Self::from_table(path, value)
+        parse_table(path, &text)
     }
 
     /// Reads, validates and resolves a scenario given as TOML text; `path` names it in errors
     /// and anchors the files it names (URDF, vehicle).
     pub fn from_toml_str(path: &Path, text: &str) -> Result<Self, ScenarioError> {
-        quadnav_core::limits::check_toml_nesting(text).map_err(|message| ScenarioError::Parse {
-            file: path.display().to_string(),
-            message,
-        })?;
-        let value: toml::Table = toml::from_str(text).map_err(|e| ScenarioError::Parse {
-            file: path.display().to_string(),
-            message: e.to_string().trim().to_string(),
-        })?;
-        Self::from_table(path, value)
+        Self::from_table(path, parse_table(path, text)?)
     }
 
     /// Resolves an already parsed TOML table (used by `--vary`, which edits the table first).
@@ -475,6 +462,19 @@ impl Scenario {
             ReferenceSpec::Planned => None,
         }
     }
+}
+
+/// TOML text as a table: nesting bounded first (deep tables overflowed the stack), then parsed.
+fn parse_table(path: &Path, text: &str) -> Result<toml::Table, ScenarioError> {
+    let file = path.display().to_string();
+    quadnav_core::limits::check_toml_nesting(text).map_err(|message| ScenarioError::Parse {
+        file: file.clone(),
+        message,
+    })?;
+    toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        file,
+        message: e.to_string().trim().to_string(),
+    })
 }
 
 fn build_world(file: &ScenarioFile, base: &Path) -> Result<(World, Aabb), CoreError> {
@@ -815,6 +815,15 @@ fn validate_mission(
     }
     let points = [("mission.start", m.start), ("mission.goal", m.goal)];
     let flight = world.bounds();
+    let inflate = vehicle.collision_radius + file.planner.margin;
+    let planners_view: Box<dyn quadnav_plan::Validity + '_> = match file.planner.obstacles {
+        quadnav_plan::ObstacleModel::Aabb => Box::new(quadnav_plan::BoxValidity::from_world(
+            world, *planning, inflate,
+        )),
+        quadnav_plan::ObstacleModel::Exact => {
+            Box::new(quadnav_plan::ExactValidity::new(world, *planning, inflate))
+        }
+    };
     for (key, p) in points {
         let v = Vector3::from(p);
         if !flight.contains(&v) {
@@ -842,26 +851,9 @@ fn validate_mission(
                 format!("{p:?} is inside obstacle `{}`", world.name(id)),
             ));
         }
-        let inflate = vehicle.collision_radius + file.planner.margin;
-        // Against the planners' obstacle model: the inflated boxes, or the shapes themselves.
-        let blocking = match file.planner.obstacles {
-            quadnav_plan::ObstacleModel::Aabb => world
-                .static_aabbs(inflate)
-                .into_iter()
-                .find(|(_, b)| b.contains_strict(&v))
-                .map(|(i, _)| i),
-            quadnav_plan::ObstacleModel::Exact => (0..world.obstacles().len()).find(|&i| {
-                world.obstacles()[i].motion.is_fixed() && world.point_distance(i, 0.0, &v) < inflate
-            }),
-        };
-        if let Some(i) = blocking {
-            return Err(CoreError::invalid(
-                key,
-                format!(
-                    "{p:?} is within {inflate:.3} m (drone radius + planner.margin) of obstacle `{}`",
-                    world.obstacles()[i].name
-                ),
-            ));
+        // What the planners will say of it (their obstacle model: inflated boxes or shapes).
+        if let Some(why) = planners_view.why_invalid(&v) {
+            return Err(CoreError::invalid(key, format!("{p:?} {why}")));
         }
     }
     Ok(())

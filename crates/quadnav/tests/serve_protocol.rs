@@ -1,55 +1,14 @@
 //! `quadnav serve` end to end: a small Rust client flies the plant through the JSON Lines
 //! protocol, malformed lines get error replies without ending the server, EOF exits 0.
 
-use std::io::{BufRead, BufReader, Write};
-use std::path::PathBuf;
-use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+mod common;
+
+use common::Client;
 
 use nalgebra::Vector3;
 use quadnav::serve::Reply;
 use quadnav_core::{Figure8, Reference, State, Vehicle};
 use quadnav_sim::{Plant, PlantConfig};
-
-struct Client {
-    child: Child,
-    stdin: ChildStdin,
-    stdout: BufReader<ChildStdout>,
-}
-
-impl Client {
-    fn start(scenario: &str, controller: &str) -> Self {
-        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-        let mut child = Command::new(env!("CARGO_BIN_EXE_quadnav"))
-            .current_dir(root)
-            .args(["serve", scenario, "--controller", controller])
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("server starts");
-        let stdin = child.stdin.take().expect("stdin");
-        let stdout = BufReader::new(child.stdout.take().expect("stdout"));
-        Self {
-            child,
-            stdin,
-            stdout,
-        }
-    }
-
-    fn ask(&mut self, line: &str) -> serde_json::Value {
-        writeln!(self.stdin, "{line}").expect("write");
-        self.stdin.flush().expect("flush");
-        let mut reply = String::new();
-        self.stdout.read_line(&mut reply).expect("read");
-        serde_json::from_str(&reply).expect("reply is one JSON object")
-    }
-
-    fn finish(self) -> i32 {
-        drop(self.stdin);
-        let mut child = self.child;
-        child.wait().expect("exits").code().unwrap_or(-1)
-    }
-}
 
 fn request(t: f64, s: &State) -> String {
     let q = s.world_from_body.coords; // [x, y, z, w]
@@ -103,12 +62,7 @@ fn malformed_lines_get_errors_and_the_server_keeps_serving() {
         assert!(r["error"].is_string(), "{bad} -> {r}");
     }
     // Bytes that are not UTF-8.
-    c.stdin
-        .write_all(&[0xff, 0xfe, b'{', b'\n'])
-        .expect("write");
-    c.stdin.flush().expect("flush");
-    let mut reply = String::new();
-    c.stdout.read_line(&mut reply).expect("read");
+    let reply = c.ask_raw(&[0xff, 0xfe, b'{']);
     assert!(reply.contains("not UTF-8"), "{reply}");
     let r = c.ask(&request(0.0, &s));
     assert!(r["rpm"].as_array().is_some_and(|a| a.len() == 4), "{r}");

@@ -3,58 +3,9 @@
 //! over-long line is skipped without being held in memory, and a switch to the client's target or
 //! a clock going backwards is said in the reply.
 
-use std::io::{BufRead, BufReader, Write};
-use std::path::PathBuf;
-use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+mod common;
 
-struct Client {
-    child: Child,
-    stdin: ChildStdin,
-    stdout: BufReader<ChildStdout>,
-}
-
-impl Client {
-    fn start(scenario: &str) -> Self {
-        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-        let mut child = Command::new(env!("CARGO_BIN_EXE_quadnav"))
-            .current_dir(root)
-            .args(["serve", scenario, "--controller", "mpc"])
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("server starts");
-        let stdin = child.stdin.take().expect("stdin");
-        let stdout = BufReader::new(child.stdout.take().expect("stdout"));
-        Self {
-            child,
-            stdin,
-            stdout,
-        }
-    }
-
-    /// Sends one line and returns the raw reply line.
-    fn ask_raw(&mut self, line: &[u8]) -> String {
-        self.stdin.write_all(line).expect("write");
-        self.stdin.write_all(b"\n").expect("write");
-        self.stdin.flush().expect("flush");
-        let mut reply = String::new();
-        self.stdout.read_line(&mut reply).expect("read");
-        reply
-    }
-
-    fn ask(&mut self, line: &str) -> serde_json::Value {
-        let raw = self.ask_raw(line.as_bytes());
-        assert!(!raw.contains("null"), "a reply holds null: {raw}");
-        serde_json::from_str(&raw).expect("reply is one JSON object")
-    }
-
-    fn finish(self) -> i32 {
-        drop(self.stdin);
-        let mut child = self.child;
-        child.wait().expect("exits").code().unwrap_or(-1)
-    }
-}
+use common::Client;
 
 fn hover(t: f64, extra: &str) -> String {
     format!(
@@ -64,7 +15,7 @@ fn hover(t: f64, extra: &str) -> String {
 
 #[test]
 fn an_absurd_target_is_rejected_and_the_session_stays_healthy() {
-    let mut c = Client::start("scenarios/figure8.toml");
+    let mut c = Client::start("scenarios/figure8.toml", "mpc");
     let r = c.ask(&hover(0.0, ""));
     assert_eq!(r["reference"], "scenario", "{r}");
     let r = c.ask(&hover(1.0 / 240.0, ",\"target_vel\":[1e308,0,0]"));
@@ -99,7 +50,7 @@ fn an_absurd_target_is_rejected_and_the_session_stays_healthy() {
 
 #[test]
 fn an_over_long_line_is_skipped_and_serving_goes_on() {
-    let mut c = Client::start("scenarios/figure8.toml");
+    let mut c = Client::start("scenarios/figure8.toml", "mpc");
     let mut line = b"{\"t\":0,\"pad\":\"".to_vec();
     line.extend(std::iter::repeat_n(b'x', 2 << 20));
     line.extend(b"\"}");
@@ -112,7 +63,7 @@ fn an_over_long_line_is_skipped_and_serving_goes_on() {
 
 #[test]
 fn the_reference_switch_and_time_going_backwards_are_said() {
-    let mut c = Client::start("scenarios/figure8.toml");
+    let mut c = Client::start("scenarios/figure8.toml", "mpc");
     assert!(c.ask(&hover(0.5, ""))["warning"].is_null());
     let r = c.ask(&hover(0.25, ""));
     assert!(
