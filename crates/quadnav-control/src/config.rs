@@ -99,7 +99,12 @@ pub struct MpcConfig {
     pub slack_linear: f64,
     /// Quadratic slack penalty, per m² (default 1000).
     pub slack_quadratic: f64,
-    /// Solver iteration limit (default 2000 for OSQP; clarabel uses min(this, 200)).
+    /// Linear slack price of the floor and flight-box rows, per m (default 10000).
+    pub bounds_slack_linear: f64,
+    /// Quadratic slack price of the floor and flight-box rows, per m² (default 10000).
+    pub bounds_slack_quadratic: f64,
+    /// Solver iteration limit (default 2000 for OSQP; clarabel uses min(this, 200), riccati
+    /// min(this, 100) per attempt).
     pub max_iter: u32,
     /// Absolute and relative tolerance of OSQP (default 1e-4).
     pub eps: f64,
@@ -122,6 +127,8 @@ impl Default for MpcConfig {
             obstacle_margin: 0.05,
             slack_linear: 1000.0,
             slack_quadratic: 1000.0,
+            bounds_slack_linear: 1e4,
+            bounds_slack_quadratic: 1e4,
             max_iter: 2000,
             eps: 1e-4,
         }
@@ -188,6 +195,21 @@ impl MpcConfig {
         range(
             &k("slack_quadratic"),
             self.slack_quadratic,
+            WEIGHT_MIN,
+            SLACK_MAX,
+            "per m²",
+        )?;
+        range(
+            &k("bounds_slack_linear"),
+            self.bounds_slack_linear,
+            0.0,
+            SLACK_MAX,
+            "per m",
+        )?;
+        positive(&k("bounds_slack_quadratic"), self.bounds_slack_quadratic)?;
+        range(
+            &k("bounds_slack_quadratic"),
+            self.bounds_slack_quadratic,
             WEIGHT_MIN,
             SLACK_MAX,
             "per m²",

@@ -7,14 +7,16 @@ mod common;
 use std::sync::Arc;
 
 use common::*;
-use quadnav_control::qp::{make_backend, QpProblem, QpSettings, QpStatus};
+use quadnav_control::qp::ocp::{kkt_residuals, OcpQp, OcpSolver, QpStatus};
+use quadnav_control::qp::sparse::SparseOcp;
+use quadnav_control::qp::QpSettings;
 use quadnav_control::{Backend, Controller, ControllerConfig, ControllerKind, MpcCascade};
 use quadnav_core::nalgebra::Vector3;
 use quadnav_core::{Aabb, Figure8, Hover, Obstacle, Reference, Shape, State, Vehicle, World};
 use quadnav_sim::{Plant, PlantConfig};
 
 /// QPs seen by the MPC while it holds a point just behind a pillar it started in front of.
-fn recorded_qps() -> Vec<QpProblem> {
+fn recorded_qps() -> Vec<OcpQp> {
     let pillar = Obstacle::fixed(
         "pillar",
         Shape::Cylinder {
@@ -65,41 +67,40 @@ fn recorded_qps() -> Vec<QpProblem> {
     qps
 }
 
-fn solve(backend: Backend, qp: &QpProblem, eps: f64) -> Vec<f64> {
-    let mut b = make_backend(
+/// Solves `qp` from a cold start through the adapter; returns [u_0, p_1 … p_N] flattened.
+fn solve(backend: Backend, qp: &OcpQp, eps: f64) -> Vec<f64> {
+    let mut b = SparseOcp::new(
         backend,
-        qp,
-        &QpSettings {
+        QpSettings {
             max_iter: 20_000,
             eps,
         },
-    )
-    .expect("setup");
-    let (status, _) = b.solve();
-    assert_eq!(status, QpStatus::Solved, "{backend:?}");
-    b.x().to_vec()
+    );
+    let sol = b.solve(qp, None).expect("setup");
+    assert_eq!(sol.status, Some(QpStatus::Solved), "{backend:?}");
+    let kkt = kkt_residuals(qp, sol);
+    assert!(kkt.primal < 1e-3 && kkt.dual < 1e-2, "{backend:?}: {kkt:?}");
+    let mut out = sol.u[0].as_slice().to_vec();
+    for x in &sol.x {
+        out.extend_from_slice(&x.as_slice()[..3]);
+    }
+    out
 }
 
 #[test]
 fn same_qps_same_solutions() {
     let qps = recorded_qps();
     assert!(qps.len() >= 8);
-    let n_h = ControllerConfig::default().mpc.horizon;
-    let u0 = 6 * (n_h + 1);
     let mut worst_u = 0.0f64;
     let mut worst_p = 0.0f64;
+    let diff = |a: &[f64], b: &[f64], r: std::ops::Range<usize>| {
+        r.map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max)
+    };
     for qp in &qps {
         let a = solve(Backend::Clarabel, qp, 1e-4);
         let b = solve(Backend::Osqp, qp, 1e-6);
-        let du = (0..3)
-            .map(|j| (a[u0 + j] - b[u0 + j]).abs())
-            .fold(0.0, f64::max);
-        let dp = (0..=n_h)
-            .flat_map(|k| (0..3).map(move |j| 6 * k + j))
-            .map(|i| (a[i] - b[i]).abs())
-            .fold(0.0, f64::max);
-        worst_u = worst_u.max(du);
-        worst_p = worst_p.max(dp);
+        worst_u = worst_u.max(diff(&a, &b, 0..3));
+        worst_p = worst_p.max(diff(&a, &b, 3..a.len()));
     }
     println!(
         "{} QPs: worst |Δu_0| {worst_u:.2e}, worst |Δp_k| {worst_p:.2e} m",
@@ -114,9 +115,7 @@ fn same_qps_same_solutions() {
         .map(|qp| {
             let a = solve(Backend::Clarabel, qp, 1e-4);
             let b = solve(Backend::Osqp, qp, 1e-4);
-            (0..3)
-                .map(|j| (a[u0 + j] - b[u0 + j]).abs())
-                .fold(0.0, f64::max)
+            diff(&a, &b, 0..3)
         })
         .fold(0.0, f64::max);
     println!("default OSQP eps: worst |Δu_0| {worst_default:.2e}");

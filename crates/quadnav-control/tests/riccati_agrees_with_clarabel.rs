@@ -1,6 +1,9 @@
-//! The stage-structured interior point (`riccati` backend) finds the same minimiser as clarabel:
-//! on a hand-built MPC QP with active soft half-spaces (solved by clarabel as a general QP), and
-//! through the MPC itself on problems met while flying past obstacles.
+//! The stage-structured interior point (`riccati` solver) finds the same minimiser as clarabel:
+//! on a hand-built MPC problem with active soft half-spaces (solved by clarabel as a general QP
+//! assembled here, independently of the crate's adapter, and through the adapter), and through
+//! the MPC itself on problems met while flying past obstacles. Every returned solution passes
+//! the independent KKT residual check; the iteration-limit, almost-solved and fallback paths are
+//! exercised.
 mod common;
 
 use std::sync::Arc;
@@ -8,19 +11,28 @@ use std::sync::Arc;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
 use common::*;
-use quadnav_control::qp::riccati::{
-    solve, IpmSettings, IpmStatus, SoftHalfSpace, StagedQp, Workspace,
+use quadnav_control::qp::ocp::{
+    input_stage, kkt_residuals, OcpQp, OcpSolver, QpStatus, SlackWeight, SoftHalfSpace, StateStage,
+    Tolerances,
 };
+use quadnav_control::qp::riccati::{IpmSettings, RiccatiSolver};
+use quadnav_control::qp::sparse::SparseOcp;
+use quadnav_control::qp::QpSettings;
 use quadnav_control::{Backend, Controller, ControllerConfig, Mpc, MpcCascade, MpcConfig};
 use quadnav_core::nalgebra::{Matrix3, Matrix6, Matrix6x3, Vector3, Vector6};
-use quadnav_core::{Aabb, Hover, Obstacle, Shape, State, Vehicle, World};
+use quadnav_core::{Aabb, Hover, Obstacle, Shape, SolveStatus, State, Vehicle, World};
 use quadnav_sim::{Plant, PlantConfig};
 
-/// An MPC-like QP: forward-Euler model at 1/48 s, a pillar beside the reference (its half-space
-/// binds) and a far wall (inactive).
-fn staged(n: usize, obstacles: bool) -> StagedQp {
+const PRICE: SlackWeight = SlackWeight {
+    linear: 1000.0,
+    quadratic: 1000.0,
+};
+
+/// An MPC-like problem: forward-Euler model at 1/48 s, a pillar beside the reference (its
+/// half-space binds), a far wall (inactive) and a floor row with its own (higher) price; with
+/// `full_r`, an input weight with off-diagonal terms.
+fn staged(n: usize, obstacles: bool, full_r: bool) -> OcpQp {
     let dt = 1.0 / 48.0;
-    let mut qp = StagedQp::new(n);
     let mut a = Matrix6::identity();
     for i in 0..3 {
         a[(i, i + 3)] = dt;
@@ -29,40 +41,64 @@ fn staged(n: usize, obstacles: bool) -> StagedQp {
     b[(3, 2)] = G * dt;
     b[(4, 1)] = -G * dt;
     b[(5, 0)] = dt / 0.027;
-    qp.A = a;
-    qp.B = b;
-    qp.Q = Matrix6::from_diagonal(&Vector6::new(10.0, 10.0, 10.0, 1.0, 1.0, 1.0));
-    qp.P = qp.Q * 5.0;
-    qp.R = Matrix3::from_diagonal(&Vector3::new(10.0, 1.0, 1.0));
-    qp.u_lo = Vector3::new(-0.2, -0.5, -0.5);
-    qp.u_hi = Vector3::new(0.3, 0.5, 0.5);
-    qp.rho1 = 1000.0;
-    qp.rho2 = 1000.0;
+    let mut r = Matrix3::from_diagonal(&Vector3::new(10.0, 1.0, 1.0));
+    if full_r {
+        r[(1, 2)] = 0.4;
+        r[(2, 1)] = 0.4;
+        r[(0, 1)] = 0.5;
+        r[(1, 0)] = 0.5;
+    }
+    let input = input_stage(
+        a,
+        b,
+        r,
+        Vector3::new(-0.2, -0.5, -0.5),
+        Vector3::new(0.19, 0.5, 0.5),
+    );
+    let q = Matrix6::from_diagonal(&Vector6::new(10.0, 10.0, 10.0, 1.0, 1.0, 1.0));
+    let state = StateStage {
+        q,
+        x_ref: Vector6::zeros(),
+        soft: vec![],
+    };
+    let mut qp = OcpQp::new(n, input, state);
+    qp.states[n - 1].q = q * 5.0;
     qp.x0 = Vector6::new(0.0, 0.05, 0.5, 0.3, 0.0, 0.0);
     for k in 0..n {
         let t = (k + 1) as f64 * dt;
-        qp.xref[k] = Vector6::new(0.5 * t, 0.0, 0.6, 0.5, 0.0, 0.0);
+        qp.states[k].x_ref = Vector6::new(0.5 * t, 0.0, 0.6, 0.5, 0.0, 0.0);
         if obstacles {
             let p = Vector3::new(0.5 * t, 0.02, 0.6);
             let c = Vector3::new(0.4, -0.1, 0.6);
             let nrm = (p - c).normalize();
-            qp.half_spaces[k].push(SoftHalfSpace {
+            qp.states[k].soft.push(SoftHalfSpace {
                 n: nrm,
                 b: nrm.dot(&c) + 0.3,
+                weight: PRICE,
             });
-            qp.half_spaces[k].push(SoftHalfSpace {
+            qp.states[k].soft.push(SoftHalfSpace {
                 n: Vector3::new(0.0, -1.0, 0.0),
                 b: -1.4,
+                weight: PRICE,
+            });
+            qp.states[k].soft.push(SoftHalfSpace {
+                n: Vector3::z(),
+                b: 0.55,
+                weight: SlackWeight {
+                    linear: 1e4,
+                    quadratic: 1e4,
+                },
             });
         }
     }
     qp
 }
 
-/// The same QP through clarabel as a general QP over [u_0..u_{N−1}, x_1..x_N, s].
-fn clarabel_inputs(qp: &StagedQp) -> Vec<f64> {
+/// The same problem through clarabel as a general QP over [u_0..u_{N−1}, x_1..x_N, s],
+/// assembled here; returns the inputs.
+fn clarabel_inputs(qp: &OcpQp) -> Vec<f64> {
     let n = qp.horizon();
-    let ms: usize = qp.half_spaces.iter().map(Vec::len).sum();
+    let ms = qp.soft_count();
     let (nu, nx) = (3 * n, 6 * n);
     let nv = nu + nx + ms;
     let iu = |k: usize| 3 * k;
@@ -70,11 +106,14 @@ fn clarabel_inputs(qp: &StagedQp) -> Vec<f64> {
     let mut p = vec![vec![0.0; nv]; nv];
     let mut q = vec![0.0; nv];
     for k in 0..n {
+        let r = qp.inputs[k].r;
         for i in 0..3 {
-            p[iu(k) + i][iu(k) + i] = qp.R[(i, i)];
+            for j in i..3 {
+                p[iu(k) + i][iu(k) + j] = r[(i, j)];
+            }
         }
-        let w = if k + 1 == n { qp.P } else { qp.Q };
-        let g = -(w * qp.xref[k]);
+        let w = qp.states[k].q;
+        let g = -(w * qp.states[k].x_ref);
         for i in 0..6 {
             q[ix(k) + i] = g[i];
             for j in i..6 {
@@ -85,35 +124,37 @@ fn clarabel_inputs(qp: &StagedQp) -> Vec<f64> {
     let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
     let mut rhs = Vec::new();
     for k in 0..n {
+        let st = &qp.inputs[k];
         for i in 0..6 {
             let mut r = vec![(ix(k) + i, 1.0)];
             for j in 0..3 {
-                r.push((iu(k) + j, -qp.B[(i, j)]));
+                r.push((iu(k) + j, -st.b[(i, j)]));
             }
             let c = if k == 0 {
-                (qp.A * qp.x0)[i]
+                (st.a * qp.x0)[i]
             } else {
                 for j in 0..6 {
-                    r.push((ix(k - 1) + j, -qp.A[(i, j)]));
+                    r.push((ix(k - 1) + j, -st.a[(i, j)]));
                 }
                 0.0
             };
             rows.push(r);
-            rhs.push(c);
+            rhs.push(c + st.c[i]);
         }
     }
     let n_eq = rows.len();
     let mut si = nu + nx;
     for k in 0..n {
+        let st = &qp.inputs[k];
         for i in 0..3 {
             rows.push(vec![(iu(k) + i, 1.0)]);
-            rhs.push(qp.u_hi[i]);
+            rhs.push(st.u_hi[i]);
             rows.push(vec![(iu(k) + i, -1.0)]);
-            rhs.push(-qp.u_lo[i]);
+            rhs.push(-st.u_lo[i]);
         }
-        for h in &qp.half_spaces[k] {
-            p[si][si] = 2.0 * qp.rho2;
-            q[si] = qp.rho1;
+        for h in &qp.states[k].soft {
+            p[si][si] = 2.0 * h.weight.quadratic;
+            q[si] = h.weight.linear;
             let mut r: Vec<(usize, f64)> = (0..3).map(|i| (ix(k) + i, -h.n[i])).collect();
             r.push((si, -1.0));
             rows.push(r);
@@ -153,32 +194,142 @@ fn clarabel_inputs(qp: &StagedQp) -> Vec<f64> {
     solver.solution.x[..nu].to_vec()
 }
 
+fn worst_difference(u: &[Vector3<f64>], reference: &[f64]) -> f64 {
+    u.iter()
+        .enumerate()
+        .flat_map(|(k, u)| (0..3).map(move |i| (u[i] - reference[3 * k + i]).abs()))
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn same_minimiser_as_clarabel_with_and_without_half_spaces() {
-    for obstacles in [false, true] {
-        let qp = staged(48, obstacles);
-        let mut ws = Workspace::default();
-        assert_eq!(
-            solve(&qp, &mut ws, &IpmSettings::default()),
-            IpmStatus::Solved
+    for (obstacles, full_r) in [(false, false), (true, false), (true, true)] {
+        let qp = staged(48, obstacles, full_r);
+        let mut ric = RiccatiSolver::new(IpmSettings::default());
+        let sol = ric.solve(&qp, None).expect("solves").clone();
+        assert_eq!(sol.status, Some(QpStatus::Solved));
+        // The solver's own residuals and the independent check agree that it converged.
+        assert!(
+            Tolerances::SOLVED.met(&sol.residuals),
+            "{:?}",
+            sol.residuals
+        );
+        let kkt = kkt_residuals(&qp, &sol);
+        assert!(
+            kkt.primal < 1e-6 && kkt.dual < 1e-6 && kkt.gap < 1e-8,
+            "obstacles {obstacles}, full R {full_r}: {kkt:?}"
         );
         let reference = clarabel_inputs(&qp);
-        let worst = (0..48)
-            .flat_map(|k| (0..3).map(move |i| (k, i)))
-            .map(|(k, i)| (ws.u[k][i] - reference[3 * k + i]).abs())
-            .fold(0.0, f64::max);
+        let worst = worst_difference(&sol.u, &reference);
         assert!(
             worst < 1e-5,
-            "obstacles {obstacles}: worst input difference {worst}"
+            "obstacles {obstacles}, full R {full_r}: worst input difference {worst}"
         );
+        // The crate's adapter hands the same problem to clarabel: same minimiser, and its
+        // solution passes the same check.
+        let mut cla = SparseOcp::new(
+            Backend::Clarabel,
+            QpSettings {
+                max_iter: 200,
+                eps: 1e-4,
+            },
+        );
+        let sc = cla.solve(&qp, None).expect("solves").clone();
+        assert_eq!(sc.status, Some(QpStatus::Solved));
+        let kc = kkt_residuals(&qp, &sc);
+        assert!(kc.primal < 1e-6 && kc.dual < 1e-5, "clarabel: {kc:?}");
+        let worst = worst_difference(&sol.u, &reference);
+        let worst_adapter =
+            sc.u.iter()
+                .zip(&sol.u)
+                .map(|(a, b)| (a - b).amax())
+                .fold(0.0, f64::max);
+        assert!(worst_adapter < 1e-5, "adapter: {worst_adapter} ({worst})");
         if obstacles {
-            // The pillar's half-space binds: some slack or the plan bends round it.
+            // The pillar's half-space binds: the plan bends round it.
             assert!(
-                ws.u.iter().any(|u| u[1].abs() > 1e-3),
+                sol.u.iter().any(|u| u[1].abs() > 1e-3),
                 "the plan should steer"
             );
         }
     }
+}
+
+#[test]
+fn iteration_limits_give_almost_solved_or_max_iterations_honestly() {
+    let qp = staged(48, true, false);
+    let mut seen = Vec::new();
+    for max_iter in 1..=30 {
+        let mut ric = RiccatiSolver::new(IpmSettings {
+            max_iter,
+            cold_retry: false,
+            ..IpmSettings::default()
+        });
+        let sol = ric.solve(&qp, None).expect("solves").clone();
+        let status = sol.status.expect("status");
+        let kkt = kkt_residuals(&qp, &sol);
+        // What the status claims, the independent residuals confirm (to rounding).
+        let loose = |t: Tolerances| Tolerances {
+            primal: t.primal * 10.0,
+            dual: t.dual * 10.0,
+            gap: t.gap * 10.0,
+        };
+        match status {
+            QpStatus::Solved => assert!(loose(Tolerances::SOLVED).met(&kkt), "{kkt:?}"),
+            QpStatus::AlmostSolved => {
+                assert!(loose(Tolerances::ALMOST).met(&kkt), "{kkt:?}");
+                assert!(!Tolerances::SOLVED.met(&sol.residuals));
+            }
+            QpStatus::MaxIterations => assert!(!Tolerances::ALMOST.met(&sol.residuals)),
+            other => panic!("{other:?} at max_iter {max_iter}"),
+        }
+        assert!(sol.iterations <= max_iter);
+        seen.push(status);
+    }
+    assert_eq!(seen[0], QpStatus::MaxIterations);
+    assert!(seen.contains(&QpStatus::AlmostSolved), "{seen:?}");
+    assert_eq!(seen.last(), Some(&QpStatus::Solved), "{seen:?}");
+    // Once solved, always solved: more iterations are never worse.
+    let first = seen
+        .iter()
+        .position(|s| *s == QpStatus::Solved)
+        .expect("solved");
+    assert!(
+        seen[first..].iter().all(|s| *s == QpStatus::Solved),
+        "{seen:?}"
+    );
+}
+
+#[test]
+fn an_mpc_whose_solver_gives_up_keeps_the_shifted_plan() {
+    let world = common::empty_world();
+    let vehicle = Vehicle::cf2x();
+    let goal = Hover {
+        pos: Vector3::new(0.5, 0.0, 1.0),
+        duration: 10.0,
+    };
+    let mut good = Mpc::new(&MpcConfig::default(), &vehicle, world.clone()).expect("builds");
+    let s0 = State::at_rest(Vector3::new(0.0, 0.0, 1.0));
+    good.step(0.0, &s0, &goal).expect("step");
+    let mut capped = Mpc::new(
+        &MpcConfig {
+            max_iter: 1,
+            ..MpcConfig::default()
+        },
+        &vehicle,
+        world,
+    )
+    .expect("builds");
+    let out = capped.step(0.0, &s0, &goal).expect("step");
+    assert_eq!(out.status, SolveStatus::MaxIterations);
+    assert!(out.status.is_fallback());
+    assert_eq!(capped.fallbacks(), 1);
+    // No plan yet: hover inputs, the prediction rolled out from the measurement.
+    assert_eq!(out.u, [0.0; 3]);
+    assert!(capped
+        .predicted_path()
+        .iter()
+        .all(|p| (p - s0.pos_world).norm() < 1e-12));
 }
 
 #[test]

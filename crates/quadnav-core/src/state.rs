@@ -68,6 +68,9 @@ pub struct AttitudeTarget {
 pub enum SolveStatus {
     /// Converged.
     Solved,
+    /// Stopped at the iteration limit within the looser "almost solved" tolerances; the
+    /// controller used that iterate.
+    AlmostSolved,
     /// Hit the iteration or time limit; the controller used a fallback.
     MaxIterations,
     /// The solver reported infeasibility; the controller used a fallback.
@@ -88,6 +91,7 @@ impl SolveStatus {
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Solved => "solved",
+            Self::AlmostSolved => "almost_solved",
             Self::MaxIterations => "max_iterations",
             Self::Infeasible => "infeasible",
             Self::Failed => "failed",

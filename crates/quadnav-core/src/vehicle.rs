@@ -267,10 +267,47 @@ pub struct Mixer {
 }
 
 impl Mixer {
-    /// Rotor speeds (RPM, clipped to [0, max RPM]) for collective thrust `thrust` (N) and body
-    /// torques `torque` (N·m).
+    /// Rotor speeds (RPM, within [0, max RPM]) for collective thrust `thrust` (N) and body
+    /// torques `torque` (N·m). When the rotors cannot produce the wrench, it is desaturated in
+    /// priority order, as PX4's multirotor mixer does: roll and pitch first (the collective
+    /// thrust shifts down, or up, until they fit, and only if their spread alone exceeds the
+    /// rotors' range are they scaled down), then yaw with what is left, scaled to fit.
     pub fn rpm(&self, thrust: f64, torque: &Vector3<f64>) -> [f64; N_ROTORS] {
-        let sq = self.matrix * Vector4::new(thrust, torque.x, torque.y, torque.z);
+        let col = |j: usize| {
+            Vector4::new(
+                self.matrix[(0, j)],
+                self.matrix[(1, j)],
+                self.matrix[(2, j)],
+                self.matrix[(3, j)],
+            )
+        };
+        let top = self.max_rpm * self.max_rpm;
+        // Squared speeds: collective share, roll/pitch part, yaw part.
+        let base = col(0) * thrust;
+        let rp = col(1) * torque.x + col(2) * torque.y;
+        let yaw = col(3) * torque.z;
+        let c = base[0];
+        let (lo, hi) = (rp.min(), rp.max());
+        let (rp, c) = if hi - lo > top {
+            // Roll/pitch alone exceed the rotors' range: scale them into it, centred.
+            let f = top / (hi - lo);
+            (rp * f, -lo * f)
+        } else {
+            // Shift the collective so that roll/pitch fit (thrust gives way to attitude).
+            (rp, c.clamp(-lo, top - hi))
+        };
+        let sq = rp.add_scalar(c);
+        // Yaw: the largest share in [0, 1] that keeps every rotor in range.
+        let mut share: f64 = 1.0;
+        for i in 0..N_ROTORS {
+            let y = yaw[i];
+            if y > 0.0 {
+                share = share.min((top - sq[i]).max(0.0) / y);
+            } else if y < 0.0 {
+                share = share.min(sq[i].max(0.0) / -y);
+            }
+        }
+        let sq = sq + yaw * share.clamp(0.0, 1.0);
         [0, 1, 2, 3].map(|i| sq[i].max(0.0).sqrt().min(self.max_rpm))
     }
 }
@@ -319,6 +356,53 @@ mod tests {
         for i in 0..4 {
             assert!((back[i] - rpm[i]).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn desaturation_keeps_roll_and_pitch_before_thrust_and_yaw() {
+        let v = Vehicle::cf2x();
+        let max = v.max_rpm(G);
+        let in_range = |rpm: &[f64; 4]| rpm.iter().all(|r| (0.0..=max + 1e-9).contains(r));
+        // Near-full thrust plus a roll torque: the roll torque is delivered exactly, the
+        // collective gives way.
+        let tau = Vector3::new(0.004, -0.002, 0.0);
+        let rpm = v.rpm_from_wrench(0.58, &tau, G);
+        let (t, got) = v.wrench_from_rpm(&rpm);
+        assert!(in_range(&rpm), "{rpm:?}");
+        assert!(
+            (got.x - tau.x).abs() < 1e-9 && (got.y - tau.y).abs() < 1e-9,
+            "{got}"
+        );
+        assert!(t < 0.58 && t > 0.3, "{t}");
+        // Clipping rotor by rotor (the old mixer) would have lost part of the roll torque.
+        let sq = v.mixer_matrix() * Vector4::new(0.58, tau.x, tau.y, 0.0);
+        let clipped = [0, 1, 2, 3].map(|i| sq[i].max(0.0).sqrt().min(max));
+        let (_, naive) = v.wrench_from_rpm(&clipped);
+        assert!((naive.x - tau.x).abs() > 1e-4, "{naive}");
+        // Roll plus a yaw torque the rotors cannot add on top: roll kept, yaw reduced, same sign.
+        let tau = Vector3::new(0.006, 0.0, 0.002);
+        let rpm = v.rpm_from_wrench(0.3, &tau, G);
+        let (_, got) = v.wrench_from_rpm(&rpm);
+        assert!(in_range(&rpm), "{rpm:?}");
+        assert!((got.x - tau.x).abs() < 1e-9, "{got}");
+        assert!(got.z > 0.0 && got.z < tau.z, "{got}");
+        // Roll and pitch beyond what the rotors can give at any thrust: scaled, direction kept.
+        let tau = Vector3::new(0.03, 0.02, 0.0);
+        let rpm = v.rpm_from_wrench(0.3, &tau, G);
+        let (_, got) = v.wrench_from_rpm(&rpm);
+        assert!(in_range(&rpm), "{rpm:?}");
+        assert!(
+            got.x > 0.0 && (got.y / got.x - tau.y / tau.x).abs() < 1e-9,
+            "{got}"
+        );
+        // Inside the envelope nothing changes.
+        let tau = Vector3::new(0.001, 0.0005, 0.0002);
+        let rpm = v.rpm_from_wrench(0.3, &tau, G);
+        let (t, got) = v.wrench_from_rpm(&rpm);
+        assert!(
+            (t - 0.3).abs() < 1e-12 && (got - tau).norm() < 1e-12,
+            "{t} {got}"
+        );
     }
 
     #[test]

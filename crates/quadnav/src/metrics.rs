@@ -104,6 +104,50 @@ pub fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[rank.clamp(1, sorted.len()) - 1]
 }
 
+/// Interior-point (or ADMM) iterations per outer-loop solve.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct IterationStats {
+    /// Solves counted (0 for controllers without a solver).
+    pub count: usize,
+    /// Median iterations.
+    pub median: u32,
+    /// 99th percentile.
+    pub p99: u32,
+    /// Maximum.
+    pub max: u32,
+    /// (iterations, solves) for every iteration count that occurred, ascending.
+    pub histogram: Vec<(u32, usize)>,
+}
+
+impl IterationStats {
+    /// Statistics of `iterations`.
+    pub fn from_counts(iterations: &[u32]) -> Self {
+        let mut v = iterations.to_vec();
+        v.sort_unstable();
+        let pick = |p: f64| {
+            if v.is_empty() {
+                return 0;
+            }
+            let rank = ((p / 100.0) * v.len() as f64).ceil() as usize;
+            v[rank.clamp(1, v.len()) - 1]
+        };
+        let mut histogram: Vec<(u32, usize)> = Vec::new();
+        for &i in &v {
+            match histogram.last_mut() {
+                Some((j, c)) if *j == i => *c += 1,
+                _ => histogram.push((i, 1)),
+            }
+        }
+        Self {
+            count: v.len(),
+            median: pick(50.0),
+            p99: pick(99.0),
+            max: v.last().copied().unwrap_or(0),
+            histogram,
+        }
+    }
+}
+
 /// The metrics of one run (SPEC §7).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Metrics {
@@ -129,6 +173,10 @@ pub struct Metrics {
     pub solve_time: TimeStats,
     /// Solver calls that fell back (max iterations, infeasible, failed).
     pub solver_fallbacks: usize,
+    /// Solver calls that stopped within the "almost solved" tolerances (their iterate was used).
+    pub solver_almost_solved: usize,
+    /// Iterations per solve, over the control steps sampled.
+    pub solve_iterations: IterationStats,
     /// Contact events (drone shape vs obstacle, wall or ground outside the take-off zones).
     pub collisions: usize,
     /// Minimum signed clearance over the run, m (negative: penetration).
@@ -215,6 +263,20 @@ impl Metrics {
             smoothness_definitions: SMOOTHNESS_DEFINITIONS,
             solve_time: TimeStats::from_seconds(&solve, period),
             solver_fallbacks: fallbacks,
+            solver_almost_solved: samples
+                .iter()
+                .filter(|s| s.solve_status == Some(SolveStatus::AlmostSolved))
+                .count(),
+            solve_iterations: IterationStats::from_counts(
+                &samples
+                    .iter()
+                    .filter(|s| {
+                        s.solve_status
+                            .is_some_and(|st| st != SolveStatus::NotApplicable)
+                    })
+                    .map(|s| s.solve_iterations)
+                    .collect::<Vec<_>>(),
+            ),
             collisions,
             min_clearance_m: min_c,
             min_clearance_obstacle: min_o,

@@ -343,6 +343,14 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
         st.mean_ms, st.median_ms, st.p99_ms, st.max_ms, st.count, st.over_period, st.period_ms
     );
     let _ = writeln!(s, "solver fallbacks       {:>12}", m.solver_fallbacks);
+    let it = &m.solve_iterations;
+    if it.count > 0 && it.max > 0 {
+        let _ = writeln!(
+            s,
+            "solver iterations      median {}  p99 {}  max {}  (almost solved {}; tolerances in docs/metrics.md)",
+            it.median, it.p99, it.max, m.solver_almost_solved
+        );
+    }
     let _ = writeln!(s, "collisions             {:>12}", m.collisions);
     if let (Some(c), Some(o)) = (m.min_clearance_m, &m.min_clearance_obstacle) {
         let _ = writeln!(s, "min clearance          {c:>12.3} m   (to `{o}`)");

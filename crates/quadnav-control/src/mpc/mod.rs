@@ -1,16 +1,20 @@
-//! The paper's MPC (§III-B, SPEC §6) as a sparse QP over z = [x_0 … x_N, u_0 … u_{N−1}, s]:
+//! The paper's MPC (§III-B, SPEC §6) as one stage-structured [`OcpQp`] over the states
+//! x_1 … x_N and inputs u_0 … u_{N−1}:
 //! minimise Σ_{k<N} ‖x_k − r_k‖²_Q + ‖u_k‖²_R + ‖x_N − r_N‖²_P + Σ (ρ₁ s + ρ₂ s²)
-//! subject to x_0 = measured state, x_{k+1} = A x_k + B u_k, input bounds, and for the M nearest
-//! obstacles and k = 1 … N the soft half-spaces nᵀp_k + s ≥ b, s ≥ 0 (a half-space whose
-//! linearisation point is more than `FAR_HALF_SPACE` clear of it is left out at that step).
+//! subject to x_0 = measured state, x_{k+1} = A x_k + B u_k, input bounds consistent with the
+//! vehicle (see [`Mpc::input_bounds`]), and soft half-spaces on the positions, every one with its
+//! own slack prices:
 //!
-//! The QP and its sparsity pattern are built once; each step writes q (reference), the x_0 rows'
-//! bounds, and the half-spaces' values (normals in A, offsets in l; unused slots get zero
-//! normals and an inactive bound, so the pattern never changes), then warm-starts the backend
-//! with the previous plan shifted by one stage (slacks and half-space duals follow their obstacle
-//! across slot changes). With the `riccati` backend the same data (reference, x_0, the used
-//! half-spaces) fill its staged form instead (`qp::riccati::StagedQp`), warm-started from the
-//! same shifted plan. A failed solve keeps the shifted previous plan.
+//! - obstacles: for the M nearest convex parts and k = 1 … N, the separating plane nᵀp_k ≥ b
+//!   around the linearisation point (left out at a step where that point is more than
+//!   `FAR_HALF_SPACE` clear of it);
+//! - the floor (with ground) and the flight box: p_k within the world bounds shrunk by the
+//!   drone's radius, each side present at the steps where the linearisation point comes within
+//!   `BOUND_NEAR` of it.
+//!
+//! Each step writes the stage data in place (references, x_0, the soft rows), hands the problem
+//! to the solver warm-started with the plan in force shifted by one stage, and reads u_0. A
+//! solve that is neither `Solved` nor `AlmostSolved` keeps the shifted previous plan.
 
 pub mod halfspaces;
 pub mod model;
@@ -20,125 +24,80 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 use quadnav_core::{Reference, SolveStatus, State, Vehicle, World};
 
-use crate::config::Backend;
 use crate::config::{MpcConfig, TerminalCost};
 use crate::error::ControlError;
-use crate::qp::riccati::{self, IpmSettings, IpmStatus, SoftHalfSpace, StagedQp, Workspace};
-use crate::qp::{make_backend, Csc, QpBackend, QpProblem, QpSettings, QpStatus, RowKind};
+use crate::qp::ocp::{self, OcpQp, OcpSolver, SlackWeight, SoftHalfSpace, StateStage};
+use crate::qp::{make_solver, QpSettings};
 pub use halfspaces::HalfSpace;
 pub use model::Model;
 
 /// A slack above this (m) counts its half-space as active (violated by the plan).
 pub const ACTIVE_SLACK: f64 = 1e-6;
-/// Lower bound written into unused half-space rows: s ≥ −1 m never binds (s ≥ 0 anyway).
-const INACTIVE_BOUND: f64 = -1.0;
 /// A half-space whose linearisation point p̄_k lies farther than this (m) on its free side is
-/// left out at that step (zero normal, inactive bound: same pattern), when p̄ is the previous
-/// plan: the plan moves far less than this between steps, so such a row never binds, but it
-/// cost clarabel ~1 interior-point iteration in 8.
+/// left out at that step, when p̄ is the previous plan: the plan moves far less than this between
+/// steps, so such a row never binds, but it cost clarabel ~1 interior-point iteration in 8.
 const FAR_HALF_SPACE: f64 = 1.0;
-/// Tolerance of the `riccati` backend on complementarity and residuals (1e-6 saves one
-/// iteration in eight but leaves inputs near their bounds ~2e-3 rad inside them).
-const STAGED_TOL: f64 = 1e-8;
-/// Complementarity at which the `riccati` backend's warm start is centred.
-const STAGED_WARM_MU: f64 = 1e-5;
-/// Iteration cap of the `riccati` backend (it converges in 10–20 on this problem).
-const STAGED_MAX_ITER: u32 = 100;
+/// A side of the flight box (or the floor) enters a step's problem when the linearisation point
+/// is within this distance (m) of it.
+const BOUND_NEAR: f64 = 0.5;
 /// Initial capacity of the obstacle candidate list (grows once for bigger worlds).
 const CANDIDATES_CAPACITY: usize = 64;
-
-/// Index arithmetic of the QP's variables and rows.
-#[derive(Debug, Clone, Copy)]
-struct Layout {
-    /// Horizon N.
-    n: usize,
-    /// Obstacle slots M.
-    m: usize,
-}
-
-impl Layout {
-    fn x(&self, k: usize) -> usize {
-        6 * k
-    }
-    fn u(&self, k: usize) -> usize {
-        6 * (self.n + 1) + 3 * k
-    }
-    /// Slack of slot i at step k ∈ 1..=N.
-    fn s(&self, i: usize, k: usize) -> usize {
-        6 * (self.n + 1) + 3 * self.n + (k - 1) * self.m + i
-    }
-    fn n_vars(&self) -> usize {
-        6 * (self.n + 1) + 3 * self.n + self.m * self.n
-    }
-    fn row_dyn(&self, k: usize) -> usize {
-        6 + 6 * k
-    }
-    fn row_u(&self, k: usize) -> usize {
-        6 + 6 * self.n + 3 * k
-    }
-    fn row_h(&self, i: usize, k: usize) -> usize {
-        6 + 9 * self.n + (k - 1) * self.m + i
-    }
-    fn row_s(&self, i: usize, k: usize) -> usize {
-        6 + 9 * self.n + self.m * self.n + (k - 1) * self.m + i
-    }
-    fn n_rows(&self) -> usize {
-        6 + 9 * self.n + 2 * self.m * self.n
-    }
-}
+/// Share of the vehicle's maximum collective thrust the MPC may plan with at full tilt (the
+/// torques the attitude loop adds on top are given priority by the mixer's desaturation).
+const THRUST_SHARE: f64 = 1.0;
 
 /// Result of one MPC step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MpcOutput {
-    /// [u1 (N), φ (rad), θ (rad)] to apply now, world-yaw frame.
+    /// [u1 (N), φ (rad), θ (rad)] to apply now, world frame.
     pub u: [f64; 3],
-    /// Solver outcome (a fallback plan was used unless `Solved`).
+    /// Solver outcome (a fallback plan was used unless `Solved` or `AlmostSolved`).
     pub status: SolveStatus,
     /// Solver iterations.
     pub iterations: u32,
 }
 
-/// The QP solver behind the MPC: a general sparse backend on the assembled QP, or the
-/// stage-structured interior point on the same data.
-enum Solver {
-    Sparse(Box<dyn QpBackend>),
-    Staged(Box<(StagedQp, Workspace)>),
+/// What a soft row of the problem stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum RowOwner {
+    /// Obstacle slot i.
+    Obstacle(usize),
+    /// A side of the flight box or the floor.
+    Bound,
 }
 
 /// The MPC position controller.
 pub struct Mpc {
     cfg: MpcConfig,
     world: Arc<World>,
-    lay: Layout,
     model: Model,
     dt: f64,
+    n: usize,
+    slots: usize,
     inflate: f64,
-    q_diag: [f64; 6],
-    p_term: Matrix6<f64>,
-    problem: QpProblem,
-    /// A-value indices of the normal entries of each half-space row, by (k − 1)·M + i.
-    hs_nz: Vec<[usize; 3]>,
-    a_dirty: bool,
-    solver: Solver,
-    /// The plan in force (last solution, or the shifted previous one after a failure).
-    z: Vec<f64>,
-    y: Vec<f64>,
+    u_lo: Vector3<f64>,
+    u_hi: Vector3<f64>,
+    qp: OcpQp,
+    solver: Box<dyn OcpSolver>,
+    /// The plan in force: inputs u_0.. and states x_1.. (last solution, or the shifted previous
+    /// one after a failure).
+    plan_u: Vec<Vector3<f64>>,
+    plan_x: Vec<Vector6<f64>>,
     have_plan: bool,
-    warm_x: Vec<f64>,
-    warm_y: Vec<f64>,
+    guess: Vec<Vector3<f64>>,
     lin: Vec<Vector3<f64>>,
     predicted: Vec<Vector3<f64>>,
     candidates: Vec<(f64, usize)>,
     selected: Vec<Option<usize>>,
-    /// `selected` of the previous step (maps the slacks' warm start across slot changes).
-    prev_selected: Vec<Option<usize>>,
     planes: Vec<HalfSpace>,
+    owners: Vec<RowOwner>,
     active: usize,
+    active_bounds: usize,
     fallbacks: usize,
 }
 
 impl Mpc {
-    /// Builds the QP once for `vehicle` in `world` (gravity from the world).
+    /// Sets the problem up once for `vehicle` in `world` (gravity and bounds from the world).
     pub fn new(
         cfg: &MpcConfig,
         vehicle: &Vehicle,
@@ -148,84 +107,113 @@ impl Mpc {
         let dt = cfg.dt();
         let g = world.gravity();
         let model = Model::new(dt, g, vehicle.mass);
-        let q_diag = cfg.q;
-        let q_mat = Matrix6::from_diagonal(&Vector6::from(q_diag));
+        let q_mat = Matrix6::from_diagonal(&Vector6::from(cfg.q));
         let r_mat = Matrix3::from_diagonal(&Vector3::from(cfg.r));
         let p_term = match cfg.terminal {
             TerminalCost::Riccati => model.riccati(&q_mat, &r_mat)?,
             TerminalCost::Q => q_mat,
         };
-        let lay = Layout {
-            n: cfg.horizon,
-            m: cfg.max_obstacles.min(world.obstacles().len()),
-        };
+        let n = cfg.horizon;
+        let slots = cfg.max_obstacles.min(world.obstacles().len());
         // The drone's collision cylinder fits in a sphere of this radius.
         let inflate = vehicle
             .collision_radius
             .hypot(0.5 * vehicle.collision_height)
             + cfg.obstacle_margin;
-        let (problem, hs_nz) = build_problem(&lay, &model, &q_diag, &p_term, cfg);
-        let solver = match cfg.backend {
-            Backend::Riccati => Solver::Staged(Box::new((
-                staged_qp(&lay, &model, &q_diag, &p_term, cfg),
-                Workspace::default(),
-            ))),
-            other => Solver::Sparse(make_backend(
-                other,
-                &problem,
-                &QpSettings {
-                    max_iter: cfg.max_iter,
-                    eps: cfg.eps,
-                },
-            )?),
+        let (u_lo, u_hi) = Self::input_bounds(cfg, vehicle, g)?;
+        // The OCP's cost is ½‖·‖²: weights doubled so that the minimiser is the paper's.
+        let input = ocp::input_stage(model.A, model.B, r_mat * 2.0, u_lo, u_hi);
+        let state = StateStage {
+            q: q_mat * 2.0,
+            x_ref: Vector6::zeros(),
+            soft: Vec::with_capacity(slots + 6),
         };
-        let nv = lay.n_vars();
-        let nr = lay.n_rows();
+        let mut qp = OcpQp::new(n, input, state);
+        if let Some(last) = qp.states.last_mut() {
+            last.q = p_term * 2.0;
+        }
+        // The stage matrices never change after this; the per-step data are checked by the
+        // solvers (shape) and end a solve `Failed` if not finite.
+        qp.check()?;
+        let solver = make_solver(
+            cfg.backend,
+            &QpSettings {
+                max_iter: cfg.max_iter,
+                eps: cfg.eps,
+            },
+        )?;
         Ok(Self {
             cfg: cfg.clone(),
             world,
             model,
             dt,
+            n,
+            slots,
             inflate,
-            q_diag,
-            p_term,
-            hs_nz,
-            a_dirty: false,
+            u_lo,
+            u_hi,
+            qp,
             solver,
-            z: vec![0.0; nv],
-            y: vec![0.0; nr],
+            plan_u: vec![Vector3::zeros(); n],
+            plan_x: vec![Vector6::zeros(); n],
             have_plan: false,
-            warm_x: vec![0.0; nv],
-            warm_y: vec![0.0; nr],
-            lin: vec![Vector3::zeros(); lay.n + 1],
-            predicted: vec![Vector3::zeros(); lay.n + 1],
+            guess: vec![Vector3::zeros(); n],
+            lin: vec![Vector3::zeros(); n + 1],
+            predicted: vec![Vector3::zeros(); n + 1],
             candidates: Vec::with_capacity(CANDIDATES_CAPACITY),
-            selected: vec![None; lay.m],
-            prev_selected: vec![None; lay.m],
-            planes: vec![HalfSpace::UNUSED; lay.m * lay.n],
+            selected: vec![None; slots],
+            planes: vec![HalfSpace::UNUSED; slots * n],
+            owners: Vec::with_capacity(n * (slots + 6)),
             active: 0,
+            active_bounds: 0,
             fallbacks: 0,
-            problem,
-            lay,
         })
+    }
+
+    /// The input bounds the MPC plans with, [u1, φ, θ] low and high: φ and θ within the tilt
+    /// limit, and u1 such that the collective thrust the attitude loop then commands,
+    /// (m·g + u1) / (cos φ cos θ), stays within the vehicle's maximum T_max even at full tilt on
+    /// both axes (and at or above zero): u1 ≤ T_max·cos²(tilt) − m·g,
+    /// u1 ≥ −m·g. The configured `thrust_min` / `thrust_max` are kept where they are tighter.
+    /// Errors when the vehicle cannot hover at the tilt limit with that share.
+    pub fn input_bounds(
+        cfg: &MpcConfig,
+        vehicle: &Vehicle,
+        gravity: f64,
+    ) -> Result<(Vector3<f64>, Vector3<f64>), ControlError> {
+        let weight = vehicle.weight(gravity);
+        let c2 = cfg.tilt_max.cos().powi(2);
+        let top = THRUST_SHARE * vehicle.max_thrust(gravity) * c2 - weight;
+        if top <= 0.0 {
+            return Err(ControlError::invalid(
+                "controller.mpc.tilt_max",
+                format!(
+                    "at a tilt of {} rad the vehicle cannot hold its weight with {:.0} % of its                      maximum thrust; lower tilt_max",
+                    cfg.tilt_max,
+                    THRUST_SHARE * 100.0
+                ),
+            ));
+        }
+        let hi = cfg.thrust_max.min(top);
+        let lo = cfg.thrust_min.max(-weight);
+        Ok((
+            Vector3::new(lo, -cfg.tilt_max, -cfg.tilt_max),
+            Vector3::new(hi, cfg.tilt_max, cfg.tilt_max),
+        ))
     }
 
     /// Forgets the plan (the next step linearises around the reference).
     pub fn reset(&mut self) {
         self.have_plan = false;
         self.active = 0;
+        self.active_bounds = 0;
         self.fallbacks = 0;
-        self.z.iter_mut().for_each(|v| *v = 0.0);
-        self.y.iter_mut().for_each(|v| *v = 0.0);
         self.selected.iter_mut().for_each(|v| *v = None);
     }
 
-    /// Name of the QP backend.
+    /// Name of the solver.
     pub fn backend_name(&self) -> &'static str {
-        match &self.solver {
-            Solver::Sparse(b) => b.name(),
-            Solver::Staged(_) => Backend::Riccati.as_str(),
-        }
+        self.solver.name()
     }
 
     /// Model step, s.
@@ -238,34 +226,44 @@ impl Mpc {
         &self.predicted
     }
 
-    /// Half-spaces of the last step, indexed (k − 1)·M + slot for k = 1 … N.
+    /// Obstacle half-spaces of the last step, indexed (k − 1)·M + slot for k = 1 … N.
     pub fn half_spaces(&self) -> &[HalfSpace] {
         &self.planes
     }
 
     /// Obstacle slots M.
     pub fn obstacle_slots(&self) -> usize {
-        self.lay.m
+        self.slots
     }
 
-    /// Half-spaces whose slack exceeds [`ACTIVE_SLACK`] in the plan in force.
+    /// Obstacle half-spaces whose slack exceeds [`ACTIVE_SLACK`] in the plan in force.
     pub fn active_half_spaces(&self) -> usize {
         self.active
     }
 
-    /// Failed or truncated solves since the last reset.
+    /// Floor / flight-box rows whose slack exceeds [`ACTIVE_SLACK`] in the plan in force.
+    pub fn active_bounds(&self) -> usize {
+        self.active_bounds
+    }
+
+    /// Solves that delivered no usable plan since the last reset.
     pub fn fallbacks(&self) -> usize {
         self.fallbacks
     }
 
-    /// Sphere radius kept off obstacles (drone bounding radius + margin), m.
+    /// Sphere radius kept off obstacles and the bounds (drone bounding radius + margin), m.
     pub fn inflation(&self) -> f64 {
         self.inflate
     }
 
-    /// The QP as it stands after the last data update (for tests and the backends' comparison).
-    pub fn problem(&self) -> &QpProblem {
-        &self.problem
+    /// Input bounds in force, [u1, φ, θ] (see [`Mpc::input_bounds`]).
+    pub fn bounds(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.u_lo, self.u_hi)
+    }
+
+    /// The problem as handed to the solver at the last step.
+    pub fn problem(&self) -> &OcpQp {
+        &self.qp
     }
 
     /// One MPC step at time `t` (s) from the measured `state`.
@@ -275,277 +273,131 @@ impl Mpc {
         state: &State,
         reference: &dyn Reference,
     ) -> Result<MpcOutput, ControlError> {
-        let lay = self.lay;
-        let (n, dt) = (lay.n, self.dt);
-        // Cost: q = −2 W r_k over the horizon.
+        let (n, dt) = (self.n, self.dt);
         for k in 0..=n {
             let tk = t + k as f64 * dt;
             let r = reference.sample(tk);
             if !(r.pos.iter().chain(r.vel.iter()).all(|v| v.is_finite())) {
                 return Err(ControlError::NonFiniteReference { t: tk });
             }
-            let rv = Vector6::new(r.pos.x, r.pos.y, r.pos.z, r.vel.x, r.vel.y, r.vel.z);
-            if let (Solver::Staged(st), true) = (&mut self.solver, k > 0) {
-                st.0.xref[k - 1] = rv;
+            if k > 0 {
+                self.qp.states[k - 1].x_ref =
+                    Vector6::new(r.pos.x, r.pos.y, r.pos.z, r.vel.x, r.vel.y, r.vel.z);
             }
-            let qk = if k < n {
-                -2.0 * Vector6::from(self.q_diag).component_mul(&rv)
-            } else {
-                -2.0 * self.p_term * rv
-            };
-            let c = lay.x(k);
-            self.problem.q[c..c + 6].copy_from_slice(qk.as_slice());
             if !self.have_plan {
                 self.lin[k] = r.pos;
             }
         }
-        // x_0 = measured state.
-        let x0 = [
+        let x0 = Vector6::new(
             state.pos_world.x,
             state.pos_world.y,
             state.pos_world.z,
             state.vel_world.x,
             state.vel_world.y,
             state.vel_world.z,
-        ];
-        self.problem.l[..6].copy_from_slice(&x0);
-        self.problem.u[..6].copy_from_slice(&x0);
-        // Warm start and linearisation: the plan in force shifted by one stage.
-        self.shift_plan(&x0);
+        );
+        self.qp.x0 = x0;
+        // Warm start and linearisation: the plan in force shifted by one stage (the last stage
+        // repeats its input and rolls the model on).
         if self.have_plan {
-            for k in 0..=n {
-                let c = lay.x(k);
-                self.lin[k] = Vector3::new(self.warm_x[c], self.warm_x[c + 1], self.warm_x[c + 2]);
+            for k in 0..n {
+                self.guess[k] = self.plan_u[(k + 1).min(n - 1)];
+                if k + 1 < n {
+                    self.lin[k + 1] = self.plan_x[k + 1].fixed_rows::<3>(0).into_owned();
+                }
             }
+            let last = self.model.A * self.plan_x[n - 1] + self.model.B * self.plan_u[n - 1];
+            self.lin[n] = last.fixed_rows::<3>(0).into_owned();
         }
         self.lin[0] = state.pos_world;
-        if lay.m > 0 {
-            self.update_half_spaces(t);
-            self.shift_slacks();
-        }
-        let (status, iterations) = match &mut self.solver {
-            Solver::Sparse(backend) => {
-                let a_values = if self.a_dirty {
-                    Some(self.problem.a.nzval.as_slice())
-                } else {
-                    None
-                };
-                backend.update(&self.problem.q, a_values, &self.problem.l, &self.problem.u)?;
-                if self.have_plan {
-                    backend.warm_start(&self.warm_x, &self.warm_y);
-                }
-                let (mut status, iterations) = backend.solve();
-                if status == QpStatus::Solved {
-                    if backend.x().iter().all(|v| v.is_finite()) {
-                        self.z.copy_from_slice(backend.x());
-                        self.y.copy_from_slice(backend.y());
-                    } else {
-                        status = QpStatus::Failed;
+        self.write_soft_rows(t);
+        let guess = self.have_plan.then_some(self.guess.as_slice());
+        let sol = self.solver.solve(&self.qp, guess)?;
+        let status = sol.status.unwrap_or(ocp::QpStatus::Failed);
+        let iterations = sol.iterations;
+        let usable = status.is_usable()
+            && sol.u.iter().all(|u| u.iter().all(|v| v.is_finite()))
+            && sol.x.iter().all(|x| x.iter().all(|v| v.is_finite()));
+        self.active = 0;
+        self.active_bounds = 0;
+        if usable {
+            self.plan_u.copy_from_slice(&sol.u);
+            self.plan_x.copy_from_slice(&sol.x);
+            for (owner, s) in self.owners.iter().zip(&sol.slack) {
+                if *s > ACTIVE_SLACK {
+                    match owner {
+                        RowOwner::Obstacle(_) => self.active += 1,
+                        RowOwner::Bound => self.active_bounds += 1,
                     }
                 }
-                (status, iterations)
             }
-            Solver::Staged(st) => {
-                let (qp, ws) = &mut **st;
-                qp.x0 = Vector6::from(x0);
-                for k in 1..=n {
-                    let hs = &mut qp.half_spaces[k - 1];
-                    hs.clear();
-                    for i in 0..lay.m {
-                        let h = &self.planes[(k - 1) * lay.m + i];
-                        if h.obstacle.is_some() {
-                            hs.push(SoftHalfSpace {
-                                n: h.normal,
-                                b: h.offset,
-                            });
-                        }
-                    }
-                }
-                // Warm start from the plan in force shifted by one stage, centred at STAGED_WARM_MU.
-                let warm = self.have_plan.then_some(STAGED_WARM_MU);
-                ws.u.resize(n, Vector3::zeros());
-                for k in 0..n {
-                    ws.u[k] = match warm {
-                        Some(_) => Vector3::from_column_slice(&self.warm_x[lay.u(k)..lay.u(k) + 3]),
-                        None => Vector3::zeros(),
-                    };
-                }
-                let settings = IpmSettings {
-                    max_iter: self.cfg.max_iter.min(STAGED_MAX_ITER),
-                    tol: STAGED_TOL,
-                    warm_start_mu: warm,
-                };
-                let mut ipm = riccati::solve(qp, ws, &settings);
-                if ipm != IpmStatus::Solved && warm.is_some() {
-                    // A warm start against a changed active set can stall: retry once from the
-                    // centred cold start before falling back to the shifted plan.
-                    let spent = ws.iterations;
-                    ws.u.iter_mut().for_each(|u| *u = Vector3::zeros());
-                    ipm = riccati::solve(
-                        qp,
-                        ws,
-                        &IpmSettings {
-                            warm_start_mu: None,
-                            ..settings
-                        },
-                    );
-                    ws.iterations += spent;
-                }
-                let status = match ipm {
-                    IpmStatus::Solved => QpStatus::Solved,
-                    IpmStatus::MaxIterations => QpStatus::MaxIterations,
-                    IpmStatus::NumericalError => QpStatus::Failed,
-                };
-                let finite = ws.u.iter().all(|u| u.iter().all(|v| v.is_finite()));
-                if status == QpStatus::Solved && finite {
-                    self.z[..6].copy_from_slice(&x0);
-                    for k in 0..n {
-                        let (cx, cu) = (lay.x(k + 1), lay.u(k));
-                        self.z[cx..cx + 6].copy_from_slice(ws.x[k].as_slice());
-                        self.z[cu..cu + 3].copy_from_slice(ws.u[k].as_slice());
-                    }
-                    for k in 1..=n {
-                        let mut j = 0;
-                        for i in 0..lay.m {
-                            self.z[lay.s(i, k)] =
-                                if self.planes[(k - 1) * lay.m + i].obstacle.is_some() {
-                                    j += 1;
-                                    ws.slack(k - 1, j - 1)
-                                } else {
-                                    0.0
-                                };
-                        }
-                    }
-                }
-                (
-                    if finite { status } else { QpStatus::Failed },
-                    ws.iterations,
-                )
-            }
-        };
-        self.a_dirty = false;
-        if status == QpStatus::Solved {
             self.have_plan = true;
         } else {
             self.fallbacks += 1;
+            // The shifted previous plan (or hover inputs before the first plan), rolled out
+            // from the measured state.
             if self.have_plan {
-                self.z.copy_from_slice(&self.warm_x);
-                self.y.copy_from_slice(&self.warm_y);
+                self.plan_u.copy_from_slice(&self.guess);
             } else {
-                // No plan yet: hover inputs, states rolled out from the measurement.
-                self.z.iter_mut().for_each(|v| *v = 0.0);
-                let mut x = x0;
-                for k in 0..=n {
-                    self.z[lay.x(k)..lay.x(k) + 6].copy_from_slice(&x);
-                    x = self.model.step(&x, &[0.0; 3]);
-                }
+                self.plan_u.iter_mut().for_each(|u| *u = Vector3::zeros());
+            }
+            let mut x = x0;
+            for k in 0..n {
+                x = self.model.A * x + self.model.B * self.plan_u[k];
+                self.plan_x[k] = x;
             }
         }
-        for k in 0..=n {
-            let c = lay.x(k);
-            self.predicted[k] = Vector3::new(self.z[c], self.z[c + 1], self.z[c + 2]);
+        self.predicted[0] = state.pos_world;
+        for k in 0..n {
+            self.predicted[k + 1] = self.plan_x[k].fixed_rows::<3>(0).into_owned();
         }
-        self.active = 0;
-        for k in 1..=n {
-            for i in 0..lay.m {
-                if self.planes[(k - 1) * lay.m + i].obstacle.is_some()
-                    && self.z[lay.s(i, k)] > ACTIVE_SLACK
-                {
-                    self.active += 1;
-                }
-            }
-        }
-        let cu = lay.u(0);
+        let u0 = self.plan_u[0];
         let u = [
-            self.z[cu].clamp(self.cfg.thrust_min, self.cfg.thrust_max),
-            self.z[cu + 1].clamp(-self.cfg.tilt_max, self.cfg.tilt_max),
-            self.z[cu + 2].clamp(-self.cfg.tilt_max, self.cfg.tilt_max),
+            u0[0].clamp(self.u_lo[0], self.u_hi[0]),
+            u0[1].clamp(self.u_lo[1], self.u_hi[1]),
+            u0[2].clamp(self.u_lo[2], self.u_hi[2]),
         ];
+        let status = if usable {
+            status.into()
+        } else if status.is_usable() {
+            SolveStatus::Failed
+        } else {
+            status.into()
+        };
         Ok(MpcOutput {
             u,
-            status: status.into(),
+            status,
             iterations,
         })
     }
 
-    /// Writes the plan in force, shifted by one stage, into `warm_x` / `warm_y` (x_0 = `x0`;
-    /// the last stage repeats its input and rolls the model; slacks and their duals start at 0).
-    fn shift_plan(&mut self, x0: &[f64; 6]) {
-        let lay = self.lay;
-        let n = lay.n;
-        self.warm_x.iter_mut().for_each(|v| *v = 0.0);
-        self.warm_y.iter_mut().for_each(|v| *v = 0.0);
-        if !self.have_plan {
-            return;
+    /// Selects the nearest obstacle parts and writes every stage's soft rows: their half-spaces
+    /// around the linearisation points, then the floor and flight-box sides that are near.
+    fn write_soft_rows(&mut self, t: f64) {
+        let n = self.n;
+        for st in &mut self.qp.states {
+            st.soft.clear();
         }
-        for k in 0..n {
-            let (d, s) = (lay.x(k), lay.x(k + 1));
-            for j in 0..6 {
-                self.warm_x[d + j] = self.z[s + j];
-            }
+        self.owners.clear();
+        let obstacle_price = SlackWeight {
+            linear: self.cfg.slack_linear,
+            quadratic: self.cfg.slack_quadratic,
+        };
+        let bound_price = SlackWeight {
+            linear: self.cfg.bounds_slack_linear,
+            quadratic: self.cfg.bounds_slack_quadratic,
+        };
+        if self.slots > 0 {
+            halfspaces::select_obstacles(
+                &self.world,
+                t,
+                self.dt,
+                &self.lin,
+                self.cfg.obstacle_range,
+                &mut self.candidates,
+                &mut self.selected,
+            );
         }
-        let last: [f64; 6] = std::array::from_fn(|j| self.z[lay.x(n) + j]);
-        let u_last: [f64; 3] = std::array::from_fn(|j| self.z[lay.u(n - 1) + j]);
-        let rolled = self.model.step(&last, &u_last);
-        self.warm_x[lay.x(n)..lay.x(n) + 6].copy_from_slice(&rolled);
-        self.warm_x[..6].copy_from_slice(x0);
-        for k in 0..n {
-            let src = lay.u((k + 1).min(n - 1));
-            for j in 0..3 {
-                self.warm_x[lay.u(k) + j] = self.z[src + j];
-            }
-        }
-        self.warm_y[..6].copy_from_slice(&self.y[..6]);
-        for k in 0..n {
-            let sk = (k + 1).min(n - 1);
-            for j in 0..6 {
-                self.warm_y[lay.row_dyn(k) + j] = self.y[lay.row_dyn(sk) + j];
-            }
-            for j in 0..3 {
-                self.warm_y[lay.row_u(k) + j] = self.y[lay.row_u(sk) + j];
-            }
-        }
-    }
-
-    /// Warm start of the slacks and of the half-space rows' duals: each slot's values from the
-    /// slot that held the same obstacle in the plan in force, shifted by one stage (the last
-    /// stage repeats); slots of newly selected obstacles start at 0.
-    fn shift_slacks(&mut self) {
-        if !self.have_plan {
-            return;
-        }
-        let lay = self.lay;
-        let n = lay.n;
-        for i in 0..lay.m {
-            let Some(o) = self.selected[i] else {
-                continue;
-            };
-            let Some(j) = self.prev_selected.iter().position(|p| *p == Some(o)) else {
-                continue;
-            };
-            for k in 1..=n {
-                let sk = (k + 1).min(n);
-                self.warm_x[lay.s(i, k)] = self.z[lay.s(j, sk)];
-                self.warm_y[lay.row_h(i, k)] = self.y[lay.row_h(j, sk)];
-                self.warm_y[lay.row_s(i, k)] = self.y[lay.row_s(j, sk)];
-            }
-        }
-    }
-
-    /// Selects the nearest obstacles and writes their half-spaces (normals into A's values,
-    /// offsets into l) around the linearisation points.
-    fn update_half_spaces(&mut self, t: f64) {
-        let lay = self.lay;
-        self.prev_selected.copy_from_slice(&self.selected);
-        halfspaces::select_obstacles(
-            &self.world,
-            t,
-            self.dt,
-            &self.lin,
-            self.cfg.obstacle_range,
-            &mut self.candidates,
-            &mut self.selected,
-        );
         // Around a previous plan, far half-spaces are left out (see FAR_HALF_SPACE); around the
         // reference (no plan yet) every one is kept.
         let far = if self.have_plan {
@@ -553,26 +405,30 @@ impl Mpc {
         } else {
             f64::INFINITY
         };
-        for k in 1..=lay.n {
+        let world = Arc::clone(&self.world);
+        let bounds = world.bounds();
+        let mut lo = Vector3::from(bounds.min).add_scalar(self.inflate);
+        if world.has_ground() {
+            lo.z = lo.z.max(self.inflate);
+        }
+        let hi = Vector3::from(bounds.max).add_scalar(-self.inflate);
+        for k in 1..=n {
             let tk = t + k as f64 * self.dt;
-            for i in 0..lay.m {
-                let idx = (k - 1) * lay.m + i;
+            let p = self.lin[k];
+            for i in 0..self.slots {
+                let idx = (k - 1) * self.slots + i;
                 let hs = match self.selected[i] {
                     Some(o) => {
                         // The box distance bounds the true one from below: far by the box
                         // means far, without the exact projection.
-                        let box_far = self
-                            .world
-                            .obstacle_aabb(o, tk)
-                            .distance_to_point(&self.lin[k])
-                            - self.inflate
-                            > far;
+                        let box_far =
+                            world.obstacle_aabb(o, tk).distance_to_point(&p) - self.inflate > far;
                         let h = if box_far {
                             HalfSpace::UNUSED
                         } else {
-                            halfspaces::half_space(&self.world, o, tk, &self.lin[k], self.inflate)
+                            halfspaces::half_space(&world, o, tk, &p, self.inflate)
                         };
-                        if box_far || h.normal.dot(&self.lin[k]) - h.offset > far {
+                        if box_far || h.normal.dot(&p) - h.offset > far {
                             HalfSpace::UNUSED
                         } else {
                             h
@@ -580,159 +436,36 @@ impl Mpc {
                     }
                     None => HalfSpace::UNUSED,
                 };
-                for (nz, v) in self.hs_nz[idx].iter().zip(hs.normal.iter()) {
-                    self.problem.a.nzval[*nz] = *v;
+                if hs.obstacle.is_some() {
+                    self.qp.states[k - 1].soft.push(SoftHalfSpace {
+                        n: hs.normal,
+                        b: hs.offset,
+                        weight: obstacle_price,
+                    });
+                    self.owners.push(RowOwner::Obstacle(i));
                 }
-                self.problem.l[lay.row_h(i, k)] = if hs.obstacle.is_some() {
-                    hs.offset
-                } else {
-                    INACTIVE_BOUND
-                };
                 self.planes[idx] = hs;
             }
-        }
-        self.a_dirty = true;
-    }
-}
-
-/// The staged form of the same QP for the `riccati` backend. Its cost is ½‖·‖², the sparse QP's
-/// is ‖·‖² (Hessian 2W): weights are doubled so that both have the same minimiser.
-fn staged_qp(
-    lay: &Layout,
-    model: &Model,
-    q_diag: &[f64; 6],
-    p_term: &Matrix6<f64>,
-    cfg: &MpcConfig,
-) -> StagedQp {
-    let mut qp = StagedQp::new(lay.n);
-    qp.A = model.A;
-    qp.B = model.B;
-    qp.Q = Matrix6::from_diagonal(&Vector6::from(*q_diag)) * 2.0;
-    qp.P = p_term * 2.0;
-    qp.R = Matrix3::from_diagonal(&Vector3::from(cfg.r)) * 2.0;
-    qp.u_lo = Vector3::new(cfg.thrust_min, -cfg.tilt_max, -cfg.tilt_max);
-    qp.u_hi = Vector3::new(cfg.thrust_max, cfg.tilt_max, cfg.tilt_max);
-    qp.rho1 = cfg.slack_linear;
-    qp.rho2 = cfg.slack_quadratic;
-    for hs in &mut qp.half_spaces {
-        hs.reserve(lay.m);
-    }
-    qp
-}
-
-/// Builds the QP (pattern and the data that never change) and the A-value indices of the
-/// half-space normals.
-fn build_problem(
-    lay: &Layout,
-    model: &Model,
-    q_diag: &[f64; 6],
-    p_term: &Matrix6<f64>,
-    cfg: &MpcConfig,
-) -> (QpProblem, Vec<[usize; 3]>) {
-    let n = lay.n;
-    let nv = lay.n_vars();
-    let nr = lay.n_rows();
-    // Hessian (upper triangle): 2·blkdiag(Q … Q, P, R … R, ρ₂ I).
-    let mut pt = Vec::new();
-    for k in 0..n {
-        for (j, w) in q_diag.iter().enumerate() {
-            pt.push((lay.x(k) + j, lay.x(k) + j, 2.0 * w));
-        }
-    }
-    for r in 0..6 {
-        for c in r..6 {
-            pt.push((lay.x(n) + r, lay.x(n) + c, 2.0 * p_term[(r, c)]));
-        }
-    }
-    for k in 0..n {
-        for j in 0..3 {
-            pt.push((lay.u(k) + j, lay.u(k) + j, 2.0 * cfg.r[j]));
-        }
-    }
-    for k in 1..=n {
-        for i in 0..lay.m {
-            pt.push((lay.s(i, k), lay.s(i, k), 2.0 * cfg.slack_quadratic));
-        }
-    }
-    let (p, _) = Csc::from_triplets(nv, nv, &pt);
-    let mut q = vec![0.0; nv];
-    for k in 1..=n {
-        for i in 0..lay.m {
-            q[lay.s(i, k)] = cfg.slack_linear;
-        }
-    }
-    // Constraints.
-    let mut at = Vec::new();
-    let mut l = vec![0.0; nr];
-    let mut u = vec![0.0; nr];
-    let mut kinds = vec![RowKind::Equality; nr];
-    for j in 0..6 {
-        at.push((j, lay.x(0) + j, 1.0));
-    }
-    for k in 0..n {
-        let r0 = lay.row_dyn(k);
-        for j in 0..6 {
-            at.push((r0 + j, lay.x(k + 1) + j, 1.0));
-            for c in 0..6 {
-                let a = model.A[(j, c)];
-                if a != 0.0 {
-                    at.push((r0 + j, lay.x(k) + c, -a));
+            for axis in 0..3 {
+                let mut e = Vector3::zeros();
+                e[axis] = 1.0;
+                if p[axis] - lo[axis] < BOUND_NEAR {
+                    self.qp.states[k - 1].soft.push(SoftHalfSpace {
+                        n: e,
+                        b: lo[axis],
+                        weight: bound_price,
+                    });
+                    self.owners.push(RowOwner::Bound);
                 }
-            }
-            for c in 0..3 {
-                let b = model.B[(j, c)];
-                if b != 0.0 {
-                    at.push((r0 + j, lay.u(k) + c, -b));
+                if hi[axis] - p[axis] < BOUND_NEAR {
+                    self.qp.states[k - 1].soft.push(SoftHalfSpace {
+                        n: -e,
+                        b: -hi[axis],
+                        weight: bound_price,
+                    });
+                    self.owners.push(RowOwner::Bound);
                 }
             }
         }
-        let ru = lay.row_u(k);
-        let lo = [cfg.thrust_min, -cfg.tilt_max, -cfg.tilt_max];
-        let hi = [cfg.thrust_max, cfg.tilt_max, cfg.tilt_max];
-        for j in 0..3 {
-            at.push((ru + j, lay.u(k) + j, 1.0));
-            l[ru + j] = lo[j];
-            u[ru + j] = hi[j];
-            kinds[ru + j] = RowKind::Box;
-        }
     }
-    // Half-space rows start with a placeholder unit normal (never zero at set-up, so that the
-    // solvers' equilibration sees the rows' real scale) and an inactive bound.
-    let unit = 1.0 / 3f64.sqrt();
-    let mut hs_tr = Vec::new();
-    for k in 1..=n {
-        for i in 0..lay.m {
-            let rh = lay.row_h(i, k);
-            let t0 = at.len();
-            for j in 0..3 {
-                at.push((rh, lay.x(k) + j, unit));
-            }
-            hs_tr.push(t0);
-            at.push((rh, lay.s(i, k), 1.0));
-            l[rh] = INACTIVE_BOUND;
-            u[rh] = f64::INFINITY;
-            kinds[rh] = RowKind::Lower;
-            let rs = lay.row_s(i, k);
-            at.push((rs, lay.s(i, k), 1.0));
-            l[rs] = 0.0;
-            u[rs] = f64::INFINITY;
-            kinds[rs] = RowKind::Lower;
-        }
-    }
-    let (a, pos) = Csc::from_triplets(nr, nv, &at);
-    let hs_nz = hs_tr
-        .iter()
-        .map(|&t0| [pos[t0], pos[t0 + 1], pos[t0 + 2]])
-        .collect();
-    (
-        QpProblem {
-            p,
-            q,
-            a,
-            l,
-            u,
-            kinds,
-        },
-        hs_nz,
-    )
 }

@@ -28,6 +28,7 @@ pub struct ClarabelBackend {
     a_buf: Vec<f64>,
     b_buf: Vec<f64>,
     q_buf: Vec<f64>,
+    p_buf: Vec<f64>,
     /// Caller rows' dual in OSQP's convention.
     y: Vec<f64>,
 }
@@ -123,12 +124,13 @@ impl ClarabelBackend {
             },
             b_buf: vec![0.0; b_map.len()],
             q_buf: problem.q.clone(),
+            p_buf: problem.p.nzval.clone(),
             y: vec![0.0; m],
             a_map,
             b_map,
             a_buf,
         };
-        me.update(&problem.q, None, &problem.l, &problem.u)?;
+        me.update(None, &problem.q, None, &problem.l, &problem.u)?;
         Ok(me)
     }
 }
@@ -140,11 +142,16 @@ impl QpBackend for ClarabelBackend {
 
     fn update(
         &mut self,
+        p_values: Option<&[f64]>,
         q: &[f64],
         a_values: Option<&[f64]>,
         l: &[f64],
         u: &[f64],
     ) -> Result<(), ControlError> {
+        if let Some(pv) = p_values {
+            self.p_buf.copy_from_slice(pv);
+            self.solver.update_P(&self.p_buf).map_err(err)?;
+        }
         self.q_buf.copy_from_slice(q);
         self.solver.update_q(&self.q_buf).map_err(err)?;
         if let Some(av) = a_values {
@@ -174,7 +181,8 @@ impl QpBackend for ClarabelBackend {
             self.y[r] += if which < 0 { -z } else { *z };
         }
         let status = match sol.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Solved,
+            SolverStatus::Solved => QpStatus::Solved,
+            SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
             SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
             SolverStatus::PrimalInfeasible
             | SolverStatus::DualInfeasible

@@ -1,16 +1,20 @@
-//! Quadratic programs and the solvers behind one trait. The MPC builds one [`QpProblem`]
-//! (minimise ½ zᵀPz + qᵀz subject to l ≤ Az ≤ u, rows tagged by kind) once; each step only
-//! q, l, u and the values of A change, in the same sparsity pattern, and the backend is
-//! warm-started where it can be.
+//! The MPC's QP and its solvers. The problem is the stage-structured [`ocp::OcpQp`]; every
+//! solver implements [`ocp::OcpSolver`]: the structured interior point [`riccati`] directly,
+//! the general sparse solvers (clarabel; OSQP with the `osqp` feature) through the one adapter
+//! [`sparse::SparseOcp`], which assembles a sparse [`QpProblem`] (minimise ½ zᵀPz + qᵀz
+//! subject to l ≤ Az ≤ u, rows tagged by kind) and hands it to a [`QpBackend`]. A new solver is
+//! one file: an `OcpSolver`, or a `QpBackend` behind the adapter.
 
 pub mod clarabel;
+pub mod ocp;
 #[cfg(feature = "osqp")]
 pub mod osqp;
-#[allow(non_snake_case)]
 pub mod riccati;
+pub mod sparse;
 
 use crate::config::Backend;
 use crate::error::ControlError;
+pub use ocp::{OcpQp, OcpSolution, OcpSolver, QpStatus};
 
 /// A sparse matrix in compressed sparse column form (the layout both solvers take).
 #[derive(Debug, Clone, PartialEq)]
@@ -100,6 +104,19 @@ pub struct QpProblem {
 }
 
 impl QpProblem {
+    /// The problem with no variables and no rows.
+    pub fn empty() -> Self {
+        let (p, _) = Csc::from_triplets(0, 0, &[]);
+        Self {
+            a: p.clone(),
+            p,
+            q: vec![],
+            l: vec![],
+            u: vec![],
+            kinds: vec![],
+        }
+    }
+
     /// Number of variables.
     pub fn n(&self) -> usize {
         self.q.len()
@@ -107,30 +124,6 @@ impl QpProblem {
     /// Number of constraint rows.
     pub fn m(&self) -> usize {
         self.l.len()
-    }
-}
-
-/// Outcome of a QP solve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum QpStatus {
-    /// Converged (to the solver's tolerance).
-    Solved,
-    /// Iteration or time limit reached.
-    MaxIterations,
-    /// Primal or dual infeasible.
-    Infeasible,
-    /// Numerical failure.
-    Failed,
-}
-
-impl From<QpStatus> for quadnav_core::SolveStatus {
-    fn from(s: QpStatus) -> Self {
-        match s {
-            QpStatus::Solved => Self::Solved,
-            QpStatus::MaxIterations => Self::MaxIterations,
-            QpStatus::Infeasible => Self::Infeasible,
-            QpStatus::Failed => Self::Failed,
-        }
     }
 }
 
@@ -143,14 +136,15 @@ pub struct QpSettings {
     pub eps: f64,
 }
 
-/// A QP solver set up once for one [`QpProblem`] pattern.
+/// A sparse QP solver set up once for one [`QpProblem`] pattern (behind [`sparse::SparseOcp`]).
 pub trait QpBackend: Send {
     /// Short name (`clarabel`, `osqp`).
     fn name(&self) -> &'static str;
-    /// Replaces the problem data: `q` (length n), the values of A in its original pattern
-    /// (`a_values`, length nnz(A); `None`: unchanged), and the bounds `l`, `u` (length m).
+    /// Replaces the problem data: the values of P and A in their original patterns (`None`:
+    /// unchanged), `q` (length n) and the bounds `l`, `u` (length m).
     fn update(
         &mut self,
+        p_values: Option<&[f64]>,
         q: &[f64],
         a_values: Option<&[f64]>,
         l: &[f64],
@@ -167,7 +161,7 @@ pub trait QpBackend: Send {
     fn y(&self) -> &[f64];
 }
 
-/// Sets up the chosen backend for `problem`.
+/// Sets up the chosen sparse backend for `problem`.
 pub fn make_backend(
     backend: Backend,
     problem: &QpProblem,
@@ -184,7 +178,32 @@ pub fn make_backend(
         )),
         Backend::Riccati => Err(ControlError::invalid(
             "controller.mpc.backend",
-            "`riccati` solves the MPC's staged QP directly, not a general sparse QP",
+            "`riccati` is a structured solver, not a sparse backend: use `make_solver`",
         )),
+    }
+}
+
+/// Sets up the chosen solver of the MPC's [`OcpQp`]: the structured interior point, or a sparse
+/// backend behind the adapter.
+pub fn make_solver(
+    backend: Backend,
+    settings: &QpSettings,
+) -> Result<Box<dyn OcpSolver>, ControlError> {
+    match backend {
+        Backend::Riccati => Ok(Box::new(riccati::RiccatiSolver::new(
+            riccati::IpmSettings {
+                max_iter: settings
+                    .max_iter
+                    .min(riccati::IpmSettings::default().max_iter),
+                ..riccati::IpmSettings::default()
+            },
+        ))),
+        other => {
+            // Fail now, not at the first solve, when the backend is not built in.
+            if other == Backend::Osqp && !cfg!(feature = "osqp") {
+                make_backend(other, &QpProblem::empty(), settings)?;
+            }
+            Ok(Box::new(sparse::SparseOcp::new(other, *settings)))
+        }
     }
 }

@@ -23,6 +23,8 @@ pub struct OsqpBackend {
     problem: Problem,
     colptr: Vec<usize>,
     rowval: Vec<usize>,
+    p_colptr: Vec<usize>,
+    p_rowval: Vec<usize>,
     nrows: usize,
     ncols: usize,
     l: Vec<f64>,
@@ -76,6 +78,8 @@ impl OsqpBackend {
         Ok(Self {
             problem: p,
             colptr: problem.a.colptr.clone(),
+            p_colptr: problem.p.colptr.clone(),
+            p_rowval: problem.p.rowval.clone(),
             rowval: problem.a.rowval.clone(),
             nrows: problem.a.nrows,
             ncols: problem.a.ncols,
@@ -94,11 +98,21 @@ impl QpBackend for OsqpBackend {
 
     fn update(
         &mut self,
+        p_values: Option<&[f64]>,
         q: &[f64],
         a_values: Option<&[f64]>,
         l: &[f64],
         u: &[f64],
     ) -> Result<(), ControlError> {
+        if let Some(pv) = p_values {
+            self.problem.update_P(CscMatrix {
+                nrows: self.ncols,
+                ncols: self.ncols,
+                indptr: Cow::Borrowed(&self.p_colptr),
+                indices: Cow::Borrowed(&self.p_rowval),
+                data: Cow::Borrowed(pv),
+            });
+        }
         self.problem.update_lin_cost(q);
         if let Some(av) = a_values {
             self.problem.update_A(CscMatrix {
@@ -127,7 +141,8 @@ impl QpBackend for OsqpBackend {
         let status = self.problem.solve();
         let iters = status.iter();
         let (s, sol) = match &status {
-            Status::Solved(s) | Status::SolvedInaccurate(s) => (QpStatus::Solved, Some(s)),
+            Status::Solved(s) => (QpStatus::Solved, Some(s)),
+            Status::SolvedInaccurate(s) => (QpStatus::AlmostSolved, Some(s)),
             Status::MaxIterationsReached(s) | Status::TimeLimitReached(s) => {
                 (QpStatus::MaxIterations, Some(s))
             }

@@ -1,113 +1,48 @@
-//! The `riccati` backend: a primal-dual interior-point solver for the MPC's QP that exploits its
-//! stage structure (a Riccati recursion on 6 × 6 / 3 × 3 blocks per Newton step, as HPIPM does),
-//! with the soft half-spaces' slacks eliminated stage by stage; Mehrotra predictor–corrector.
-//! Cost per iteration grows linearly with the horizon and the number of half-spaces.
+//! The `riccati` solver: a primal-dual interior point for the stage-structured [`OcpQp`] that
+//! exploits its structure (a Riccati recursion on 6 × 6 / 3 × 3 blocks per Newton step, as HPIPM
+//! does), with the soft half-spaces' slacks eliminated stage by stage; Mehrotra
+//! predictor–corrector. Cost per iteration grows linearly with the horizon and the number of
+//! soft rows. The states are always the exact rollout of the inputs, so the dynamics hold at
+//! every iterate.
 //!
-//! Problem (stages k = 0..N−1 inputs, k = 1..N states, x₀ given):
-//! ```text
-//! min  Σ_{k=1}^{N−1} ½‖x_k − r_k‖²_Q + ½‖x_N − r_N‖²_P + Σ_{k=0}^{N−1} ½‖u_k‖²_R + Σ_{k,j} (ρ₁ s_kj + ρ₂ s_kj²)
-//! s.t. x_{k+1} = A x_k + B u_k,   u_lo ≤ u_k ≤ u_hi,   n_kjᵀ p_k ≥ b_kj − s_kj,   s_kj ≥ 0
-//! ```
+//! Termination is on measured residuals ([`ocp::Residuals`]): the largest scaled primal residual
+//! of the inequality rows, the largest scaled stationarity residual in u and s (the dynamics'
+//! multipliers come from the costate recursion, so the states' stationarity holds by
+//! construction), and the mean complementarity, against [`Tolerances::SOLVED`]; checked before
+//! every iteration and after the last. An iterate that stops within [`Tolerances::ALMOST`] is
+//! returned as `AlmostSolved`. A warm start that does not converge is retried once from the
+//! centred cold start.
+//!
 //! Why by hand: no Rust crate solves stage-structured QPs; the general sparse solvers (clarabel,
 //! OSQP) factor the whole KKT system and take several times longer on this problem (BENCHMARKS.md).
-//! Agreement with clarabel is tested in `tests/riccati_agrees_with_clarabel.rs`.
+//! Agreement with clarabel and the independent KKT check are tested in
+//! `tests/riccati_agrees_with_clarabel.rs`.
+
+// Stage loops index several per-stage arrays at once: k is the stage, clearer than zips.
+#![allow(clippy::needless_range_loop)]
 
 use nalgebra::{Matrix3, Matrix3x6, Matrix6, Matrix6x3, Vector3, Vector6};
 
-/// A soft half-space n·p ≥ b − s on the position of one stage.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SoftHalfSpace {
-    /// Normal (unit or not), acting on the position p = x[0..3].
-    pub n: Vector3<f64>,
-    /// Offset, m.
-    pub b: f64,
-}
-
-/// Problem data; allocate once with [`StagedQp::new`] and overwrite the values every step.
-#[derive(Debug, Clone)]
-pub struct StagedQp {
-    /// Dynamics x⁺ = A x + B u.
-    pub A: Matrix6<f64>,
-    /// See `A`.
-    pub B: Matrix6x3<f64>,
-    /// Stage state weight.
-    pub Q: Matrix6<f64>,
-    /// Terminal state weight.
-    pub P: Matrix6<f64>,
-    /// Input weight (diagonal used).
-    pub R: Matrix3<f64>,
-    /// Input bounds.
-    pub u_lo: Vector3<f64>,
-    /// See `u_lo`.
-    pub u_hi: Vector3<f64>,
-    /// Linear and quadratic slack penalties.
-    pub rho1: f64,
-    /// See `rho1`.
-    pub rho2: f64,
-    /// Initial state.
-    pub x0: Vector6<f64>,
-    /// References r_1..r_N (index k−1).
-    pub xref: Vec<Vector6<f64>>,
-    /// Half-spaces of stages 1..N (index k−1).
-    pub half_spaces: Vec<Vec<SoftHalfSpace>>,
-}
-
-impl StagedQp {
-    /// Zero data for horizon `n`.
-    pub fn new(n: usize) -> Self {
-        Self {
-            A: Matrix6::identity(),
-            B: Matrix6x3::zeros(),
-            Q: Matrix6::identity(),
-            P: Matrix6::identity(),
-            R: Matrix3::identity(),
-            u_lo: Vector3::repeat(-1.0),
-            u_hi: Vector3::repeat(1.0),
-            rho1: 0.0,
-            rho2: 1.0,
-            x0: Vector6::zeros(),
-            xref: vec![Vector6::zeros(); n],
-            half_spaces: vec![Vec::new(); n],
-        }
-    }
-
-    /// Horizon N.
-    pub fn horizon(&self) -> usize {
-        self.xref.len()
-    }
-}
-
-/// How a solve ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum IpmStatus {
-    /// Converged to the tolerances.
-    Solved,
-    /// Hit the iteration limit.
-    MaxIterations,
-    /// A non-finite value appeared (bad data).
-    NumericalError,
-}
+use super::ocp::{self, OcpQp, OcpSolution, OcpSolver, QpStatus, Residuals, Tolerances};
+use crate::error::ControlError;
 
 /// Settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IpmSettings {
-    /// Iteration limit.
+    /// Iteration limit per attempt.
     pub max_iter: u32,
-    /// Convergence: mean complementarity and the largest primal residual (inequality rows and
-    /// dynamics) below `tol`, and the dual (stationarity) residual shrunk by √tol relative to the
-    /// start (it contracts by (1 − α) with every step of length α, which the solver tracks).
-    pub tol: f64,
-    /// Warm start: keep the given inputs (e.g. the previous plan shifted) and start every
-    /// multiplier at μ₀ / w, i.e. centred at complementarity μ₀. `None`: cold start.
-    pub warm_start_mu: Option<f64>,
+    /// Complementarity at which a warm start is centred.
+    pub warm_mu: f64,
+    /// Retry a warm start that did not converge from the cold start.
+    pub cold_retry: bool,
 }
 
 impl Default for IpmSettings {
     fn default() -> Self {
         Self {
-            max_iter: 50,
-            tol: 1e-8,
-            warm_start_mu: None,
+            max_iter: 100,
+            warm_mu: 1e-5,
+            cold_retry: true,
         }
     }
 }
@@ -120,14 +55,16 @@ const STEP_FRACTION_COLD: f64 = 0.99;
 const STEP_FRACTION_WARM: f64 = 0.995;
 /// Cold start: inputs start this fraction of their range inside the bounds.
 const COLD_MARGIN: f64 = 0.1;
-/// Warm start: inputs and slacks start at least this far inside their bounds (fraction / m).
+/// Warm start: inputs start at least this fraction of their range inside their bounds.
 const WARM_MARGIN: f64 = 1e-3;
 
-/// One soft half-space row pair: A (b − nᵀp − s ≤ 0) and B (−s ≤ 0), with its slack s.
+/// One soft half-space row pair: A (b − nᵀp − s + w_A = 0) and B (−s + w_B = 0), with its slack s.
 #[derive(Debug, Clone, Copy, Default)]
 struct SoftRow {
     n: Vector3<f64>,
     b: f64,
+    rho1: f64,
+    rho2: f64,
     s: f64,
     wa: f64,
     la: f64,
@@ -149,8 +86,8 @@ struct SoftRow {
     hs: f64,
 }
 
-/// The box rows of one input stage: hi (u − hi ≤ 0) and lo (lo − u ≤ 0).
-#[derive(Debug, Clone, Copy)]
+/// The box rows of one input stage: hi (u − hi + w = 0) and lo (lo − u + w = 0).
+#[derive(Debug, Clone, Copy, Default)]
 struct BoxRows {
     whi: Vector3<f64>,
     lhi: Vector3<f64>,
@@ -167,28 +104,19 @@ struct BoxRows {
     rclo: Vector3<f64>,
 }
 
-impl Default for BoxRows {
-    fn default() -> Self {
-        let z = Vector3::zeros();
-        Self {
-            whi: z,
-            lhi: z,
-            wlo: z,
-            llo: z,
-            dwhi: z,
-            dlhi: z,
-            dwlo: z,
-            dllo: z,
-            rphi: z,
-            rplo: z,
-            rchi: z,
-            rclo: z,
-        }
-    }
+/// The structure of one input stage's matrices, found once per solve: A = [[I, aI], [0, I]]
+/// (`Some(a)`: the MPC's double integrator) and B's non-zeros.
+#[derive(Debug, Clone, Copy, Default)]
+struct StageShape {
+    a: Option<f64>,
+    b: SparseB,
+    /// Q of the state stage k + 1 is diagonal.
+    q_diag: bool,
 }
 
 /// Per-stage factorisation and right-hand-side storage.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
+#[allow(non_snake_case)]
 struct Stage {
     K: Matrix3x6<f64>,
     Hux: Matrix3x6<f64>,
@@ -198,66 +126,46 @@ struct Stage {
     du: Vector3<f64>,
 }
 
-impl Default for Stage {
-    fn default() -> Self {
-        Self {
-            K: Matrix3x6::zeros(),
-            Hux: Matrix3x6::zeros(),
-            Huu_inv: Matrix3::zeros(),
-            kff: Vector3::zeros(),
-            ru: Vector3::zeros(),
-            du: Vector3::zeros(),
-        }
-    }
-}
-
 /// Iterates and factorisation storage, reused between solves (no allocation once sized).
 #[derive(Debug, Clone, Default)]
-pub struct Workspace {
-    /// Inputs u_0..u_{N−1}; on entry, the initial guess.
-    pub u: Vec<Vector3<f64>>,
-    /// States x_1..x_N (index k−1).
-    pub x: Vec<Vector6<f64>>,
+#[allow(non_snake_case)]
+struct Workspace {
+    u: Vec<Vector3<f64>>,
+    x: Vec<Vector6<f64>>,
     boxes: Vec<BoxRows>,
     soft: Vec<SoftRow>,
-    /// Soft rows of state stage k are `soft[soft_start[k]..soft_start[k + 1]]`.
+    /// Soft rows of state stage k + 1 are `soft[soft_start[k]..soft_start[k + 1]]`.
     soft_start: Vec<usize>,
     stages: Vec<Stage>,
-    dx: Vec<Vector6<f64>>,
     /// P_k (index k = 0..N) and the reduced state Hessians / gradients (index k = 1..N).
     Pk: Vec<Matrix6<f64>>,
     Qt: Vec<Matrix6<f64>>,
     qx: Vec<Vector6<f64>>,
-    /// Iterations of the last solve.
-    pub iterations: u32,
+    /// Costates π_1..π_N of the current iterate (index k − 1).
+    pi: Vec<Vector6<f64>>,
+    iterations: u32,
 }
 
 impl Workspace {
-    /// Slack of soft half-space `j` of state stage `k` (1-based stage index k+1), m.
-    pub fn slack(&self, k: usize, j: usize) -> f64 {
-        self.soft[self.soft_start[k] + j].s
-    }
-
-    fn shape(&mut self, qp: &StagedQp) {
+    fn shape(&mut self, qp: &OcpQp) {
         let n = qp.horizon();
-        if self.u.len() != n {
-            self.u.clear();
-            self.u.resize(n, Vector3::zeros());
-        }
+        self.u.resize(n, Vector3::zeros());
         self.x.resize(n, Vector6::zeros());
-        self.dx.resize(n, Vector6::zeros());
         self.boxes.resize(n, BoxRows::default());
         self.stages.resize(n, Stage::default());
+        self.pi.resize(n, Vector6::zeros());
         self.Pk.resize(n + 1, Matrix6::zeros());
         self.Qt.resize(n + 1, Matrix6::zeros());
         self.qx.resize(n + 1, Vector6::zeros());
         self.soft.clear();
         self.soft_start.clear();
-        for hs in &qp.half_spaces {
+        for st in &qp.states {
             self.soft_start.push(self.soft.len());
-            self.soft.extend(hs.iter().map(|h| SoftRow {
+            self.soft.extend(st.soft.iter().map(|h| SoftRow {
                 n: h.n,
                 b: h.b,
+                rho1: h.weight.linear,
+                rho2: h.weight.quadratic,
                 ..SoftRow::default()
             }));
         }
@@ -265,9 +173,114 @@ impl Workspace {
     }
 }
 
-/// x⁺ = A x with A = [[I, a I], [0, I]] when `a` is given (the MPC's double integrator), else general.
+/// The structure of every stage, found again only when a stage's A, B or Q changed since the
+/// last solve (`seen` keeps those of the last solve).
+fn stage_shapes(qp: &OcpQp, seen: &mut Vec<[f64; 90]>, out: &mut Vec<StageShape>) {
+    let n = qp.horizon();
+    seen.resize(n, [f64::NAN; 90]);
+    out.resize(n, StageShape::default());
+    for k in 0..n {
+        let (a, b, q) = (&qp.inputs[k].a, &qp.inputs[k].b, &qp.states[k].q);
+        let s = &mut seen[k];
+        if s[..36] == *a.as_slice() && s[36..54] == *b.as_slice() && s[54..] == *q.as_slice() {
+            continue;
+        }
+        s[..36].copy_from_slice(a.as_slice());
+        s[36..54].copy_from_slice(b.as_slice());
+        s[54..].copy_from_slice(q.as_slice());
+        out[k] = StageShape {
+            a: double_integrator(a),
+            b: SparseB::new(b),
+            q_diag: is_diagonal(q),
+        };
+    }
+}
+
+/// True when every off-diagonal entry is zero.
+fn is_diagonal(m: &Matrix6<f64>) -> bool {
+    let s = m.as_slice();
+    (0..36).all(|i| i % 7 == 0 || s[i] == 0.0)
+}
+
+/// The stage-structured interior point behind [`OcpSolver`].
+#[derive(Debug, Clone, Default)]
+pub struct RiccatiSolver {
+    settings: IpmSettings,
+    ws: Workspace,
+    shapes: Vec<StageShape>,
+    /// A, B, Q of every stage at the last solve (the shapes' key).
+    seen: Vec<[f64; 90]>,
+    sol: OcpSolution,
+}
+
+impl RiccatiSolver {
+    /// A solver with `settings`.
+    pub fn new(settings: IpmSettings) -> Self {
+        Self {
+            settings,
+            ..Self::default()
+        }
+    }
+
+    fn write_solution(&mut self, qp: &OcpQp, status: QpStatus, residuals: Residuals) {
+        let ws = &self.ws;
+        let sol = &mut self.sol;
+        sol.shape(qp);
+        sol.u.copy_from_slice(&ws.u);
+        sol.x.copy_from_slice(&ws.x);
+        for (k, b) in ws.boxes.iter().enumerate() {
+            sol.lam_hi[k] = b.lhi;
+            sol.lam_lo[k] = b.llo;
+        }
+        for (j, r) in ws.soft.iter().enumerate() {
+            sol.slack[j] = r.s;
+            sol.lam_soft[j] = r.la;
+            sol.lam_slack[j] = r.lb;
+        }
+        sol.status = Some(status);
+        sol.iterations = ws.iterations;
+        sol.residuals = residuals;
+    }
+}
+
+impl OcpSolver for RiccatiSolver {
+    fn name(&self) -> &'static str {
+        "riccati"
+    }
+
+    fn solve(
+        &mut self,
+        qp: &OcpQp,
+        guess: Option<&[Vector3<f64>]>,
+    ) -> Result<&OcpSolution, ControlError> {
+        qp.check_shape()?;
+        let n = qp.horizon();
+        self.ws.shape(qp);
+        stage_shapes(qp, &mut self.seen, &mut self.shapes);
+        let guess = guess.filter(|g| g.len() == n);
+        match guess {
+            Some(g) => self.ws.u.copy_from_slice(g),
+            None => self.ws.u.iter_mut().for_each(|u| *u = Vector3::zeros()),
+        }
+        let warm = guess.map(|_| self.settings.warm_mu);
+        let (mut status, mut res) =
+            ipm(qp, &self.shapes, &mut self.ws, self.settings.max_iter, warm);
+        if status != QpStatus::Solved && warm.is_some() && self.settings.cold_retry {
+            // A warm start against a changed active set can stall: retry once from the centred
+            // cold start.
+            let spent = self.ws.iterations;
+            self.ws.u.iter_mut().for_each(|u| *u = Vector3::zeros());
+            (status, res) = ipm(qp, &self.shapes, &mut self.ws, self.settings.max_iter, None);
+            self.ws.iterations += spent;
+        }
+        self.write_solution(qp, status, res);
+        Ok(&self.sol)
+    }
+}
+
+/// x⁺ = A x with A = [[I, a I], [0, I]] when `a` is given, else general.
 #[inline]
-fn a_mul(qp: &StagedQp, a: Option<f64>, x: &Vector6<f64>) -> Vector6<f64> {
+fn a_mul(am: &Matrix6<f64>, a: Option<f64>, x: &Vector6<f64>) -> Vector6<f64> {
     match a {
         Some(a) => Vector6::new(
             x[0] + a * x[3],
@@ -277,13 +290,13 @@ fn a_mul(qp: &StagedQp, a: Option<f64>, x: &Vector6<f64>) -> Vector6<f64> {
             x[4],
             x[5],
         ),
-        None => qp.A * x,
+        None => am * x,
     }
 }
 
 /// Aᵀ y, structured as in [`a_mul`].
 #[inline]
-fn at_mul(qp: &StagedQp, a: Option<f64>, y: &Vector6<f64>) -> Vector6<f64> {
+fn at_mul(am: &Matrix6<f64>, a: Option<f64>, y: &Vector6<f64>) -> Vector6<f64> {
     match a {
         Some(a) => Vector6::new(
             y[0],
@@ -293,15 +306,15 @@ fn at_mul(qp: &StagedQp, a: Option<f64>, y: &Vector6<f64>) -> Vector6<f64> {
             a * y[1] + y[4],
             a * y[2] + y[5],
         ),
-        None => qp.A.transpose() * y,
+        None => am.transpose() * y,
     }
 }
 
 /// Aᵀ P A for symmetric P, structured as in [`a_mul`].
 #[inline]
-fn at_p_a(qp: &StagedQp, a: Option<f64>, p: &Matrix6<f64>) -> Matrix6<f64> {
+fn at_p_a(am: &Matrix6<f64>, a: Option<f64>, p: &Matrix6<f64>) -> Matrix6<f64> {
     let Some(a) = a else {
-        return qp.A.transpose() * p * qp.A;
+        return am.transpose() * p * am;
     };
     let p11 = p.fixed_view::<3, 3>(0, 0).into_owned();
     let p12 = p.fixed_view::<3, 3>(0, 3).into_owned();
@@ -324,6 +337,7 @@ struct SparseB {
 }
 
 impl SparseB {
+    #[allow(non_snake_case)]
     fn new(B: &Matrix6x3<f64>) -> Self {
         let mut nz = [(0, 0, 0.0); 18];
         let mut len = 0;
@@ -360,6 +374,7 @@ impl SparseB {
     }
     /// P B for a 6 × 6 P.
     #[inline]
+    #[allow(non_snake_case)]
     fn left_mul(&self, P: &Matrix6<f64>) -> Matrix6x3<f64> {
         let mut out = Matrix6x3::zeros();
         for &(r, c, v) in self.entries() {
@@ -371,6 +386,7 @@ impl SparseB {
     }
     /// Bᵀ M for a 6 × 3 M.
     #[inline]
+    #[allow(non_snake_case)]
     fn tr_left(&self, M: &Matrix6x3<f64>) -> Matrix3<f64> {
         let mut out = Matrix3::zeros();
         for &(r, c, v) in self.entries() {
@@ -382,14 +398,33 @@ impl SparseB {
     }
 }
 
+impl Default for SparseB {
+    fn default() -> Self {
+        Self {
+            nz: [(0, 0, 0.0); 18],
+            len: 0,
+        }
+    }
+}
+
 /// `Some(a)` when A = [[I, a I], [0, I]] exactly.
+#[allow(non_snake_case)]
 fn double_integrator(A: &Matrix6<f64>) -> Option<f64> {
     let a = A[(0, 3)];
-    let mut expect = Matrix6::identity();
-    for i in 0..3 {
-        expect[(i, i + 3)] = a;
-    }
-    (*A == expect).then_some(a)
+    let s = A.as_slice();
+    // Column-major: entry (r, c) is s[6c + r].
+    let ok = (0..36).all(|i| {
+        let (r, c) = (i % 6, i / 6);
+        let want = if r == c {
+            1.0
+        } else if c == r + 3 && r < 3 {
+            a
+        } else {
+            0.0
+        };
+        s[i] == want
+    });
+    ok.then_some(a)
 }
 
 /// Largest α' ≤ α with v + α' dv ≥ 0 (v ≥ 0); divides only when the step α would cross zero.
@@ -402,43 +437,58 @@ fn max_step(v: f64, dv: f64, alpha: f64) -> f64 {
     }
 }
 
-/// Solves `qp`; `ws.u` on entry is the initial guess of the inputs (e.g. the previous plan
-/// shifted). Returns the status; the solution is in `ws.u`, `ws.x` and [`Workspace::slack`].
-pub fn solve(qp: &StagedQp, ws: &mut Workspace, settings: &IpmSettings) -> IpmStatus {
+/// States rolled out from x_0 and the inputs in `ws.u`.
+fn rollout(qp: &OcpQp, shapes: &[StageShape], ws: &mut Workspace) {
+    let mut x = qp.x0;
+    for k in 0..qp.horizon() {
+        let is = &qp.inputs[k];
+        let sh = &shapes[k];
+        x = a_mul(&is.a, sh.a, &x) + sh.b.mul(&ws.u[k]) + is.c;
+        ws.x[k] = x;
+    }
+}
+
+/// The interior point from the inputs in `ws.u`: warm (`Some(μ₀)`: inputs barely inside their
+/// bounds, multipliers centred at μ₀) or cold. Returns the status and the residuals of the
+/// returned iterate.
+fn ipm(
+    qp: &OcpQp,
+    sh: &[StageShape],
+    ws: &mut Workspace,
+    max_iter: u32,
+    warm: Option<f64>,
+) -> (QpStatus, Residuals) {
     let n = qp.horizon();
-    let a = double_integrator(&qp.A);
-    let bs = SparseB::new(&qp.B);
-    ws.shape(qp);
-    // Initial point: inputs strictly inside their bounds, states by rollout (dynamics exact),
-    // slacks and multipliers positive. Cold: 10% inside the bounds, unit multipliers. Warm: the
-    // given inputs barely inside, multipliers centred at μ₀.
-    let (margin, mu0) = match settings.warm_start_mu {
+    let (margin, mu0) = match warm {
         Some(mu0) => (WARM_MARGIN, mu0),
         None => (COLD_MARGIN, 0.0),
     };
     let lam3 = |w: Vector3<f64>| w.map(|w| if mu0 > 0.0 { mu0 / w } else { 1.0 });
-    let mut x = qp.x0;
     for k in 0..n {
+        let is = &qp.inputs[k];
         for i in 0..3 {
-            let (lo, hi) = (qp.u_lo[i], qp.u_hi[i]);
+            let (lo, hi) = (is.u_lo[i], is.u_hi[i]);
             let m = margin * (hi - lo);
-            ws.u[k][i] = ws.u[k][i].clamp(lo + m, hi - m);
+            let v = ws.u[k][i];
+            // max/min, not clamp: bad data (lo > hi, NaN) must not panic.
+            ws.u[k][i] = if v.is_finite() { v } else { 0.0 }.max(lo + m).min(hi - m);
         }
-        x = a_mul(qp, a, &x) + bs.mul(&ws.u[k]);
-        ws.x[k] = x;
         let bx = &mut ws.boxes[k];
-        bx.whi = qp.u_hi - ws.u[k];
-        bx.wlo = ws.u[k] - qp.u_lo;
+        bx.whi = is.u_hi - ws.u[k];
+        bx.wlo = ws.u[k] - is.u_lo;
         bx.lhi = lam3(bx.whi);
         bx.llo = lam3(bx.wlo);
-        let p = x.fixed_rows::<3>(0).into_owned();
+    }
+    rollout(qp, sh, ws);
+    for k in 0..n {
+        let p = ws.x[k].fixed_rows::<3>(0).into_owned();
         for r in &mut ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
             let viol = r.b - r.n.dot(&p);
             if mu0 > 0.0 {
                 // Warm: centred at μ₀ with the slack's own stationarity 2ρ₂s + ρ₁ = λ_A + λ_B
                 // holding. A satisfied half-space (viol ≤ 0) has s ≈ 0 and λ_B ≈ ρ₁, a violated
                 // one s ≈ viol and λ_A ≈ 2ρ₂s + ρ₁; the tight row's w is μ₀ / λ.
-                let total = |s: f64| (2.0 * qp.rho2 * s + qp.rho1).max(mu0);
+                let total = |s: f64| (2.0 * r.rho2 * s + r.rho1).max(mu0);
                 if viol <= 0.0 {
                     r.s = mu0 / total(0.0);
                     r.wa = r.s - viol;
@@ -467,36 +517,51 @@ pub fn solve(qp: &StagedQp, ws: &mut Workspace, settings: &IpmSettings) -> IpmSt
     } else {
         STEP_FRACTION_COLD
     };
-    let mut dual_scale = 1.0;
-    let mut status = IpmStatus::MaxIterations;
     ws.iterations = 0;
-    for it in 0..settings.max_iter {
-        let mu = complementarity(ws, 0.0) / m_rows;
-        let rp = primal_residual_inf(qp, ws);
-        if !mu.is_finite() || !rp.is_finite() {
-            status = IpmStatus::NumericalError;
-            break;
+    let mut res = Residuals::default();
+    for it in 0..=max_iter {
+        // The complementarity first (cheap): only an iterate that meets its tolerance can have
+        // converged, and only then are the full residuals measured (and at the end).
+        let gap = complementarity_now(ws) / m_rows;
+        if !gap.is_finite() {
+            return (QpStatus::Failed, Residuals { gap, ..res });
         }
-        if mu < settings.tol && rp < settings.tol && dual_scale < settings.tol.sqrt() {
-            status = IpmStatus::Solved;
+        if gap <= Tolerances::SOLVED.gap || it == max_iter {
+            res = residuals(qp, sh, ws, m_rows);
+            if !(res.primal.is_finite() && res.dual.is_finite()) {
+                return (QpStatus::Failed, res);
+            }
+            if Tolerances::SOLVED.met(&res) {
+                return (QpStatus::Solved, res);
+            }
+        }
+        if it == max_iter {
             break;
         }
         ws.iterations = it + 1;
-        if !factor(qp, a, &bs, ws) {
-            status = IpmStatus::NumericalError;
-            break;
+        if !factor(qp, sh, ws) {
+            return (QpStatus::Failed, res);
         }
         // Predictor (affine scaling), then Mehrotra's corrector with the same factorisation.
-        direction(qp, a, &bs, ws, 0.0, false);
+        direction(qp, sh, ws, 0.0, false);
         let a_aff = step_length(ws, 1.0);
+        let mu = gap;
         let mu_aff = complementarity(ws, a_aff) / m_rows;
         let sigma = (mu_aff / mu).powi(3).clamp(0.0, 1.0);
-        direction(qp, a, &bs, ws, sigma * mu, true);
-        let alpha = (fraction * step_length(ws, 1.0 / fraction)).min(1.0);
-        take_step(qp, a, &bs, ws, alpha);
-        dual_scale *= 1.0 - alpha;
+        direction(qp, sh, ws, sigma * mu, true);
+        // Fraction to the boundary: the base fraction far from the solution, tending to 1 as
+        // the complementarity vanishes (τ = 1 − √μ), so that near the solution a step removes
+        // almost all of the residuals instead of leaving (1 − τ) of them.
+        let tau = (1.0 - mu.sqrt()).max(fraction);
+        let alpha = (tau * step_length(ws, 1.0 / tau)).min(1.0);
+        take_step(qp, sh, ws, alpha);
     }
-    status
+    let status = if Tolerances::ALMOST.met(&res) {
+        QpStatus::AlmostSolved
+    } else {
+        QpStatus::MaxIterations
+    };
+    (status, res)
 }
 
 /// Σ (w + αΔw)(λ + αΔλ) over all rows.
@@ -514,8 +579,12 @@ fn complementarity(ws: &Workspace, a: f64) -> f64 {
 
 /// Row residuals r_p = G z + w − h of the box rows of stage k: (hi, lo).
 #[inline]
-fn box_residuals(qp: &StagedQp, u: &Vector3<f64>, b: &BoxRows) -> (Vector3<f64>, Vector3<f64>) {
-    (u + b.whi - qp.u_hi, qp.u_lo - u + b.wlo)
+fn box_residuals(
+    is: &ocp::InputStage,
+    u: &Vector3<f64>,
+    b: &BoxRows,
+) -> (Vector3<f64>, Vector3<f64>) {
+    (u + b.whi - is.u_hi, is.u_lo - u + b.wlo)
 }
 
 /// Row residuals of a soft row pair at position p: (A, B).
@@ -524,22 +593,74 @@ fn soft_residuals(r: &SoftRow, p: &Vector3<f64>) -> (f64, f64) {
     (r.b - r.n.dot(p) - r.s + r.wa, -r.s + r.wb)
 }
 
-/// Largest residual of the inequality rows (the dynamics hold exactly by construction).
-fn primal_residual_inf(qp: &StagedQp, ws: &Workspace) -> f64 {
-    let mut m: f64 = 0.0;
-    for k in 0..qp.horizon() {
-        let (h, l) = box_residuals(qp, &ws.u[k], &ws.boxes[k]);
-        m = m.max(h.amax()).max(l.amax());
+/// The residuals of the current iterate, scaled as [`ocp::kkt_residuals`] scales them: primal
+/// rows (with their slack variables w), stationarity in u (costates by the backward recursion)
+/// and in s, mean complementarity. Leaves the costates in `ws.pi`.
+fn residuals(qp: &OcpQp, sh: &[StageShape], ws: &mut Workspace, m_rows: f64) -> Residuals {
+    let n = qp.horizon();
+    let (mut rp, mut sp): (f64, f64) = (0.0, 1.0);
+    let (mut rd, mut sd): (f64, f64) = (0.0, 1.0);
+    let mut next = Vector6::zeros();
+    for k in (0..n).rev() {
+        let st = &qp.states[k];
+        let e = ws.x[k] - st.x_ref;
+        let mut g = if sh[k].q_diag {
+            st.q.diagonal().component_mul(&e)
+        } else {
+            st.q * e
+        };
         let p = ws.x[k].fixed_rows::<3>(0).into_owned();
         for r in &ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
+            for i in 0..3 {
+                g[i] -= r.la * r.n[i];
+            }
             let (ra, rb) = soft_residuals(r, &p);
-            m = m.max(ra.abs()).max(rb.abs());
+            rp = rp.max(ra.abs()).max(rb.abs());
+            sp = sp.max(r.b.abs());
+            let total = 2.0 * r.rho2 * r.s + r.rho1;
+            rd = rd.max((total - r.la - r.lb).abs());
+            sd = sd.max(total).max(r.la).max(r.lb);
         }
+        if k + 1 < n {
+            g += at_mul(&qp.inputs[k + 1].a, sh[k + 1].a, &next);
+        }
+        ws.pi[k] = g;
+        next = g;
+        let is = &qp.inputs[k];
+        let u = ws.u[k];
+        let b = &ws.boxes[k];
+        let (h, l) = box_residuals(is, &u, b);
+        rp = rp.max(h.amax()).max(l.amax());
+        sp = sp.max(is.u_hi.amax()).max(is.u_lo.amax());
+        let ru = is.r * (u - is.u_ref);
+        let bpi = sh[k].b.tr_mul(&g);
+        rd = rd.max((ru + bpi + b.lhi - b.llo).amax());
+        sd = sd
+            .max(ru.amax())
+            .max(bpi.amax())
+            .max(b.lhi.amax())
+            .max(b.llo.amax());
+        sp = sp.max(ws.x[k].amax());
     }
-    m
+    Residuals {
+        primal: rp / sp,
+        dual: rd / sd,
+        gap: complementarity_now(ws) / m_rows,
+    }
 }
 
-/// Riccati factorisation of the reduced KKT system at the current iterate.
+/// Σ wλ at the current iterate (no direction).
+fn complementarity_now(ws: &Workspace) -> f64 {
+    let mut c = 0.0;
+    for b in &ws.boxes {
+        c += b.whi.dot(&b.lhi) + b.wlo.dot(&b.llo);
+    }
+    for r in &ws.soft {
+        c += r.wa * r.la + r.wb * r.lb;
+    }
+    c
+}
+
 /// Inverse of a symmetric positive definite 3 × 3 matrix by Cholesky. Rounding in the Riccati
 /// recursion under a strong barrier can cost it definiteness by a hair: then a small diagonal
 /// regularisation (relative 1e-12, growing to 1e-6) is added. `None` if even that fails.
@@ -558,18 +679,19 @@ fn spd_inverse(m: Matrix3<f64>) -> Option<Matrix3<f64>> {
     })
 }
 
-/// Returns false when a stage's input Hessian is not positive definite.
-fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) -> bool {
+/// Riccati factorisation of the reduced KKT system at the current iterate. Returns false when
+/// a stage's input Hessian is not positive definite even after regularisation.
+#[allow(non_snake_case)]
+fn factor(qp: &OcpQp, shapes: &[StageShape], ws: &mut Workspace) -> bool {
     let n = qp.horizon();
-    let rdiag = qp.R.diagonal();
     for k in 0..n {
-        // State stage k+1: Q (or P) plus the eliminated soft rows.
-        let mut Qt = if k + 1 == n { qp.P } else { qp.Q };
+        // State stage k+1: Q_{k+1} plus the eliminated soft rows.
+        let mut Qt = qp.states[k].q;
         for r in &ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
             let da = r.la / r.wa;
-            let hs = 2.0 * qp.rho2 + da + r.lb / r.wb;
+            let hs = 2.0 * r.rho2 + da + r.lb / r.wb;
             // d_A·(1 − d_A/h_s), written without the cancellation when d_A ≫ 2ρ₂ + d_B.
-            let coef = da * (2.0 * qp.rho2 + r.lb / r.wb) / hs;
+            let coef = da * (2.0 * r.rho2 + r.lb / r.wb) / hs;
             let nn = r.n * r.n.transpose() * coef;
             let mut blk = Qt.fixed_view_mut::<3, 3>(0, 0);
             blk += nn;
@@ -578,16 +700,18 @@ fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) -> bo
     }
     ws.Pk[n] = ws.Qt[n];
     for k in (0..n).rev() {
+        let is = &qp.inputs[k];
+        let sh = &shapes[k];
         let b = &ws.boxes[k];
-        let rt = rdiag + b.lhi.component_div(&b.whi) + b.llo.component_div(&b.wlo);
+        let barrier = b.lhi.component_div(&b.whi) + b.llo.component_div(&b.wlo);
         let P1 = ws.Pk[k + 1];
-        let PB = bs.left_mul(&P1);
-        let mut Huu = bs.tr_left(&PB);
+        let PB = sh.b.left_mul(&P1);
+        let mut Huu = sh.b.tr_left(&PB) + is.r;
         for i in 0..3 {
-            Huu[(i, i)] += rt[i];
+            Huu[(i, i)] += barrier[i];
         }
         let PBt = PB.transpose();
-        let Hux = match a {
+        let Hux = match sh.a {
             Some(a) => {
                 let x1 = PBt.fixed_view::<3, 3>(0, 0).into_owned();
                 let x2 = PBt.fixed_view::<3, 3>(0, 3).into_owned();
@@ -596,10 +720,8 @@ fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) -> bo
                 h.fixed_view_mut::<3, 3>(0, 3).copy_from(&(x1 * a + x2));
                 h
             }
-            None => PBt * qp.A,
+            None => PBt * is.a,
         };
-        // Huu is symmetric positive definite (R > 0 plus a PSD term): Cholesky; a failure means
-        // non-finite or inconsistent data.
         let Some(inv) = spd_inverse(Huu) else {
             return false;
         };
@@ -608,12 +730,15 @@ fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) -> bo
         st.Huu_inv = inv;
         st.K = -(inv * Hux);
         if k > 0 {
-            let mut Pk = ws.Qt[k] + at_p_a(qp, a, &P1) + Hux.transpose() * st.K;
+            let mut Pk = ws.Qt[k] + at_p_a(&is.a, sh.a, &P1) + Hux.transpose() * st.K;
             if Pk.diagonal().min() < 0.0 {
                 // Under a strong barrier the subtraction above can cancel catastrophically and
                 // lose definiteness; the Joseph form, a sum of PSD terms, cannot.
-                let acl = qp.A + qp.B * st.K;
-                let rk = Matrix3::from_diagonal(&rt);
+                let acl = is.a + is.b * st.K;
+                let mut rk = is.r;
+                for i in 0..3 {
+                    rk[(i, i)] += barrier[i];
+                }
                 Pk = ws.Qt[k] + acl.transpose() * P1 * acl + st.K.transpose() * rk * st.K;
             }
             ws.Pk[k] = (Pk + Pk.transpose()) * 0.5;
@@ -624,22 +749,16 @@ fn factor(qp: &StagedQp, a: Option<f64>, bs: &SparseB, ws: &mut Workspace) -> bo
 
 /// Computes the Newton direction for the target complementarity `target` (σμ); with
 /// `corrector`, adds the second-order term Δw∘Δλ of the affine direction stored in the `d*` fields.
-fn direction(
-    qp: &StagedQp,
-    a: Option<f64>,
-    bs: &SparseB,
-    ws: &mut Workspace,
-    target: f64,
-    corrector: bool,
-) {
+fn direction(qp: &OcpQp, shapes: &[StageShape], ws: &mut Workspace, target: f64, corrector: bool) {
     let n = qp.horizon();
     let tv = Vector3::repeat(target);
-    let q_diag = (Matrix6::from_diagonal(&qp.Q.diagonal()) == qp.Q).then(|| qp.Q.diagonal());
     // Reduced gradients: r̃_d = r_d + Gᵀ(D r_p − r_c / w), slacks eliminated.
     for k in 0..n {
+        let is = &qp.inputs[k];
+        let st = &qp.states[k];
         let u = ws.u[k];
         let b = &mut ws.boxes[k];
-        let (rp_hi, rp_lo) = box_residuals(qp, &u, b);
+        let (rp_hi, rp_lo) = box_residuals(is, &u, b);
         let mut rc_hi = b.whi.component_mul(&b.lhi) - tv;
         let mut rc_lo = b.wlo.component_mul(&b.llo) - tv;
         if corrector {
@@ -649,12 +768,12 @@ fn direction(
         (b.rphi, b.rplo, b.rchi, b.rclo) = (rp_hi, rp_lo, rc_hi, rc_lo);
         let t_hi = (b.lhi.component_mul(&rp_hi) - rc_hi).component_div(&b.whi);
         let t_lo = (b.llo.component_mul(&rp_lo) - rc_lo).component_div(&b.wlo);
-        ws.stages[k].ru = qp.R * u + b.lhi - b.llo + t_hi - t_lo;
-        let e = ws.x[k] - qp.xref[k];
-        let mut g = match (k + 1 == n, q_diag) {
-            (false, Some(d)) => d.component_mul(&e),
-            (false, None) => qp.Q * e,
-            (true, _) => qp.P * e,
+        ws.stages[k].ru = is.r * (u - is.u_ref) + b.lhi - b.llo + t_hi - t_lo;
+        let e = ws.x[k] - st.x_ref;
+        let mut g = if shapes[k].q_diag {
+            st.q.diagonal().component_mul(&e)
+        } else {
+            st.q * e
         };
         let p = ws.x[k].fixed_rows::<3>(0).into_owned();
         let mut gp = Vector3::zeros();
@@ -669,9 +788,9 @@ fn direction(
             let da = r.la / r.wa;
             let t_a = (r.la * rp_a - rc_a) / r.wa;
             let t_b = (r.lb * rp_b - rc_b) / r.wb;
-            let rd_s = 2.0 * qp.rho2 * r.s + qp.rho1 - r.la - r.lb;
+            let rd_s = 2.0 * r.rho2 * r.s + r.rho1 - r.la - r.lb;
             r.rts = rd_s - t_a - t_b;
-            let hs = 2.0 * qp.rho2 + da + r.lb / r.wb;
+            let hs = 2.0 * r.rho2 + da + r.lb / r.wb;
             (r.rpa, r.rpb, r.rca, r.rcb, r.da, r.hs) = (rp_a, rp_b, rc_a, rc_b, da, hs);
             gp -= r.n * (r.la + t_a + (da / hs) * r.rts);
         }
@@ -685,21 +804,22 @@ fn direction(
         // The states are always the exact rollout of the inputs (see `take_step`), so the
         // dynamics residual is zero and Δx_{k+1} = A Δx_k + B Δu_k.
         let pc = p;
+        let sh = &shapes[k];
         let st = &mut ws.stages[k];
-        let hu = st.ru + bs.tr_mul(&pc);
+        let hu = st.ru + sh.b.tr_mul(&pc);
         st.kff = -(st.Huu_inv * hu);
         if k > 0 {
-            p = ws.qx[k] + at_mul(qp, a, &pc) + st.Hux.transpose() * st.kff;
+            p = ws.qx[k] + at_mul(&qp.inputs[k].a, sh.a, &pc) + st.Hux.transpose() * st.kff;
         }
     }
     // Forward pass, then slacks, w and λ: Δw = −r_p − GΔz, Δλ = (−r_c − λ∘Δw) / w.
     let mut dx = Vector6::zeros();
     for k in 0..n {
+        let sh = &shapes[k];
         let st = &mut ws.stages[k];
         let du = st.K * dx + st.kff;
         st.du = du;
-        dx = a_mul(qp, a, &dx) + bs.mul(&du);
-        ws.dx[k] = dx;
+        dx = a_mul(&qp.inputs[k].a, sh.a, &dx) + sh.b.mul(&du);
         let b = &mut ws.boxes[k];
         let dw_hi = -b.rphi - du;
         let dw_lo = -b.rplo + du;
@@ -745,18 +865,17 @@ fn step_length(ws: &Workspace, start: f64) -> f64 {
 /// Moves every iterate by `a` times its direction; the states are rolled out again from the new
 /// inputs, so the dynamics hold to rounding at every iterate (the direction's Δx is exactly the
 /// linear response, the rollout only removes accumulated rounding).
-fn take_step(qp: &StagedQp, am: Option<f64>, bs: &SparseB, ws: &mut Workspace, a: f64) {
-    let mut x = qp.x0;
+fn take_step(qp: &OcpQp, shapes: &[StageShape], ws: &mut Workspace, a: f64) {
     for k in 0..ws.u.len() {
-        ws.u[k] += ws.stages[k].du * a;
-        x = a_mul(qp, am, &x) + bs.mul(&ws.u[k]);
-        ws.x[k] = x;
+        let du = ws.stages[k].du;
+        ws.u[k] += du * a;
         let b = &mut ws.boxes[k];
         b.whi += b.dwhi * a;
         b.lhi += b.dlhi * a;
         b.wlo += b.dwlo * a;
         b.llo += b.dllo * a;
     }
+    rollout(qp, shapes, ws);
     for r in &mut ws.soft {
         r.s += r.ds * a;
         r.wa += r.dwa * a;
