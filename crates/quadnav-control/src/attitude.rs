@@ -45,19 +45,22 @@ pub struct TorqueAttitude {
 }
 
 impl TorqueAttitude {
-    /// Body torque (N·m) to turn `rot` into `target` given the body rate `omega_body` (rad/s).
+    /// Body torque (N·m) to turn `rot` into `target` given the body rate `omega_body` (rad/s)
+    /// and the desired body rate `omega_desired` (rad/s; the damping acts on the rate error, so
+    /// that a turning target is followed without lag).
     pub fn torque(
         &mut self,
         dt: f64,
         rot: &Matrix3<f64>,
         target: &Matrix3<f64>,
         omega_body: &Vector3<f64>,
+        omega_desired: &Vector3<f64>,
     ) -> Vector3<f64> {
         let e = 0.5 * vee(&(target.transpose() * rot - rot.transpose() * target));
         self.integral = (self.integral + e * dt)
             .map(|v| v.clamp(-TORQUE_INTEGRAL_LIMIT, TORQUE_INTEGRAL_LIMIT));
         let acc = -self.kp.component_mul(&e)
-            - self.kd.component_mul(omega_body)
+            - self.kd.component_mul(&(omega_body - omega_desired))
             - self.ki.component_mul(&self.integral);
         let jw = self.inertia.component_mul(omega_body);
         self.inertia.component_mul(&acc) + omega_body.cross(&jw)
@@ -121,17 +124,21 @@ impl AttitudeLoop {
         }
     }
 
-    /// Rotor speeds (RPM, clipped) for collective `thrust` (N) and attitude `target`.
+    /// Rotor speeds (RPM, desaturated by the mixer) for collective `thrust` (N) and attitude
+    /// `target`, turning about world z at `yaw_rate` (rad/s; the torque law's feed-forward, the
+    /// DSL law ignores it).
     pub fn rpm(
         &mut self,
         state: &State,
         rot: &Matrix3<f64>,
         target: &Matrix3<f64>,
         thrust: f64,
+        yaw_rate: f64,
     ) -> [f64; N_ROTORS] {
         match &mut self.law {
             Law::Torque(law) => {
-                let tau = law.torque(self.dt, rot, target, &state.omega_body);
+                let omega_d = rot.transpose() * Vector3::new(0.0, 0.0, yaw_rate);
+                let tau = law.torque(self.dt, rot, target, &state.omega_body, &omega_d);
                 self.mixer.rpm(thrust, &tau)
             }
             Law::Dsl(law) => law.rpm(

@@ -1,6 +1,8 @@
 //! The paper's cascade as one [`Controller`]: the MPC at its rate (48 Hz) gives thrust deviation
-//! u1 and world-frame roll/pitch; every call (240 Hz) the attitude loop rotates them by the
-//! measured yaw, adds the hover thrust m·g (tilt-compensated, see `AttitudeConfig`) and turns
+//! u1 and world-frame roll/pitch, and the heading reference is updated ([`YawMode`]: fixed, along
+//! the path, or looking ahead; rate-limited); every call (240 Hz) the attitude loop rotates the
+//! tilt into the frame of the desired heading (so that the thrust points where the MPC asked
+//! whatever the yaw), adds the hover thrust m·g (tilt-compensated, see `AttitudeConfig`) and turns
 //! them into rotor speeds. Between MPC steps the last MPC command is held.
 
 use std::sync::Arc;
@@ -11,7 +13,7 @@ use quadnav_core::vehicle::N_ROTORS;
 use quadnav_core::{AttitudeTarget, Command, Reference, SolveInfo, State, Vehicle, World};
 
 use crate::attitude::{desired_rotation, world_to_yaw_frame, AttitudeLoop};
-use crate::config::ControllerConfig;
+use crate::config::{ControllerConfig, YawMode};
 use crate::error::ControlError;
 use crate::mpc::Mpc;
 use crate::schedule::Schedule;
@@ -25,9 +27,25 @@ pub struct MpcCascade {
     schedule: Schedule,
     period: f64,
     weight: f64,
-    /// Last MPC command [u1, φ, θ] (N, rad, rad), world-yaw frame.
+    /// Last MPC command [u1, φ, θ] (N, rad, rad), world frame.
     u: [f64; 3],
     yaw_ref: f64,
+    /// Rate of the heading reference over the last MPC period, rad/s.
+    yaw_rate: f64,
+    yaw: YawMode,
+    look_ahead: f64,
+    yaw_rate_max: f64,
+    /// The heading reference has been set once (the first step jumps to it).
+    yaw_set: bool,
+}
+
+/// Below this reference speed (m/s) or look-ahead distance (m) the heading is held.
+const YAW_HOLD: f64 = 0.05;
+
+/// `a` moved by the multiple of 2π that brings it nearest to `b`.
+fn unwrap_near(a: f64, b: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    a + ((b - a) / tau).round() * tau
 }
 
 impl MpcCascade {
@@ -50,7 +68,38 @@ impl MpcCascade {
             weight: vehicle.weight(gravity),
             u: [0.0; 3],
             yaw_ref: 0.0,
+            yaw_rate: 0.0,
+            yaw: cfg.yaw,
+            look_ahead: cfg.yaw_look_ahead,
+            yaw_rate_max: cfg.yaw_rate_max,
+            yaw_set: false,
         })
+    }
+
+    /// The heading to fly at `t` (rad): the mode's target, unwrapped next to the previous
+    /// heading and moved towards it at most `yaw_rate_max`·period.
+    fn heading(&self, t: f64, reference: &dyn Reference) -> f64 {
+        let r = reference.sample(t);
+        let target = match self.yaw {
+            YawMode::Fixed => Some(r.yaw),
+            YawMode::Path => {
+                let v = r.vel.xy();
+                (v.norm() > YAW_HOLD).then(|| v.y.atan2(v.x))
+            }
+            YawMode::LookAhead => {
+                let d = (reference.sample(t + self.look_ahead).pos - r.pos).xy();
+                (d.norm() > YAW_HOLD).then(|| d.y.atan2(d.x))
+            }
+        };
+        let Some(target) = target.filter(|y| y.is_finite()) else {
+            return self.yaw_ref;
+        };
+        if !self.yaw_set {
+            return target;
+        }
+        let target = unwrap_near(target, self.yaw_ref);
+        let step = self.yaw_rate_max * self.period;
+        self.yaw_ref + (target - self.yaw_ref).clamp(-step, step)
     }
 
     /// The MPC inside (plan, half-spaces, fallback count).
@@ -70,6 +119,8 @@ impl Controller for MpcCascade {
         self.schedule.reset();
         self.u = [0.0; 3];
         self.yaw_ref = 0.0;
+        self.yaw_rate = 0.0;
+        self.yaw_set = false;
     }
 
     fn control_period(&self) -> f64 {
@@ -86,12 +137,18 @@ impl Controller for MpcCascade {
         let solve = if self.schedule.due(t) {
             let clock = Instant::now();
             let out = self.mpc.step(t, state, reference)?;
-            let yaw = reference.sample(t).yaw;
-            if !yaw.is_finite() {
+            if !reference.sample(t).yaw.is_finite() {
                 return Err(ControlError::NonFiniteReference { t });
             }
             self.u = out.u;
-            self.yaw_ref = yaw;
+            let heading = self.heading(t, reference);
+            self.yaw_rate = if self.yaw_set {
+                (heading - self.yaw_ref) / self.period
+            } else {
+                0.0
+            };
+            self.yaw_ref = heading;
+            self.yaw_set = true;
             Some(SolveInfo {
                 wall_time: clock.elapsed().as_secs_f64(),
                 status: out.status,
@@ -101,12 +158,16 @@ impl Controller for MpcCascade {
             None
         };
         let rot = state.world_from_body.to_rotation_matrix().into_inner();
-        let (roll, pitch) = world_to_yaw_frame(self.u[1], self.u[2], state.rpy().z);
+        // The desired attitude is Rz(ψ_ref)·Ry(θ_b)·Rx(φ_b): its thrust axis points along the
+        // world-frame tilt (φ, θ) when that tilt is expressed in the ψ_ref frame.
+        let (roll, pitch) = world_to_yaw_frame(self.u[1], self.u[2], self.yaw_ref);
         let target = desired_rotation(roll, pitch, self.yaw_ref);
         let thrust = self
             .attitude
             .collective_thrust(self.weight + self.u[0], &rot);
-        let rpm: [f64; N_ROTORS] = self.attitude.rpm(state, &rot, &target, thrust);
+        let rpm: [f64; N_ROTORS] = self
+            .attitude
+            .rpm(state, &rot, &target, thrust, self.yaw_rate);
         check_rpm(&rpm, &self.name, t)?;
         Ok(Command {
             rpm,

@@ -8,9 +8,17 @@ use crate::error::ControlError;
 
 /// All controller settings. TOML: `[controller]`, `[controller.mpc]`, `[controller.attitude]`,
 /// `[controller.pid]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ControllerConfig {
+    /// Heading the MPC cascade flies: `"fixed"` (default: the reference's own yaw), `"path"`
+    /// (along the reference velocity) or `"look_ahead"` (towards where the reference will be
+    /// `yaw_look_ahead` s later, turning into curves before they come).
+    pub yaw: YawMode,
+    /// Look-ahead time of `yaw = "look_ahead"`, s (default 0.5).
+    pub yaw_look_ahead: f64,
+    /// Largest yaw rate the heading reference moves at, rad/s (default 2).
+    pub yaw_rate_max: f64,
     /// The MPC position loop.
     pub mpc: MpcConfig,
     /// The attitude loop under the MPC.
@@ -19,13 +27,65 @@ pub struct ControllerConfig {
     pub pid: PidConfig,
 }
 
+/// How the MPC cascade chooses its heading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum YawMode {
+    /// The reference's yaw (0 for the shipped references).
+    #[default]
+    Fixed,
+    /// Along the reference velocity (held when it is slower than 0.05 m/s).
+    Path,
+    /// Towards the reference position `yaw_look_ahead` s ahead (held when that is within 5 cm).
+    LookAhead,
+}
+
+impl YawMode {
+    /// Name as in the TOML.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Fixed => "fixed",
+            Self::Path => "path",
+            Self::LookAhead => "look_ahead",
+        }
+    }
+}
+
 impl ControllerConfig {
     /// Checks every value; errors name `controller.<table>.<key>`.
     pub fn validate(&self) -> Result<(), ControlError> {
+        range(
+            "controller.yaw_look_ahead",
+            self.yaw_look_ahead,
+            0.0,
+            60.0,
+            "s",
+        )?;
+        positive("controller.yaw_rate_max", self.yaw_rate_max)?;
+        range(
+            "controller.yaw_rate_max",
+            self.yaw_rate_max,
+            1e-3,
+            100.0,
+            "rad/s",
+        )?;
         self.mpc.validate("controller.mpc")?;
         self.attitude.validate("controller.attitude")?;
         self.pid.validate("controller.pid")?;
         Ok(())
+    }
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self {
+            yaw: YawMode::Fixed,
+            yaw_look_ahead: 0.5,
+            yaw_rate_max: 2.0,
+            mpc: MpcConfig::default(),
+            attitude: AttitudeConfig::default(),
+            pid: PidConfig::default(),
+        }
     }
 }
 

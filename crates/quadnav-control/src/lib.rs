@@ -42,6 +42,7 @@ use serde::{Deserialize, Serialize};
 pub use cascade::MpcCascade;
 pub use config::{
     AttitudeConfig, AttitudeLaw, Backend, ControllerConfig, MpcConfig, PidConfig, TerminalCost,
+    YawMode,
 };
 pub use dslpid::{DslPid, PidMode};
 pub use error::ControlError;

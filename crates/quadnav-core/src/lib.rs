@@ -25,7 +25,7 @@ pub use path::Path;
 pub use reference::{Figure8, Hover, RefPoint, Reference};
 pub use state::{AttitudeTarget, Command, SolveInfo, SolveStatus, State};
 pub use vehicle::Vehicle;
-pub use world::{Clearance, Motion, Obstacle, ObstacleId, Shape, World};
+pub use world::{group_of, Clearance, Motion, Obstacle, ObstacleId, Shape, World};
 
 /// Re-export so downstream crates use the same nalgebra.
 pub use nalgebra;

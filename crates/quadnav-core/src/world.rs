@@ -199,6 +199,33 @@ impl Motion {
         }
     }
 
+    /// The same motion with every position moved by `d` (m): how each part of a compound
+    /// obstacle moves.
+    pub fn translated(&self, d: &Vector3<f64>) -> Motion {
+        let shift = |p: &[f64; 3]| -> [f64; 3] { (Vector3::from(*p) + d).into() };
+        match self {
+            Motion::Fixed { position } => Motion::Fixed {
+                position: shift(position),
+            },
+            Motion::PingPong {
+                from,
+                to,
+                speed,
+                s0,
+            } => Motion::PingPong {
+                from: shift(from),
+                to: shift(to),
+                speed: *speed,
+                s0: *s0,
+            },
+            Motion::Loop { points, speed, s0 } => Motion::Loop {
+                points: points.iter().map(shift).collect(),
+                speed: *speed,
+                s0: *s0,
+            },
+        }
+    }
+
     /// True for [`Motion::Fixed`].
     pub fn is_fixed(&self) -> bool {
         matches!(self, Motion::Fixed { .. })
@@ -289,6 +316,13 @@ impl Obstacle {
     pub fn rotation(&self) -> UnitQuaternion<f64> {
         UnitQuaternion::from_euler_angles(self.rpy[0], self.rpy[1], self.rpy[2])
     }
+}
+
+/// The compound an obstacle named `name` belongs to: parts of compound obstacles and of
+/// multi-part URDF models are named `compound/part`, so the group is the name up to the first
+/// `/` (an obstacle of one part is its own group).
+pub fn group_of(name: &str) -> &str {
+    name.split('/').next().unwrap_or(name)
 }
 
 /// Which thing a query found.

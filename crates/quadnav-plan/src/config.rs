@@ -101,9 +101,25 @@ pub enum ObstacleModel {
     /// on every side (the paper's model, SPEC §6). Default.
     #[default]
     Aabb,
-    /// Their real shapes (rotated boxes, cylinders, spheres, each URDF part) inflated by a sphere
-    /// of radius drone radius + margin: exact distances, no bounding-box corners.
+    /// Their real shapes (rotated boxes, cylinders, spheres, each URDF part and each part of a
+    /// compound) inflated by a sphere of radius drone radius + margin: exact distances, no
+    /// bounding-box corners.
     Exact,
+    /// One inflated axis-aligned box round each whole obstacle: a compound (an L-shaped desk, a
+    /// multi-part URDF model) becomes the box round all its parts. The over-conservative model
+    /// the paper names as its limit, kept for comparison.
+    BoundingBox,
+}
+
+impl ObstacleModel {
+    /// The name as written in the scenario (`aabb`, `exact`, `bounding_box`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Aabb => "aabb",
+            Self::Exact => "exact",
+            Self::BoundingBox => "bounding_box",
+        }
+    }
 }
 
 /// `[planner.rrt]`.

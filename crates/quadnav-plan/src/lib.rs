@@ -108,6 +108,32 @@ pub struct PlanResult {
 ///
 /// Errors: a bad configuration or drone radius ([`PlanError::Config`]), a start or goal outside
 /// the bounds or inside an inflated obstacle ([`PlanError::BadEndpoint`]), and no path within the
+/// The validity checker of obstacle model `model` over `world` within the planning `bounds`,
+/// obstacles inflated by `inflation` (m).
+pub fn make_validity<'w>(
+    model: ObstacleModel,
+    world: &'w World,
+    bounds: Aabb,
+    inflation: f64,
+) -> Box<dyn Validity + 'w> {
+    match model {
+        ObstacleModel::Aabb => Box::new(BoxValidity::from_world(world, bounds, inflation)),
+        ObstacleModel::BoundingBox => {
+            Box::new(BoxValidity::from_world_grouped(world, bounds, inflation))
+        }
+        ObstacleModel::Exact => Box::new(ExactValidity::new(world, bounds, inflation)),
+    }
+}
+
+/// The raw (uninflated) boxes round each whole static obstacle.
+fn grouped_boxes(world: &World) -> Vec<Aabb> {
+    BoxValidity::from_world_grouped(world, world.bounds(), 0.0)
+        .boxes()
+        .iter()
+        .map(|b| b.aabb)
+        .collect()
+}
+
 /// budget ([`PlanError::NoPath`], carrying the status, iterations and time).
 pub fn plan_reference(
     world: &World,
@@ -121,10 +147,7 @@ pub fn plan_reference(
     cfg.validate()?;
     error::non_negative("vehicle.collision_radius", drone_radius)?;
     let inflation = drone_radius + cfg.margin;
-    let validity: Box<dyn Validity + '_> = match cfg.obstacles {
-        ObstacleModel::Aabb => Box::new(BoxValidity::from_world(world, bounds, inflation)),
-        ObstacleModel::Exact => Box::new(ExactValidity::new(world, bounds, inflation)),
-    };
+    let validity = make_validity(cfg.obstacles, world, bounds, inflation);
     let validity = validity.as_ref();
     let problem = PlanProblem {
         start,
@@ -172,6 +195,7 @@ pub fn plan_reference(
     // Against what the planner checked: the raw boxes, or (exact model) the shapes themselves.
     let min_clearance = match cfg.obstacles {
         ObstacleModel::Aabb => min_distance(&smoothed.path, &raw_boxes),
+        ObstacleModel::BoundingBox => min_distance(&smoothed.path, &grouped_boxes(world)),
         ObstacleModel::Exact => min_clearance_inflated + inflation,
     };
     Ok(PlanResult {

@@ -87,6 +87,27 @@ impl BoxValidity {
         }
     }
 
+    /// One box round each whole static obstacle (all parts of a compound, see
+    /// [`quadnav_core::group_of`]) inflated by `inflation` (m), named after the compound.
+    pub fn from_world_grouped(world: &World, bounds: Aabb, inflation: f64) -> Self {
+        let mut boxes: Vec<NamedBox> = Vec::new();
+        let mut index: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+        for (i, aabb) in world.static_aabbs(inflation) {
+            let group = quadnav_core::group_of(&world.obstacles()[i].name);
+            match index.get(group) {
+                Some(&j) => boxes[j].aabb = boxes[j].aabb.union(&aabb),
+                None => {
+                    index.insert(group, boxes.len());
+                    boxes.push(NamedBox {
+                        name: group.to_string(),
+                        aabb,
+                    });
+                }
+            }
+        }
+        Self::new(bounds, boxes, inflation)
+    }
+
     /// The static obstacles of `world` (`World::static_aabbs`) inflated by `inflation` (m), within
     /// the planning `bounds`. Moving obstacles are left to the local planner.
     pub fn from_world(world: &World, bounds: Aabb, inflation: f64) -> Self {

@@ -169,6 +169,9 @@ pub struct Metrics {
     pub smoothness_rpt: f64,
     /// The two smoothness definitions, in words.
     pub smoothness_definitions: [&'static str; 2],
+    /// Root mean square of the heading error (measured yaw − commanded yaw, wrapped to ±π) over
+    /// control steps, rad.
+    pub yaw_rmse_rad: f64,
     /// Outer-loop wall time per call.
     pub solve_time: TimeStats,
     /// Solver calls that fell back (max iterations, infeasible, failed).
@@ -261,6 +264,19 @@ impl Metrics {
             smoothness_rp_rad: rp / (2.0 * pairs),
             smoothness_rpt: rpt / (3.0 * pairs),
             smoothness_definitions: SMOOTHNESS_DEFINITIONS,
+            yaw_rmse_rad: if n == 0 {
+                0.0
+            } else {
+                let wrap = |a: f64| {
+                    let tau = std::f64::consts::TAU;
+                    a - (a / tau).round() * tau
+                };
+                (m.iter()
+                    .map(|s| wrap(s.rpy[2] - s.cmd_yaw).powi(2))
+                    .sum::<f64>()
+                    / n as f64)
+                    .sqrt()
+            },
             solve_time: TimeStats::from_seconds(&solve, period),
             solver_fallbacks: fallbacks,
             solver_almost_solved: samples

@@ -300,8 +300,9 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
     if let Some(p) = &ep.plan {
         let _ = writeln!(
             s,
-            "plan       {} {:?}: raw {:.2} m, smoothed {:.2} m, reference {:.1} s, {:.1} ms",
+            "plan       {} ({} obstacles) {:?}: raw {:.2} m, smoothed {:.2} m, reference {:.1} s, {:.1} ms",
             p.algorithm.name(),
+            scn.file.planner.obstacles.as_str(),
             p.plan.status,
             p.plan.path.length(),
             p.smoothed.path.length(),
@@ -342,6 +343,7 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
         "solve time [ms]        mean {:.3}  median {:.3}  p99 {:.3}  max {:.3}  ({} calls, {} over {:.1} ms)",
         st.mean_ms, st.median_ms, st.p99_ms, st.max_ms, st.count, st.over_period, st.period_ms
     );
+    let _ = writeln!(s, "yaw tracking RMSE      {:>12.4} rad", m.yaw_rmse_rad);
     let _ = writeln!(s, "solver fallbacks       {:>12}", m.solver_fallbacks);
     let it = &m.solve_iterations;
     if it.count > 0 && it.max > 0 {

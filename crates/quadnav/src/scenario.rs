@@ -72,6 +72,34 @@ pub enum ShapeKind {
     Cylinder,
     /// Sphere, needs `radius`.
     Sphere,
+    /// Several convex parts moving as one, needs `parts`.
+    Compound,
+}
+
+/// Most parts in one compound obstacle.
+pub const MAX_PARTS: usize = 256;
+
+/// One part of a compound obstacle (`parts = [{ shape = "box", size = [...], offset = [...] }]`),
+/// placed in the compound's frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartSpec {
+    /// Name of the part (the obstacle is named `compound/part`; default: the part's index).
+    pub name: Option<String>,
+    /// `box`, `cylinder` or `sphere`.
+    pub shape: ShapeKind,
+    /// Box edge lengths, m.
+    pub size: Option<[f64; 3]>,
+    /// Cylinder or sphere radius, m.
+    pub radius: Option<f64>,
+    /// Cylinder height, m.
+    pub height: Option<f64>,
+    /// Centre of the part in the compound's frame, m (default 0).
+    #[serde(default)]
+    pub offset: [f64; 3],
+    /// Orientation of the part in the compound's frame, rad (default 0).
+    #[serde(default)]
+    pub rpy: [f64; 3],
 }
 
 /// One `[[world.obstacles]]` entry: a primitive (`shape` + sizes) or a URDF file (`urdf`), fixed
@@ -99,6 +127,8 @@ pub struct ObstacleSpec {
     pub rpy: [f64; 3],
     /// Motion law of a moving obstacle (exclusive with `position`).
     pub motion: Option<Motion>,
+    /// The parts of a `compound` obstacle.
+    pub parts: Option<Vec<PartSpec>>,
 }
 
 /// `[world.random_boxes]`: a seeded generator of axis-aligned boxes standing on the ground.
@@ -539,6 +569,12 @@ fn obstacle_from_spec(
     key: &str,
     base: &Path,
 ) -> Result<Vec<Obstacle>, CoreError> {
+    if o.name.contains('/') {
+        return Err(CoreError::invalid(
+            format!("{key}.name"),
+            "`/` is reserved for the parts of compound and URDF obstacles (`desk/top`)",
+        ));
+    }
     for k in 0..3 {
         in_range(&format!("{key}.rpy[{k}]"), o.rpy[k], -1e3, 1e3, "rad")?;
     }
@@ -588,28 +624,61 @@ fn obstacle_from_spec(
         );
         return load_urdf(&base.join(urdf), &o.name, placement);
     }
+    if o.shape == Some(ShapeKind::Compound) {
+        return compound(o, key, motion);
+    }
+    if o.parts.is_some() {
+        return Err(CoreError::invalid(
+            format!("{key}.parts"),
+            "only `shape = \"compound\"` obstacles have parts",
+        ));
+    }
+    let Some(kind) = o.shape else {
+        return Err(CoreError::invalid(key, "needs `shape`"));
+    };
+    let shape = primitive(kind, o.size, o.radius, o.height, key)?;
+    Ok(vec![Obstacle {
+        name: o.name.clone(),
+        shape,
+        rpy: o.rpy,
+        motion,
+    }])
+}
+
+/// The primitive `kind` with its sizes; errors name `key.size` etc., and sizes that do not
+/// apply to the shape.
+fn primitive(
+    kind: ShapeKind,
+    size: Option<[f64; 3]>,
+    radius: Option<f64>,
+    height: Option<f64>,
+    key: &str,
+) -> Result<Shape, CoreError> {
     let need = |v: Option<f64>, what: &str| {
         v.ok_or_else(|| CoreError::invalid(format!("{key}.{what}"), "missing"))
     };
-    let shape = match o.shape {
-        Some(ShapeKind::Box) => Shape::Box {
-            size: o
-                .size
-                .ok_or_else(|| CoreError::invalid(format!("{key}.size"), "missing"))?,
+    let shape = match kind {
+        ShapeKind::Box => Shape::Box {
+            size: size.ok_or_else(|| CoreError::invalid(format!("{key}.size"), "missing"))?,
         },
-        Some(ShapeKind::Cylinder) => Shape::Cylinder {
-            radius: need(o.radius, "radius")?,
-            height: need(o.height, "height")?,
+        ShapeKind::Cylinder => Shape::Cylinder {
+            radius: need(radius, "radius")?,
+            height: need(height, "height")?,
         },
-        Some(ShapeKind::Sphere) => Shape::Sphere {
-            radius: need(o.radius, "radius")?,
+        ShapeKind::Sphere => Shape::Sphere {
+            radius: need(radius, "radius")?,
         },
-        None => return Err(CoreError::invalid(key, "needs `shape`")),
+        ShapeKind::Compound => {
+            return Err(CoreError::invalid(
+                format!("{key}.shape"),
+                "a part cannot itself be a compound",
+            ))
+        }
     };
     let given = [
-        ("size", o.size.is_some()),
-        ("radius", o.radius.is_some()),
-        ("height", o.height.is_some()),
+        ("size", size.is_some()),
+        ("radius", radius.is_some()),
+        ("height", height.is_some()),
     ];
     let applies = |k: &str| match shape {
         Shape::Box { .. } => k == "size",
@@ -623,12 +692,66 @@ fn obstacle_from_spec(
         ));
     }
     shape.validate(key)?;
-    Ok(vec![Obstacle {
-        name: o.name.clone(),
-        shape,
-        rpy: o.rpy,
-        motion,
-    }])
+    Ok(shape)
+}
+
+/// The parts of compound obstacle `o` as obstacles named `name/part`, each placed by the
+/// compound's pose (its `position` or `motion`, and `rpy`) and moving with it.
+fn compound(o: &ObstacleSpec, key: &str, motion: Motion) -> Result<Vec<Obstacle>, CoreError> {
+    for (what, set) in [
+        ("size", o.size.is_some()),
+        ("radius", o.radius.is_some()),
+        ("height", o.height.is_some()),
+    ] {
+        if set {
+            return Err(CoreError::invalid(
+                format!("{key}.{what}"),
+                "a compound's sizes are given per part",
+            ));
+        }
+    }
+    let parts = match &o.parts {
+        Some(p) if !p.is_empty() => p,
+        _ => {
+            return Err(CoreError::invalid(
+                format!("{key}.parts"),
+                "a compound needs at least one part",
+            ))
+        }
+    };
+    if parts.len() > MAX_PARTS {
+        return Err(CoreError::invalid(
+            format!("{key}.parts"),
+            format!("at most {MAX_PARTS} parts, got {}", parts.len()),
+        ));
+    }
+    let frame = UnitQuaternion::from_euler_angles(o.rpy[0], o.rpy[1], o.rpy[2]);
+    let mut out = Vec::with_capacity(parts.len());
+    for (j, p) in parts.iter().enumerate() {
+        let pkey = format!("{key}.parts[{j}]");
+        let label = p.name.clone().unwrap_or_else(|| j.to_string());
+        if label.is_empty() || label.contains('/') {
+            return Err(CoreError::invalid(
+                format!("{pkey}.name"),
+                "must be non-empty and without `/`",
+            ));
+        }
+        coord3(&format!("{pkey}.offset"), p.offset)?;
+        for k in 0..3 {
+            in_range(&format!("{pkey}.rpy[{k}]"), p.rpy[k], -1e3, 1e3, "rad")?;
+        }
+        let shape = primitive(p.shape, p.size, p.radius, p.height, &pkey)?;
+        let offset = frame * Vector3::from(p.offset);
+        let rot = frame * UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]);
+        let (r, pi, y) = rot.euler_angles();
+        out.push(Obstacle {
+            name: format!("{}/{label}", o.name),
+            shape,
+            rpy: [r, pi, y],
+            motion: motion.translated(&offset),
+        });
+    }
+    Ok(out)
 }
 
 /// Largest `world.random_boxes.count` accepted.
@@ -816,14 +939,8 @@ fn validate_mission(
     let points = [("mission.start", m.start), ("mission.goal", m.goal)];
     let flight = world.bounds();
     let inflate = vehicle.collision_radius + file.planner.margin;
-    let planners_view: Box<dyn quadnav_plan::Validity + '_> = match file.planner.obstacles {
-        quadnav_plan::ObstacleModel::Aabb => Box::new(quadnav_plan::BoxValidity::from_world(
-            world, *planning, inflate,
-        )),
-        quadnav_plan::ObstacleModel::Exact => {
-            Box::new(quadnav_plan::ExactValidity::new(world, *planning, inflate))
-        }
-    };
+    let planners_view =
+        quadnav_plan::make_validity(file.planner.obstacles, world, *planning, inflate);
     for (key, p) in points {
         let v = Vector3::from(p);
         if !flight.contains(&v) {

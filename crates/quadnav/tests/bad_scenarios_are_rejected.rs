@@ -174,3 +174,21 @@ fn the_base_of_the_broken_files_is_valid() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+case!(
+    compound_without_parts,
+    "world.obstacles[0].parts",
+    "at least one part"
+);
+case!(
+    compound_part_name_slash,
+    "world.obstacles[0].parts[0].name",
+    "/"
+);
+case!(compound_nested, "world.obstacles[0].parts[0]", "compound");
+case!(
+    compound_part_bad_size,
+    "world.obstacles[0].parts[0].size",
+    "does not apply"
+);
+case!(obstacle_name_slash, "world.obstacles[0].name", "reserved");
+case!(compound_duplicate_part, "desk/leg", "duplicate");

@@ -1,0 +1,96 @@
+//! The floor and the flight box are soft state bounds of the MPC (z ≥ floor + r, the world bounds
+//! shrunk by r, with their own slack prices): a low flight at 0.25 m under a table top, whose
+//! reference dips into the floor on the way, never touches the ground, and no predicted position
+//! goes below the floor bound by more than the slack the plan pays for.
+mod common;
+
+use std::sync::Arc;
+
+use common::*;
+use quadnav_control::{Controller, ControllerConfig, MpcCascade};
+use quadnav_core::nalgebra::Vector3;
+use quadnav_core::{Aabb, Obstacle, RefPoint, Reference, Shape, State, Vehicle, World};
+use quadnav_sim::{Plant, PlantConfig};
+
+/// Along x at 0.5 m/s, 0.25 m up, dipping to 2 cm above the floor between x = 2 and 3 m.
+struct LowLine;
+
+impl Reference for LowLine {
+    fn sample(&self, t: f64) -> RefPoint {
+        let x = (0.5 * t).min(4.0);
+        let z = if (2.0..3.0).contains(&x) { 0.02 } else { 0.25 };
+        RefPoint {
+            pos: Vector3::new(x, 0.0, z),
+            vel: Vector3::new(if x < 4.0 { 0.5 } else { 0.0 }, 0.0, 0.0),
+            acc: Vector3::zeros(),
+            yaw: 0.0,
+        }
+    }
+    fn duration(&self) -> f64 {
+        10.0
+    }
+}
+
+#[test]
+fn a_low_flight_under_a_table_never_touches_the_ground() {
+    let table_top = Obstacle::fixed(
+        "table/top",
+        Shape::Box {
+            size: [2.0, 1.2, 0.05],
+        },
+        [2.0, 0.0, 0.475],
+    );
+    let world = Arc::new(
+        World::new(
+            Aabb::new([-1.0, -2.0, 0.0], [5.0, 2.0, 2.0]),
+            true,
+            G,
+            vec![table_top],
+        )
+        .expect("valid"),
+    );
+    let vehicle = Vehicle::cf2x();
+    let mut c =
+        MpcCascade::new(&ControllerConfig::default(), &vehicle, world.clone()).expect("builds");
+    let floor_bound = c.mpc().inflation();
+    let mut plant = Plant::new(
+        vehicle.clone(),
+        G,
+        PlantConfig::default(),
+        State::at_rest(Vector3::new(0.0, 0.0, 0.25)),
+    );
+    let mut lowest: f64 = f64::INFINITY;
+    let mut lowest_plan: f64 = f64::INFINITY;
+    let mut bound_active = 0;
+    for i in 0..(10.0 / DT) as usize {
+        let t = i as f64 * DT;
+        let s = plant.state();
+        let cmd = c.update(t, &s, &LowLine).expect("update");
+        assert_eq!(
+            world.contact(t, &s, &vehicle).expect("query"),
+            None,
+            "t = {t:.2}: {s:?}"
+        );
+        lowest = lowest.min(s.pos_world.z);
+        if cmd.solve.is_some() {
+            lowest_plan = c.mpc().predicted_path()[1..]
+                .iter()
+                .map(|p| p.z)
+                .fold(lowest_plan, f64::min);
+            bound_active += usize::from(c.mpc().active_bounds() > 0);
+        }
+        plant.step(&cmd.rpm);
+    }
+    println!(
+        "lowest flown z {lowest:.3} m, lowest planned z {lowest_plan:.3} m (floor bound {floor_bound:.3} m), {bound_active} steps with a violated bound row"
+    );
+    assert_eq!(c.mpc().fallbacks(), 0);
+    // The reference asks for 2 cm; the plan pays for at most millimetres below the bound.
+    assert!(lowest_plan > floor_bound - 0.005, "{lowest_plan}");
+    assert!(lowest > floor_bound - 0.02, "{lowest}");
+    // ...and it did go down to the bound: the floor row, not the tracking, stopped it (the
+    // exact penalty keeps the plan on the bound with no slack to speak of).
+    assert!(lowest_plan < floor_bound + 0.005, "{lowest_plan}");
+    // Under the table (x in 1..3) it stayed below the top as well.
+    assert!(plant.state().pos_world.x > 3.5);
+}
