@@ -541,6 +541,12 @@ pub struct SweepRow {
     pub solve_max_ms: f64,
     /// Solver fallbacks.
     pub fallbacks: usize,
+    /// Solves that ended almost solved (their iterate was used).
+    pub almost_solved: usize,
+    /// 99th percentile of the solver iterations per solve.
+    pub iterations_p99: u32,
+    /// Most solver iterations of one solve.
+    pub iterations_max: u32,
     /// Delivered path length, m.
     pub path_length_m: f64,
     /// Planning wall time, ms.
@@ -576,6 +582,12 @@ pub struct SweepSummary {
     pub solve_p99_max_ms: f64,
     /// Smallest clearance seen, m.
     pub min_clearance_m: f64,
+    /// Solver fallbacks in all episodes.
+    pub fallbacks: usize,
+    /// Almost-solved solves in all episodes.
+    pub almost_solved: usize,
+    /// Most solver iterations of any solve.
+    pub iterations_max: u32,
 }
 
 /// Wilson score interval for `k` successes in `n` trials at 95%.
@@ -618,6 +630,9 @@ fn row_of(
             solve_p99_ms: ep.metrics.solve_time.p99_ms,
             solve_max_ms: ep.metrics.solve_time.max_ms,
             fallbacks: ep.metrics.solver_fallbacks,
+            almost_solved: ep.metrics.solver_almost_solved,
+            iterations_p99: ep.metrics.solve_iterations.p99,
+            iterations_max: ep.metrics.solve_iterations.max,
             path_length_m: ep.plan.as_ref().map_or(nan, |p| p.smoothed.path.length()),
             plan_ms: ep.plan_wall_s * 1e3,
         },
@@ -636,6 +651,9 @@ fn row_of(
             solve_p99_ms: nan,
             solve_max_ms: nan,
             fallbacks: 0,
+            almost_solved: 0,
+            iterations_p99: 0,
+            iterations_max: 0,
             path_length_m: nan,
             plan_ms: nan,
         },
@@ -686,6 +704,9 @@ fn summarise(params: &str, x: Option<f64>, rows: &[&SweepRow]) -> SweepSummary {
             .map(|r| r.min_clearance_m)
             .filter(|v| v.is_finite())
             .fold(f64::INFINITY, f64::min),
+        fallbacks: rows.iter().map(|r| r.fallbacks).sum(),
+        almost_solved: rows.iter().map(|r| r.almost_solved).sum(),
+        iterations_max: rows.iter().map(|r| r.iterations_max).max().unwrap_or(0),
     }
 }
 
@@ -856,11 +877,11 @@ pub fn sweep_command(
     }
     let wall = clock.elapsed().as_secs_f64();
     let dir = prepare_dir(out, force)?;
-    let mut csv = String::from("combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,path_length_m,plan_ms\n");
+    let mut csv = String::from("combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms\n");
     for r in &rows {
         let _ = writeln!(
             csv,
-            "{},\"{}\",{},{},{},\"{}\",{:.5},{},{:.4},{:.3},{:.4},{:.4},{:.4},{},{:.3},{:.3}",
+            "{},\"{}\",{},{},{},\"{}\",{:.5},{},{:.4},{:.3},{:.4},{:.4},{:.4},{},{},{},{},{:.3},{:.3}",
             r.combo,
             r.params,
             r.episode,
@@ -875,6 +896,9 @@ pub fn sweep_command(
             r.solve_p99_ms,
             r.solve_max_ms,
             r.fallbacks,
+            r.almost_solved,
+            r.iterations_p99,
+            r.iterations_max,
             r.path_length_m,
             r.plan_ms
         );
@@ -908,11 +932,11 @@ pub fn sweep_command(
             .map_err(anyhow::Error::msg)
             .context("drawing sweep.png")?;
     }
-    sayln!("| params | episodes | success | 95% CI | collision eps | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] |");
-    sayln!("|---|---|---|---|---|---|---|---|---|---|---|");
+    sayln!("| params | episodes | success | 95% CI | collision eps | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] | fallbacks | almost solved | max iterations |");
+    sayln!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for s in &summaries {
         sayln!(
-            "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} |",
+            "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} | {} | {} | {} |",
             if s.params.is_empty() {
                 "(scenario)"
             } else {
@@ -928,7 +952,10 @@ pub fn sweep_command(
             s.rmse_p95_m,
             s.solve_median_ms,
             s.solve_p99_max_ms,
-            s.min_clearance_m
+            s.min_clearance_m,
+            s.fallbacks,
+            s.almost_solved,
+            s.iterations_max
         );
     }
     sayln!(

@@ -208,10 +208,15 @@ pub struct Residuals {
     /// Largest violation of the dynamics, input bounds and soft rows (incl. s ≥ 0), divided by
     /// max(1, largest bound / offset / state magnitude).
     pub primal: f64,
-    /// Largest stationarity residual (inputs and slacks), divided by max(1, largest term in it).
+    /// Largest stationarity residual (inputs and slacks), divided by max(1, largest term in
+    /// those equations), as Clarabel scales its dual residual.
     pub dual: f64,
     /// Mean complementarity (multiplier × constraint margin) over the inequality rows.
     pub gap: f64,
+    /// Largest complementarity of any row (reported, not a termination criterion: it stalls
+    /// on weakly active rows, multiplier and margin both near 0, where the optimum does not
+    /// care; requiring it ≤ 1e-7 cost 18 fallbacks in 200 corridor episodes instead of 0).
+    pub gap_max: f64,
 }
 
 /// Termination tolerances on [`Residuals`].
@@ -226,8 +231,7 @@ pub struct Tolerances {
 }
 
 impl Tolerances {
-    /// `Solved`: scaled residuals ≤ 1e-6, mean complementarity ≤ 1e-8 (a looser gap leaves
-    /// inputs near their bounds ~1e-3 rad inside them).
+    /// `Solved`: scaled residuals ≤ 1e-6, mean complementarity ≤ 1e-8.
     pub const SOLVED: Self = Self {
         primal: 1e-6,
         dual: 1e-6,
@@ -330,14 +334,14 @@ pub fn costates(qp: &OcpQp, sol: &OcpSolution) -> Vec<Vector6<f64>> {
 
 /// The scaled KKT residuals of `sol` for `qp`, computed from the problem data alone (the
 /// independent check of any solver): primal feasibility of every row, stationarity in u and s
-/// with the dynamics' multipliers from [`costates`], and the mean complementarity. Negative
+/// with the dynamics' multipliers from [`costates`], and the mean and largest complementarity. Negative
 /// multipliers count as a dual residual.
 pub fn kkt_residuals(qp: &OcpQp, sol: &OcpSolution) -> Residuals {
     let n = qp.horizon();
     let pi = costates(qp, sol);
     let (mut rp, mut sp): (f64, f64) = (0.0, 1.0);
     let (mut rd, mut sd): (f64, f64) = (0.0, 1.0);
-    let (mut gap, mut rows) = (0.0, 0usize);
+    let (mut gap, mut gap_sum, mut rows): (f64, f64, usize) = (0.0, 0.0, 0);
     let mut x = qp.x0;
     let mut j0 = 0;
     for k in 0..n {
@@ -352,7 +356,12 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &OcpSolution) -> Residuals {
             sp = sp.max(is.u_hi[i].abs()).max(is.u_lo[i].abs());
             let (lh, ll) = (sol.lam_hi[k][i], sol.lam_lo[k][i]);
             rd = rd.max(-lh).max(-ll);
-            gap += lh * (is.u_hi[i] - u[i]).max(0.0) + ll * (u[i] - is.u_lo[i]).max(0.0);
+            let (ch, cl) = (
+                lh * (is.u_hi[i] - u[i]).max(0.0),
+                ll * (u[i] - is.u_lo[i]).max(0.0),
+            );
+            gap = gap.max(ch).max(cl);
+            gap_sum += ch + cl;
             rows += 2;
         }
         let ru = is.r * (u - is.u_ref);
@@ -378,7 +387,9 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &OcpSolution) -> Residuals {
             let total = 2.0 * h.weight.quadratic * s + h.weight.linear;
             rd = rd.max((total - la - lb).abs());
             sd = sd.max(total).max(la).max(lb);
-            gap += la * margin.max(0.0) + lb * s.max(0.0);
+            let (ca, cb) = (la * margin.max(0.0), lb * s.max(0.0));
+            gap = gap.max(ca).max(cb);
+            gap_sum += ca + cb;
             rows += 2;
         }
         j0 += qp.states[k].soft.len();
@@ -386,7 +397,12 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &OcpSolution) -> Residuals {
     Residuals {
         primal: rp.max(0.0) / sp,
         dual: rd.max(0.0) / sd,
-        gap: if rows == 0 { 0.0 } else { gap / rows as f64 },
+        gap: if rows == 0 {
+            0.0
+        } else {
+            gap_sum / rows as f64
+        },
+        gap_max: gap,
     }
 }
 

@@ -57,6 +57,12 @@ const STEP_FRACTION_WARM: f64 = 0.995;
 const COLD_MARGIN: f64 = 0.1;
 /// Warm start: inputs start at least this fraction of their range inside their bounds.
 const WARM_MARGIN: f64 = 1e-3;
+/// Cold start: each soft row's slack starts this far (m) above its violation, and both its
+/// multipliers at [`COLD_SOFT_MULTIPLIER`]: on the corridor's active-set changes this start
+/// converges in at most 19 iterations (1 m and 1 took up to 24).
+const COLD_SLACK: f64 = 0.1;
+/// See [`COLD_SLACK`].
+const COLD_SOFT_MULTIPLIER: f64 = 10.0;
 
 /// One soft half-space row pair: A (b − nᵀp − s + w_A = 0) and B (−s + w_B = 0), with its slack s.
 #[derive(Debug, Clone, Copy, Default)]
@@ -262,15 +268,31 @@ impl OcpSolver for RiccatiSolver {
             Some(g) => self.ws.u.copy_from_slice(g),
             None => self.ws.u.iter_mut().for_each(|u| *u = Vector3::zeros()),
         }
-        let warm = guess.map(|_| self.settings.warm_mu);
-        let (mut status, mut res) =
-            ipm(qp, &self.shapes, &mut self.ws, self.settings.max_iter, warm);
-        if status != QpStatus::Solved && warm.is_some() && self.settings.cold_retry {
-            // A warm start against a changed active set can stall: retry once from the centred
-            // cold start.
-            let spent = self.ws.iterations;
+        let max_iter = self.settings.max_iter;
+        let retry = self.settings.cold_retry;
+        let warm = guess.map(|_| Warm {
+            mu: self.settings.warm_mu,
+            give_up_when_blocked: retry,
+        });
+        let (mut status, mut res) = ipm(qp, &self.shapes, &mut self.ws, max_iter, warm);
+        let blocked = status == QpStatus::MaxIterations && self.ws.iterations == 1;
+        if let (Some(g), true) = (guess, status != QpStatus::Solved && retry) {
+            // A warm start against a changed active set is blocked or stalls: retry from the
+            // centred cold start; should that fail too after a blocked warm start, run the warm
+            // start through after all (it is slow there, but converges where the cold start
+            // occasionally does not).
+            let mut spent = self.ws.iterations;
             self.ws.u.iter_mut().for_each(|u| *u = Vector3::zeros());
-            (status, res) = ipm(qp, &self.shapes, &mut self.ws, self.settings.max_iter, None);
+            (status, res) = ipm(qp, &self.shapes, &mut self.ws, max_iter, None);
+            if blocked && !status.is_usable() {
+                spent += self.ws.iterations;
+                self.ws.u.copy_from_slice(g);
+                let through = warm.map(|w| Warm {
+                    give_up_when_blocked: false,
+                    ..w
+                });
+                (status, res) = ipm(qp, &self.shapes, &mut self.ws, max_iter, through);
+            }
             self.ws.iterations += spent;
         }
         self.write_solution(qp, status, res);
@@ -451,16 +473,24 @@ fn rollout(qp: &OcpQp, shapes: &[StageShape], ws: &mut Workspace) {
 /// The interior point from the inputs in `ws.u`: warm (`Some(μ₀)`: inputs barely inside their
 /// bounds, multipliers centred at μ₀) or cold. Returns the status and the residuals of the
 /// returned iterate.
+/// A warm start: multipliers centred at complementarity `mu`; with `give_up_when_blocked`, a
+/// first step shorter than [`BLOCKED_ALPHA`] ends the attempt (`MaxIterations` after 1).
+#[derive(Debug, Clone, Copy)]
+struct Warm {
+    mu: f64,
+    give_up_when_blocked: bool,
+}
+
 fn ipm(
     qp: &OcpQp,
     sh: &[StageShape],
     ws: &mut Workspace,
     max_iter: u32,
-    warm: Option<f64>,
+    warm: Option<Warm>,
 ) -> (QpStatus, Residuals) {
     let n = qp.horizon();
     let (margin, mu0) = match warm {
-        Some(mu0) => (WARM_MARGIN, mu0),
+        Some(w) => (WARM_MARGIN, w.mu),
         None => (COLD_MARGIN, 0.0),
     };
     let lam3 = |w: Vector3<f64>| w.map(|w| if mu0 > 0.0 { mu0 / w } else { 1.0 });
@@ -503,11 +533,11 @@ fn ipm(
                     r.la = total(r.s) - r.lb;
                 }
             } else {
-                r.s = viol.max(0.0) + 1.0;
+                r.s = viol.max(0.0) + COLD_SLACK;
                 r.wa = r.s - viol;
                 r.wb = r.s;
-                r.la = 1.0;
-                r.lb = 1.0;
+                r.la = COLD_SOFT_MULTIPLIER;
+                r.lb = COLD_SOFT_MULTIPLIER;
             }
         }
     }
@@ -518,43 +548,83 @@ fn ipm(
         STEP_FRACTION_COLD
     };
     ws.iterations = 0;
+    let mut polished: Option<(Workspace, Residuals)> = None;
     let mut res = Residuals::default();
     for it in 0..=max_iter {
         // The complementarity first (cheap): only an iterate that meets its tolerance can have
         // converged, and only then are the full residuals measured (and at the end).
-        let gap = complementarity_now(ws) / m_rows;
-        if !gap.is_finite() {
-            return (QpStatus::Failed, Residuals { gap, ..res });
+        let mu = complementarity_now(ws) / m_rows;
+        if !mu.is_finite() {
+            return (QpStatus::Failed, Residuals { gap: mu, ..res });
         }
-        if gap <= Tolerances::SOLVED.gap || it == max_iter {
+        if mu <= Tolerances::SOLVED.gap || it == max_iter {
             res = residuals(qp, sh, ws, m_rows);
             if !(res.primal.is_finite() && res.dual.is_finite()) {
                 return (QpStatus::Failed, res);
             }
             if Tolerances::SOLVED.met(&res) {
-                return (QpStatus::Solved, res);
+                // Converged; but one row may still be far from complementary (an active input
+                // 1e-5 off its bound): one more step, if the budget allows, settles it. The
+                // converged iterate is kept in case that step does not.
+                if res.gap_max <= POLISH_GAP_MAX || polished.is_some() || it == max_iter {
+                    return (QpStatus::Solved, res);
+                }
+                polished = Some((ws.clone(), res));
+            } else if let Some((saved, saved_res)) = polished.take() {
+                *ws = saved;
+                return (QpStatus::Solved, saved_res);
             }
+        } else if let Some((saved, saved_res)) = polished.take() {
+            *ws = saved;
+            return (QpStatus::Solved, saved_res);
         }
         if it == max_iter {
             break;
         }
         ws.iterations = it + 1;
         if !factor(qp, sh, ws) {
-            return (QpStatus::Failed, res);
+            if let Some((saved, saved_res)) = polished.take() {
+                *ws = saved;
+                return (QpStatus::Solved, saved_res);
+            }
+            // Ill-conditioned beyond the regularisation (the barrier terms grow as the gap
+            // vanishes): the iterate is returned as almost solved if it is.
+            let res = residuals(qp, sh, ws, m_rows);
+            let status = if Tolerances::ALMOST.met(&res) {
+                QpStatus::AlmostSolved
+            } else {
+                QpStatus::Failed
+            };
+            return (status, res);
         }
         // Predictor (affine scaling), then Mehrotra's corrector with the same factorisation.
         direction(qp, sh, ws, 0.0, false);
         let a_aff = step_length(ws, 1.0);
-        let mu = gap;
         let mu_aff = complementarity(ws, a_aff) / m_rows;
         let sigma = (mu_aff / mu).powi(3).clamp(0.0, 1.0);
-        direction(qp, sh, ws, sigma * mu, true);
+        // Once the gap is within its tolerance but the residuals are not, hold the barrier
+        // just below the tolerance instead of driving it to zero: the barrier terms then stay
+        // conditioned and the Newton steps close the residuals (driving it on made the input
+        // Hessians lose definiteness at gaps of 1e-14 with the dual residual stuck at 1e-3).
+        let floor = if mu <= Tolerances::SOLVED.gap {
+            0.1 * Tolerances::SOLVED.gap
+        } else {
+            0.0
+        };
+        direction(qp, sh, ws, (sigma * mu).max(floor), true);
         // Fraction to the boundary: the base fraction far from the solution, tending to 1 as
         // the complementarity vanishes (τ = 1 − √μ), so that near the solution a step removes
         // almost all of the residuals instead of leaving (1 − τ) of them.
         let tau = (1.0 - mu.sqrt()).max(fraction);
         let alpha = (tau * step_length(ws, 1.0 / tau)).min(1.0);
         take_step(qp, sh, ws, alpha);
+        if warm.is_some_and(|w| w.give_up_when_blocked) && it == 0 && alpha < BLOCKED_ALPHA {
+            // The warm start is blocked: the solution lies far from the shifted plan (the
+            // active set changed, e.g. a person stepped into the horizon) and a barrier centred
+            // at μ₀ only creeps towards it (10–40 iterations, the gap first growing). Give up
+            // at once; the caller starts cold, which converges in 10–20.
+            return (QpStatus::MaxIterations, res);
+        }
     }
     let status = if Tolerances::ALMOST.met(&res) {
         QpStatus::AlmostSolved
@@ -563,6 +633,12 @@ fn ipm(
     };
     (status, res)
 }
+
+/// A converged iterate whose largest complementarity exceeds this takes one more step.
+const POLISH_GAP_MAX: f64 = 1e-7;
+
+/// A warm start whose first step is shorter than this is abandoned for the cold start.
+const BLOCKED_ALPHA: f64 = 0.1;
 
 /// Σ (w + αΔw)(λ + αΔλ) over all rows.
 fn complementarity(ws: &Workspace, a: f64) -> f64 {
@@ -646,7 +722,22 @@ fn residuals(qp: &OcpQp, sh: &[StageShape], ws: &mut Workspace, m_rows: f64) -> 
         primal: rp / sp,
         dual: rd / sd,
         gap: complementarity_now(ws) / m_rows,
+        gap_max: complementarity_max(ws),
     }
+}
+
+/// The largest wλ of any row at the current iterate.
+fn complementarity_max(ws: &Workspace) -> f64 {
+    let mut c: f64 = 0.0;
+    for b in &ws.boxes {
+        c = c
+            .max(b.whi.component_mul(&b.lhi).max())
+            .max(b.wlo.component_mul(&b.llo).max());
+    }
+    for r in &ws.soft {
+        c = c.max(r.wa * r.la).max(r.wb * r.lb);
+    }
+    c
 }
 
 /// Σ wλ at the current iterate (no direction).
