@@ -369,14 +369,19 @@ impl OcpSolver for SparseOcp {
                 problem: "not set up".into(),
             });
         };
+        // P changes only when a slot's slack price does (a slot passing from an obstacle to a
+        // bound row or to unused): then only is it handed over, which costs the backend a new
+        // scaling of the problem.
+        let mut p_changed = !fits;
         for (t, &pos) in self.asm.p.iter().zip(&setup.p_pos) {
+            p_changed |= setup.p_vals[pos] != t.2;
             setup.p_vals[pos] = t.2;
         }
         for (t, &pos) in self.asm.a.iter().zip(&setup.a_pos) {
             setup.a_vals[pos] = t.2;
         }
         setup.backend.update(
-            Some(&setup.p_vals),
+            p_changed.then_some(setup.p_vals.as_slice()),
             &self.asm.q,
             Some(&setup.a_vals),
             &self.asm.l,
