@@ -163,8 +163,9 @@ pub struct MpcConfig {
     pub bounds_slack_linear: f64,
     /// Quadratic slack price of the floor and flight-box rows, per m² (default 10000).
     pub bounds_slack_quadratic: f64,
-    /// Solver iteration limit (default 2000 for OSQP; clarabel uses min(this, 200), riccati
-    /// min(this, 100) per attempt).
+    /// Solver iteration limit (default 250, OSQP's: at ~0.07 ms per OSQP iteration on the
+    /// corridor that fits the 20.8 ms control period, where 2000 let a solve take 68 ms;
+    /// clarabel uses min(this, 200), riccati min(this, 100) per attempt).
     pub max_iter: u32,
     /// Absolute and relative tolerance of OSQP (default 1e-4).
     pub eps: f64,
@@ -189,7 +190,7 @@ impl Default for MpcConfig {
             slack_quadratic: 1000.0,
             bounds_slack_linear: 1e4,
             bounds_slack_quadratic: 1e4,
-            max_iter: 2000,
+            max_iter: 250,
             eps: 1e-4,
         }
     }
