@@ -163,9 +163,10 @@ pub struct MpcConfig {
     pub bounds_slack_linear: f64,
     /// Quadratic slack price of the floor and flight-box rows, per m² (default 10000).
     pub bounds_slack_quadratic: f64,
-    /// Solver iteration limit (default 250, OSQP's: at ~0.07 ms per OSQP iteration on the
-    /// corridor that fits the 20.8 ms control period, where 2000 let a solve take 68 ms;
-    /// clarabel uses min(this, 200), riccati min(this, 100) per attempt).
+    /// Solver iteration limit (default 2000, OSQP's; clarabel uses min(this, 200), riccati
+    /// min(this, 100) per attempt). A cap of 250 would keep OSQP inside the control period but
+    /// its capped iterates cut 1–5 cm into obstacle margins (tests/mpc_keeps_prediction_out_of_
+    /// obstacle.rs), so the default stays.
     pub max_iter: u32,
     /// Absolute and relative tolerance of OSQP (default 1e-4).
     pub eps: f64,
@@ -190,7 +191,7 @@ impl Default for MpcConfig {
             slack_quadratic: 1000.0,
             bounds_slack_linear: 1e4,
             bounds_slack_quadratic: 1e4,
-            max_iter: 250,
+            max_iter: 2000,
             eps: 1e-4,
         }
     }

@@ -272,7 +272,12 @@ impl Mixer {
     /// priority order, as PX4's multirotor mixer does: roll and pitch first (the collective
     /// thrust shifts down, or up, until they fit, and only if their spread alone exceeds the
     /// rotors' range are they scaled down), then yaw with what is left, scaled to fit.
+    /// A non-finite wrench gives non-finite speeds (so the caller's finiteness check rejects it
+    /// rather than flying all rotors at 0).
     pub fn rpm(&self, thrust: f64, torque: &Vector3<f64>) -> [f64; N_ROTORS] {
+        if !(thrust.is_finite() && torque.iter().all(|v| v.is_finite())) {
+            return [f64::NAN; N_ROTORS];
+        }
         let col = |j: usize| {
             Vector4::new(
                 self.matrix[(0, j)],
@@ -294,7 +299,8 @@ impl Mixer {
             (rp * f, -lo * f)
         } else {
             // Shift the collective so that roll/pitch fit (thrust gives way to attitude).
-            (rp, c.clamp(-lo, top - hi))
+            // max/min, not clamp: rounding may leave top − hi a hair below −lo.
+            (rp, c.max(-lo).min(top - hi))
         };
         let sq = rp.add_scalar(c);
         // Yaw: the largest share in [0, 1] that keeps every rotor in range.

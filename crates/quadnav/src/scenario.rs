@@ -698,6 +698,12 @@ fn primitive(
 /// The parts of compound obstacle `o` as obstacles named `name/part`, each placed by the
 /// compound's pose (its `position` or `motion`, and `rpy`) and moving with it.
 fn compound(o: &ObstacleSpec, key: &str, motion: Motion) -> Result<Vec<Obstacle>, CoreError> {
+    if o.name.is_empty() {
+        return Err(CoreError::invalid(
+            format!("{key}.name"),
+            "must not be empty",
+        ));
+    }
     for (what, set) in [
         ("size", o.size.is_some()),
         ("radius", o.radius.is_some()),

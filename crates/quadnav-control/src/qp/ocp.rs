@@ -338,6 +338,33 @@ pub fn costates(qp: &OcpQp, sol: &OcpSolution) -> Vec<Vector6<f64>> {
 /// multipliers count as a dual residual.
 pub fn kkt_residuals(qp: &OcpQp, sol: &OcpSolution) -> Residuals {
     let n = qp.horizon();
+    // f64::max skips NaN: a non-finite solution has infinite residuals, whatever its numbers.
+    let finite = sol
+        .u
+        .iter()
+        .flat_map(|v| v.iter())
+        .chain(sol.x.iter().flat_map(|v| v.iter()))
+        .chain(sol.lam_hi.iter().flat_map(|v| v.iter()))
+        .chain(sol.lam_lo.iter().flat_map(|v| v.iter()))
+        .chain(&sol.slack)
+        .chain(&sol.lam_soft)
+        .chain(&sol.lam_slack)
+        .all(|v| v.is_finite());
+    let shaped = sol.u.len() == n
+        && sol.x.len() == n
+        && sol.lam_hi.len() == n
+        && sol.lam_lo.len() == n
+        && sol.slack.len() == qp.soft_count()
+        && sol.lam_soft.len() == qp.soft_count()
+        && sol.lam_slack.len() == qp.soft_count();
+    if !finite || !shaped {
+        return Residuals {
+            primal: f64::INFINITY,
+            dual: f64::INFINITY,
+            gap: f64::INFINITY,
+            gap_max: f64::INFINITY,
+        };
+    }
     let pi = costates(qp, sol);
     let (mut rp, mut sp): (f64, f64) = (0.0, 1.0);
     let (mut rd, mut sd): (f64, f64) = (0.0, 1.0);

@@ -1,8 +1,8 @@
 //! OSQP 0.6 (ADMM) behind [`QpBackend`] (crate feature `osqp`). Settings follow the issue:
 //! eps_abs = eps_rel = `eps` (1e-4), polish off, warm start on, a fixed rho-adaptation interval
 //! of 25 iterations (OSQP's default interval depends on measured setup time, which would make
-//! runs non-deterministic), termination checked every 5 iterations, `max_iter` (250 by
-//! default: an iteration cap, not a time limit, so that runs stay deterministic). Infinite bounds are passed as OSQP's ±1e30.
+//! runs non-deterministic), termination checked every 5 iterations, `max_iter` (2000; an
+//! iteration cap, not a time limit, so that runs stay deterministic). Infinite bounds are passed as OSQP's ±1e30.
 
 use std::borrow::Cow;
 

@@ -276,7 +276,7 @@ impl OcpSolver for RiccatiSolver {
         });
         let (mut status, mut res) = ipm(qp, &self.shapes, &mut self.ws, max_iter, warm);
         let blocked = status == QpStatus::MaxIterations && self.ws.iterations == 1;
-        if let (Some(g), true) = (guess, status != QpStatus::Solved && retry) {
+        if let (Some(g), true) = (guess, !status.is_usable() && retry) {
             // A warm start against a changed active set is blocked or stalls: retry from the
             // centred cold start; should that fail too after a blocked warm start, run the warm
             // start through after all (it is slow there, but converges where the cold start
@@ -555,12 +555,12 @@ fn ipm(
         // converged, and only then are the full residuals measured (and at the end).
         let mu = complementarity_now(ws) / m_rows;
         if !mu.is_finite() {
-            return (QpStatus::Failed, Residuals { gap: mu, ..res });
+            return (QpStatus::Failed, UNMEASURED);
         }
         if mu <= Tolerances::SOLVED.gap || it == max_iter {
             res = residuals(qp, sh, ws, m_rows);
             if !(res.primal.is_finite() && res.dual.is_finite()) {
-                return (QpStatus::Failed, res);
+                return (QpStatus::Failed, UNMEASURED);
             }
             if Tolerances::SOLVED.met(&res) {
                 // Converged; but one row may still be far from complementary (an active input
@@ -571,12 +571,10 @@ fn ipm(
                 }
                 polished = Some((ws.clone(), res));
             } else if let Some((saved, saved_res)) = polished.take() {
-                *ws = saved;
-                return (QpStatus::Solved, saved_res);
+                return restore(ws, saved, saved_res);
             }
         } else if let Some((saved, saved_res)) = polished.take() {
-            *ws = saved;
-            return (QpStatus::Solved, saved_res);
+            return restore(ws, saved, saved_res);
         }
         if it == max_iter {
             break;
@@ -584,8 +582,7 @@ fn ipm(
         ws.iterations = it + 1;
         if !factor(qp, sh, ws) {
             if let Some((saved, saved_res)) = polished.take() {
-                *ws = saved;
-                return (QpStatus::Solved, saved_res);
+                return restore(ws, saved, saved_res);
             }
             // Ill-conditioned beyond the regularisation (the barrier terms grow as the gap
             // vanishes): the iterate is returned as almost solved if it is.
@@ -633,6 +630,23 @@ fn ipm(
     };
     (status, res)
 }
+
+/// Puts back the converged iterate `saved` after a polishing step that did not keep it
+/// converged (the iterations spent stay counted).
+fn restore(ws: &mut Workspace, saved: Workspace, res: Residuals) -> (QpStatus, Residuals) {
+    let spent = ws.iterations;
+    *ws = saved;
+    ws.iterations = spent;
+    (QpStatus::Solved, res)
+}
+
+/// Residuals reported with a `Failed` solve (not measured: the iterate is not usable).
+const UNMEASURED: Residuals = Residuals {
+    primal: f64::INFINITY,
+    dual: f64::INFINITY,
+    gap: f64::INFINITY,
+    gap_max: f64::INFINITY,
+};
 
 /// A converged iterate whose largest complementarity exceeds this takes one more step.
 const POLISH_GAP_MAX: f64 = 1e-7;
@@ -973,5 +987,29 @@ fn take_step(qp: &OcpQp, shapes: &[StageShape], ws: &mut Workspace, a: f64) {
         r.la += r.dla * a;
         r.wb += r.dwb * a;
         r.lb += r.dlb * a;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spd_inverse_regularises_a_hair_of_indefiniteness_and_refuses_garbage() {
+        // Positive definite: the plain Cholesky inverse.
+        let m = Matrix3::new(4.0, 1.0, 0.0, 1.0, 3.0, 0.0, 0.0, 0.0, 2.0);
+        let inv = spd_inverse(m).expect("SPD");
+        assert!((inv * m - Matrix3::identity()).amax() < 1e-12);
+        // Lost definiteness by rounding (one eigenvalue -1e-13 of a scale-1 matrix): the
+        // regularised inverse exists and is finite.
+        let mut almost = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1e-13));
+        almost[(0, 1)] = 1e-14;
+        almost[(1, 0)] = 1e-14;
+        assert!(almost.cholesky().is_none());
+        let inv = spd_inverse(almost).expect("regularised");
+        assert!(inv.iter().all(|v| v.is_finite()));
+        // Clearly indefinite, or not finite: refused (the solve then ends `Failed`).
+        assert!(spd_inverse(Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0))).is_none());
+        assert!(spd_inverse(Matrix3::repeat(f64::NAN)).is_none());
     }
 }

@@ -401,14 +401,6 @@ impl OcpSolver for SparseOcp {
         self.read_solution(qp, lay, &x, &y);
         self.sol.iterations = iterations;
         self.sol.residuals = ocp::kkt_residuals(qp, &self.sol);
-        // A capped solve whose iterate the independent check finds almost solved is used.
-        if status == QpStatus::MaxIterations
-            && x.iter().chain(&y).all(|v| v.is_finite())
-            && ocp::Tolerances::ALMOST.met(&self.sol.residuals)
-        {
-            status = QpStatus::AlmostSolved;
-            self.last_y.copy_from_slice(&y);
-        }
         self.sol.status = Some(status);
         Ok(&self.sol)
     }
