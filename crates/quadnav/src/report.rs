@@ -347,9 +347,19 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
     let _ = writeln!(s, "solver fallbacks       {:>12}", m.solver_fallbacks);
     let it = &m.solve_iterations;
     if it.count > 0 && it.max > 0 {
+        let tol = quadnav_control::qp::ocp::Tolerances::SOLVED;
+        let tolerances = if ep.controller == "mpc-riccati" {
+            format!(
+                "solved at residuals ≤ {:.0e}, gap ≤ {:.0e}",
+                tol.primal.max(tol.dual),
+                tol.gap
+            )
+        } else {
+            "the backend's own tolerances".to_string()
+        };
         let _ = writeln!(
             s,
-            "solver iterations      median {}  p99 {}  max {}  (almost solved {}; tolerances in docs/metrics.md)",
+            "solver iterations      median {}  p99 {}  max {}  (almost solved {}; {tolerances})",
             it.median, it.p99, it.max, m.solver_almost_solved
         );
     }
