@@ -1,11 +1,12 @@
 //! Golden test: the MPC flies the paper's corridor to the goal with zero collisions, on the
 //! scenario's own seed and on 20 derived seeds (planner randomness and students' phases vary).
 
+mod flights;
+
 use std::path::Path;
 
 use quadnav::{episode_seed, run_episode, Outcome, RunOptions, Scenario};
 use quadnav_control::ControllerKind;
-use rayon::prelude::*;
 
 fn corridor() -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/corridor.toml"))
@@ -37,25 +38,8 @@ fn corridor_with_the_scenario_seed_matches_the_paper() {
 #[test]
 fn corridor_reaches_the_goal_without_collisions_on_20_seeds() {
     let scn = corridor();
-    let results: Vec<_> = (0..20u64)
-        .into_par_iter()
-        .map(|i| {
-            let seed = episode_seed(scn.file.seed, i);
-            let opts = RunOptions {
-                controller: ControllerKind::Mpc,
-                seed,
-                randomize_phases: true,
-                keep_samples: false,
-            };
-            (seed, run_episode(&scn, &opts).expect("episode runs"))
-        })
+    let runs: Vec<(u64, bool)> = (0..20u64)
+        .map(|i| (episode_seed(scn.file.seed, i), true))
         .collect();
-    for (seed, ep) in &results {
-        assert!(
-            matches!(ep.outcome, Outcome::ReachedGoal { .. }),
-            "seed {seed}: {:?}",
-            ep.outcome
-        );
-        assert_eq!(ep.metrics.collisions, 0, "seed {seed}");
-    }
+    flights::assert_reached_without_collisions(&flights::fly_seeds(&scn, &runs));
 }

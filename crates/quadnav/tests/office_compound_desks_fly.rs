@@ -3,12 +3,12 @@
 //! plan to the goal with zero collisions on the scenario's seed and 10 derived seeds, and the
 //! exact-part plan is clearly shorter than the plan round each desk's bounding box.
 
+mod flights;
+
 use std::path::Path;
 
-use quadnav::{episode_seed, run_episode, Outcome, RunOptions, Scenario};
-use quadnav_control::ControllerKind;
+use quadnav::{episode_seed, Scenario};
 use quadnav_plan::ObstacleModel;
-use rayon::prelude::*;
 
 fn path() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/office.toml")
@@ -26,36 +26,15 @@ fn office(model: ObstacleModel) -> Scenario {
 fn office_is_flown_without_collisions_on_11_seeds() {
     let scn = office(ObstacleModel::Exact);
     assert!(
-        scn.world
-            .obstacles()
-            .iter()
-            .any(|o| o.name == "desk_1/screen_short"),
+        scn.world.obstacles().iter().any(|o| o.name == "desk_1/screen_short"),
         "compound parts are named desk/part"
     );
-    let results: Vec<_> = (0..11u64)
-        .into_par_iter()
-        .map(|i| {
-            let seed = if i == 0 {
-                scn.file.seed
-            } else {
-                episode_seed(scn.file.seed, i)
-            };
-            let opts = RunOptions {
-                controller: ControllerKind::Mpc,
-                seed,
-                randomize_phases: i > 0,
-                keep_samples: false,
-            };
-            (seed, run_episode(&scn, &opts).expect("episode runs"))
-        })
+    let runs: Vec<(u64, bool)> = std::iter::once((scn.file.seed, false))
+        .chain((1..11u64).map(|i| (episode_seed(scn.file.seed, i), true)))
         .collect();
+    let results = flights::fly_seeds(&scn, &runs);
+    flights::assert_reached_without_collisions(&results);
     for (seed, ep) in &results {
-        assert!(
-            matches!(ep.outcome, Outcome::ReachedGoal { .. }),
-            "seed {seed}: {:?}",
-            ep.outcome
-        );
-        assert_eq!(ep.metrics.collisions, 0, "seed {seed}");
         assert_eq!(ep.metrics.solver_fallbacks, 0, "seed {seed}");
     }
 }
@@ -64,18 +43,9 @@ fn office_is_flown_without_collisions_on_11_seeds() {
 fn exact_parts_give_a_shorter_path_than_bounding_boxes() {
     let length = |model| {
         let scn = office(model);
-        let opts = RunOptions {
-            controller: ControllerKind::Mpc,
-            seed: scn.file.seed,
-            randomize_phases: false,
-            keep_samples: false,
-        };
-        let ep = run_episode(&scn, &opts).expect("episode runs");
-        assert!(
-            matches!(ep.outcome, Outcome::ReachedGoal { .. }),
-            "{model:?}"
-        );
-        assert_eq!(ep.metrics.collisions, 0, "{model:?}");
+        let results = flights::fly_seeds(&scn, &[(scn.file.seed, false)]);
+        flights::assert_reached_without_collisions(&results);
+        let (_, ep) = results.into_iter().next().expect("one episode");
         ep.plan.expect("planned").smoothed.path.length()
     };
     let exact = length(ObstacleModel::Exact);

@@ -553,7 +553,7 @@ fn ipm(
     for it in 0..=max_iter {
         // The complementarity first (cheap): only an iterate that meets its tolerance can have
         // converged, and only then are the full residuals measured (and at the end).
-        let mu = complementarity_now(ws) / m_rows;
+        let mu = complementarity(ws, 0.0) / m_rows;
         if !mu.is_finite() {
             return (QpStatus::Failed, UNMEASURED);
         }
@@ -735,7 +735,7 @@ fn residuals(qp: &OcpQp, sh: &[StageShape], ws: &mut Workspace, m_rows: f64) -> 
     Residuals {
         primal: rp / sp,
         dual: rd / sd,
-        gap: complementarity_now(ws) / m_rows,
+        gap: complementarity(ws, 0.0) / m_rows,
         gap_max: complementarity_max(ws),
     }
 }
@@ -754,17 +754,6 @@ fn complementarity_max(ws: &Workspace) -> f64 {
     c
 }
 
-/// Σ wλ at the current iterate (no direction).
-fn complementarity_now(ws: &Workspace) -> f64 {
-    let mut c = 0.0;
-    for b in &ws.boxes {
-        c += b.whi.dot(&b.lhi) + b.wlo.dot(&b.llo);
-    }
-    for r in &ws.soft {
-        c += r.wa * r.la + r.wb * r.lb;
-    }
-    c
-}
 
 /// Inverse of a symmetric positive definite 3 × 3 matrix by Cholesky. Rounding in the Riccati
 /// recursion under a strong barrier can cost it definiteness by a hair: then a small diagonal

@@ -231,22 +231,6 @@ impl SparseOcp {
         }
     }
 
-    /// The sparse QP as last handed to the backend (for tests and benchmarks).
-    pub fn problem(&self) -> Option<QpProblem> {
-        let s = self.setup.as_ref()?;
-        let lay = s.lay;
-        let (p, _) = Csc::from_triplets(lay.vars(), lay.vars(), &self.asm.p);
-        let (a, _) = Csc::from_triplets(lay.rows(), lay.vars(), &self.asm.a);
-        Some(QpProblem {
-            p,
-            q: self.asm.q.clone(),
-            a,
-            l: self.asm.l.clone(),
-            u: self.asm.u.clone(),
-            kinds: self.asm.kinds.clone(),
-        })
-    }
-
     fn set_up(&mut self, qp: &OcpQp, lay: Layout) -> Result<(), ControlError> {
         let mut pattern = Assembly::default();
         assemble(qp, lay, true, &mut pattern);
