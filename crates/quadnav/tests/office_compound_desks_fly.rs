@@ -26,7 +26,10 @@ fn office(model: ObstacleModel) -> Scenario {
 fn office_is_flown_without_collisions_on_11_seeds() {
     let scn = office(ObstacleModel::Exact);
     assert!(
-        scn.world.obstacles().iter().any(|o| o.name == "desk_1/screen_short"),
+        scn.world
+            .obstacles()
+            .iter()
+            .any(|o| o.name == "desk_1/screen_short"),
         "compound parts are named desk/part"
     );
     let runs: Vec<(u64, bool)> = std::iter::once((scn.file.seed, false))

@@ -754,7 +754,6 @@ fn complementarity_max(ws: &Workspace) -> f64 {
     c
 }
 
-
 /// Inverse of a symmetric positive definite 3 × 3 matrix by Cholesky. Rounding in the Riccati
 /// recursion under a strong barrier can cost it definiteness by a hair: then a small diagonal
 /// regularisation (relative 1e-12, growing to 1e-6) is added. `None` if even that fails.
