@@ -74,7 +74,14 @@ fn run(backend: Backend, obstacles: bool) -> Run {
         let w = World::new(Aabb::new([-3.0; 3], [3.0; 3]), false, 9.8, vec![]).expect("valid");
         (w, Box::new(Figure8::spec()), (1.0, 31.0))
     };
-    let mpc = Mpc::new(&cfg, &Vehicle::cf2x(), Arc::new(world)).expect("mpc builds");
+    let mpc = Mpc::new(
+        &cfg,
+        &Vehicle::cf2x(),
+        Arc::new(world),
+        vec![],
+        &Default::default(),
+    )
+    .expect("mpc builds");
     Run {
         mpc,
         reference,

@@ -10,7 +10,9 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 use quadnav_core::vehicle::N_ROTORS;
-use quadnav_core::{AttitudeTarget, Command, Reference, SolveInfo, State, Vehicle, World};
+use quadnav_core::{
+    AttitudeTarget, Command, Observation, Reference, SolveInfo, State, Tracked, Vehicle, World,
+};
 
 use crate::attitude::{desired_rotation, world_to_yaw_frame, AttitudeLoop};
 use crate::config::{ControllerConfig, YawMode};
@@ -49,15 +51,17 @@ fn unwrap_near(a: f64, b: f64) -> f64 {
 }
 
 impl MpcCascade {
-    /// Builds the cascade (the QP is set up here, once).
+    /// Builds the cascade (the QP is set up here, once) for the static obstacles of `world`
+    /// and the observed ones of `tracked` (see [`Mpc::new`]).
     pub fn new(
         cfg: &ControllerConfig,
         vehicle: &Vehicle,
         world: Arc<World>,
+        tracked: Vec<Tracked>,
     ) -> Result<Self, ControlError> {
         cfg.validate()?;
         let gravity = world.gravity();
-        let mpc = Mpc::new(&cfg.mpc, vehicle, world)?;
+        let mpc = Mpc::new(&cfg.mpc, vehicle, world, tracked, &cfg.prediction)?;
         let period = mpc.dt();
         Ok(Self {
             name: format!("mpc-{}", mpc.backend_name()),
@@ -121,6 +125,14 @@ impl Controller for MpcCascade {
         self.yaw_ref = 0.0;
         self.yaw_rate = 0.0;
         self.yaw_set = false;
+    }
+
+    fn observe(&mut self, observations: &[Observation]) {
+        self.mpc.observe(observations);
+    }
+
+    fn mpc(&self) -> Option<&Mpc> {
+        Some(&self.mpc)
     }
 
     fn control_period(&self) -> f64 {

@@ -25,6 +25,92 @@ pub struct ControllerConfig {
     pub attitude: AttitudeConfig,
     /// The DSLPIDControl baseline.
     pub pid: PidConfig,
+    /// How the MPC predicts the obstacles it observes along its horizon.
+    pub prediction: PredictionConfig,
+}
+
+/// Prediction model of the observed (moving or appearing) obstacles. TOML:
+/// `[controller.prediction]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PredictionConfig {
+    /// `"constant_velocity"` (default, the paper's: the last observed position moved on at the
+    /// estimated velocity), `"uncertain"` (the same centre, radius inflated along the horizon by
+    /// the observed acceleration and the position noise) or `"oracle"` (the scenario's exact
+    /// future: an ablation only, not something a real robot has).
+    pub model: PredictionModel,
+    /// Uncertain model: inflation = `sigmas` · (σ_p + ½·a_rms·τ²) at look-ahead τ (default 1).
+    pub sigmas: f64,
+    /// Uncertain model: largest inflation, m (default 0.3).
+    pub max_inflation: f64,
+}
+
+/// See [`PredictionConfig::model`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PredictionModel {
+    /// Constant velocity from the last observation.
+    #[default]
+    ConstantVelocity,
+    /// Constant velocity, radius growing with the observed acceleration.
+    Uncertain,
+    /// The exact future (ablation).
+    Oracle,
+}
+
+impl PredictionModel {
+    /// Every model, in table order.
+    pub const ALL: [PredictionModel; 3] = [Self::Oracle, Self::ConstantVelocity, Self::Uncertain];
+
+    /// Name as in the TOML.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::ConstantVelocity => "constant_velocity",
+            Self::Uncertain => "uncertain",
+            Self::Oracle => "oracle",
+        }
+    }
+}
+
+impl std::str::FromStr for PredictionModel {
+    type Err = ControlError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.as_str() == s)
+            .ok_or_else(|| {
+                ControlError::invalid(
+                    "controller.prediction.model",
+                    format!(
+                        "unknown model `{s}` (expected constant_velocity, uncertain or oracle)"
+                    ),
+                )
+            })
+    }
+}
+
+impl Default for PredictionConfig {
+    fn default() -> Self {
+        Self {
+            model: PredictionModel::ConstantVelocity,
+            sigmas: 1.0,
+            max_inflation: 0.3,
+        }
+    }
+}
+
+impl PredictionConfig {
+    /// Checks every value; errors name `<prefix>.<key>`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ControlError> {
+        range(&format!("{prefix}.sigmas"), self.sigmas, 0.0, 10.0, "")?;
+        range(
+            &format!("{prefix}.max_inflation"),
+            self.max_inflation,
+            0.0,
+            5.0,
+            "m",
+        )
+    }
 }
 
 /// How the MPC cascade chooses its heading.
@@ -72,6 +158,7 @@ impl ControllerConfig {
         self.mpc.validate("controller.mpc")?;
         self.attitude.validate("controller.attitude")?;
         self.pid.validate("controller.pid")?;
+        self.prediction.validate("controller.prediction")?;
         Ok(())
     }
 }
@@ -85,6 +172,7 @@ impl Default for ControllerConfig {
             mpc: MpcConfig::default(),
             attitude: AttitudeConfig::default(),
             pid: PidConfig::default(),
+            prediction: PredictionConfig::default(),
         }
     }
 }

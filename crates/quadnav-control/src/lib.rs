@@ -17,7 +17,7 @@
 //!
 //! let world = Arc::new(World::new(Aabb::new([-2.0; 3], [2.0; 3]), false, 9.8, vec![]).unwrap());
 //! let vehicle = Vehicle::cf2x();
-//! let mut c = build_controller(ControllerKind::Mpc, &ControllerConfig::default(), &vehicle, world).unwrap();
+//! let mut c = build_controller(ControllerKind::Mpc, &ControllerConfig::default(), &vehicle, world, vec![]).unwrap();
 //! let hover = Hover { pos: Vector3::new(0.0, 0.0, 1.0), duration: 1.0 };
 //! let cmd = c.update(0.0, &State::at_rest(hover.pos), &hover).unwrap();
 //! assert!(cmd.solve.is_some() && cmd.rpm.iter().all(|r| r.is_finite()));
@@ -36,13 +36,13 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use nalgebra::Vector3;
-use quadnav_core::{Command, Reference, State, Vehicle, World};
+use quadnav_core::{Command, Observation, Reference, State, Tracked, Vehicle, World};
 use serde::{Deserialize, Serialize};
 
 pub use cascade::MpcCascade;
 pub use config::{
-    AttitudeConfig, AttitudeLaw, Backend, ControllerConfig, MpcConfig, PidConfig, TerminalCost,
-    YawMode,
+    AttitudeConfig, AttitudeLaw, Backend, ControllerConfig, MpcConfig, PidConfig, PredictionConfig,
+    PredictionModel, TerminalCost, YawMode,
 };
 pub use dslpid::{DslPid, PidMode};
 pub use error::ControlError;
@@ -54,6 +54,12 @@ pub trait Controller: Send {
     fn name(&self) -> &str;
     /// Forgets all internal state (integrators, plans, schedules).
     fn reset(&mut self);
+    /// Takes in obstacle observations (ids index the tracked list the controller was built
+    /// with); call it before `update` whenever new ones arrive. Controllers that do not avoid
+    /// obstacles ignore them.
+    fn observe(&mut self, observations: &[Observation]) {
+        let _ = observations;
+    }
     /// Outer (position) loop period, s (1/48 for all shipped controllers); the runner samples
     /// metrics at this rate.
     fn control_period(&self) -> f64;
@@ -66,6 +72,11 @@ pub trait Controller: Send {
         state: &State,
         reference: &dyn Reference,
     ) -> Result<Command, ControlError>;
+    /// The MPC inside, for controllers that have one (its predictions, half-spaces and problem
+    /// are what recorders and tests look at).
+    fn mpc(&self) -> Option<&Mpc> {
+        None
+    }
     /// Predicted positions over the horizon (m, world frame), for controllers that plan.
     fn predicted_path(&self) -> Option<&[Vector3<f64>]> {
         None
@@ -126,18 +137,20 @@ impl FromStr for ControllerKind {
     }
 }
 
-/// Builds the controller `kind` with settings `cfg` for `vehicle` in `world` (gravity and, for the
-/// MPC, obstacles come from the world).
+/// Builds the controller `kind` with settings `cfg` for `vehicle` in `world`: gravity and, for
+/// the MPC, the static obstacles come from the world; the obstacles of `tracked` (moving or
+/// appearing ones, usually `world.tracked()`) only through [`Controller::observe`].
 pub fn build_controller(
     kind: ControllerKind,
     cfg: &ControllerConfig,
     vehicle: &Vehicle,
     world: Arc<World>,
+    tracked: Vec<Tracked>,
 ) -> Result<Box<dyn Controller>, ControlError> {
     cfg.validate()?;
     let g = world.gravity();
     Ok(match kind {
-        ControllerKind::Mpc => Box::new(MpcCascade::new(cfg, vehicle, world)?),
+        ControllerKind::Mpc => Box::new(MpcCascade::new(cfg, vehicle, world, tracked)?),
         ControllerKind::Pid => Box::new(DslPid::new(PidMode::Position, &cfg.pid, vehicle, g)?),
         ControllerKind::PidVel => Box::new(DslPid::new(
             PidMode::PositionVelocity,

@@ -10,10 +10,10 @@ use common::*;
 use quadnav_control::qp::ocp::{kkt_residuals, OcpQp, OcpSolver, QpStatus};
 use quadnav_control::qp::sparse::SparseOcp;
 use quadnav_control::qp::QpSettings;
-use quadnav_control::{Backend, Controller, ControllerConfig, ControllerKind, MpcCascade};
+use quadnav_control::{Backend, ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
-use quadnav_core::{Aabb, Figure8, Hover, Obstacle, Reference, Shape, State, Vehicle, World};
-use quadnav_sim::{Plant, PlantConfig};
+use quadnav_core::{Aabb, Figure8, Hover, Obstacle, Reference, Shape, State, World};
+use quadnav_sim::PlantConfig;
 
 /// QPs seen by the MPC while it holds a point just behind a pillar it started in front of.
 fn recorded_qps() -> Vec<OcpQp> {
@@ -41,29 +41,29 @@ fn recorded_qps() -> Vec<OcpQp> {
         )
         .expect("valid"),
     );
-    let vehicle = Vehicle::cf2x();
-    let mut c = MpcCascade::new(&ControllerConfig::default(), &vehicle, world).expect("builds");
     let goal = Hover {
         pos: Vector3::new(1.2, 0.0, 1.0),
         duration: 10.0,
     };
-    let mut plant = Plant::new(
-        vehicle,
-        G,
-        PlantConfig::default(),
-        State::at_rest(Vector3::new(-0.2, 0.0, 1.0)),
-    );
     let mut qps = Vec::new();
-    for i in 0..(4.0 / DT) as usize {
-        let cmd = c
-            .update(i as f64 * DT, &plant.state(), &goal)
-            .expect("update");
-        if cmd.solve.is_some() && i % 20 == 0 {
-            qps.push(c.mpc().problem().clone());
-        }
-        plant.step(&cmd.rpm);
-    }
-    assert!(c.mpc().fallbacks() == 0);
+    let mut fallbacks = 0;
+    fly_in(
+        &world,
+        controller(ControllerKind::Mpc, world.clone()),
+        Arc::new(goal),
+        State::at_rest(Vector3::new(-0.2, 0.0, 1.0)),
+        4.0,
+        PlantConfig::default(),
+        |tick| {
+            if let Some(mpc) = tick.autonomy.controller().mpc() {
+                if tick.cmd.solve.is_some() && tick.step % 20 == 0 {
+                    qps.push(mpc.problem().clone());
+                }
+                fallbacks = mpc.fallbacks();
+            }
+        },
+    );
+    assert_eq!(fallbacks, 0);
     qps
 }
 
@@ -132,11 +132,11 @@ fn figure8_flies_alike_with_either_backend() {
     for backend in [Backend::Clarabel, Backend::Osqp] {
         let mut cfg = ControllerConfig::default();
         cfg.mpc.backend = backend;
-        let mut c = controller_with(ControllerKind::Mpc, &cfg, empty_world());
+        let c = controller_with(ControllerKind::Mpc, &cfg, empty_world());
         assert_eq!(c.name(), format!("mpc-{}", backend.as_str()));
         let f = fly(
-            c.as_mut(),
-            &f8,
+            c,
+            Arc::new(f8),
             State::at_rest(f8.sample(0.0).pos),
             f8.duration(),
         );

@@ -7,6 +7,7 @@ use common::*;
 use quadnav_control::{Controller, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
 use quadnav_core::{Hover, State};
+use std::sync::Arc;
 
 fn kinds() -> Vec<(ControllerKind, Box<dyn Controller>)> {
     ControllerKind::ALL
@@ -24,9 +25,9 @@ fn target() -> Hover {
 
 #[test]
 fn every_controller_holds_a_hover() {
-    for (kind, mut c) in kinds() {
+    for (kind, c) in kinds() {
         let h = target();
-        let f = fly(c.as_mut(), &h, State::at_rest(h.pos), 5.0);
+        let f = fly(c, Arc::new(h), State::at_rest(h.pos), 5.0);
         let worst = f
             .states
             .iter()
@@ -39,16 +40,16 @@ fn every_controller_holds_a_hover() {
 
 #[test]
 fn every_controller_recovers_from_an_offset() {
-    for (kind, mut c) in kinds() {
+    for (kind, c) in kinds() {
         let h = target();
         let start = State::at_rest(h.pos + Vector3::new(0.5, 0.0, 0.0));
-        let f = fly(c.as_mut(), &h, start, 8.0);
+        let f = fly(c, Arc::new(h), start, 8.0);
         let (_, last) = f.states[f.states.len() - 1];
         let err = (last.pos_world - h.pos).norm();
         println!("{kind}: error after 8 s from a 0.5 m offset {err:.4} m");
         assert!(err < 0.05, "{kind}: still {err} m off");
         let start = State::at_rest(h.pos + Vector3::new(0.0, 0.3, -0.4));
-        let f = fly(c.as_mut(), &h, start, 8.0);
+        let f = fly(f.controller, Arc::new(h), start, 8.0);
         let (_, last) = f.states[f.states.len() - 1];
         assert!((last.pos_world - h.pos).norm() < 0.05, "{kind}: y/z offset");
     }
@@ -95,13 +96,14 @@ fn same_inputs_same_outputs() {
     for kind in ControllerKind::ALL {
         let h = target();
         let start = State::at_rest(h.pos + Vector3::new(0.2, 0.1, 0.0));
-        let mut a = controller(kind, empty_world());
-        let fa = fly(a.as_mut(), &h, start, 1.0);
-        let mut b = controller(kind, empty_world());
-        let fb = fly(b.as_mut(), &h, start, 1.0);
+        let a = controller(kind, empty_world());
+        let fa = fly(a, Arc::new(h), start, 1.0);
+        let b = controller(kind, empty_world());
+        let fb = fly(b, Arc::new(h), start, 1.0);
         // reset() makes a used controller fly like a new one.
+        let mut a = fa.controller;
         a.reset();
-        let fc = fly(a.as_mut(), &h, start, 1.0);
+        let fc = fly(a, Arc::new(h), start, 1.0);
         for ((x, y), z) in fa.states.iter().zip(&fb.states).zip(&fc.states) {
             assert_eq!(x.1, y.1, "{kind}");
             assert_eq!(x.1, z.1, "{kind} after reset");

@@ -3,6 +3,8 @@
 //! PyBullet: 0.432 m); with target velocities the error drops to ≈ 0.09 m.
 mod common;
 
+use std::sync::Arc;
+
 use common::*;
 use quadnav_control::ControllerKind;
 use quadnav_core::{Figure8, Reference, State};
@@ -10,14 +12,14 @@ use quadnav_sim::PlantConfig;
 
 fn rmse(kind: ControllerKind, damping: bool) -> f64 {
     let f8 = Figure8::spec();
-    let mut c = controller(kind, empty_world());
+    let c = controller(kind, empty_world());
     let plant = PlantConfig {
         pybullet_damping: damping,
         ..PlantConfig::default()
     };
     let flight = fly_with(
-        c.as_mut(),
-        &f8,
+        c,
+        Arc::new(f8),
         State::at_rest(f8.sample(0.0).pos),
         f8.duration(),
         plant,

@@ -4,6 +4,8 @@
 //! give the same thrust direction; and the cascade flies to a point while yawed.
 mod common;
 
+use std::sync::Arc;
+
 use common::*;
 use quadnav_control::attitude::{desired_rotation, world_to_yaw_frame};
 use quadnav_control::dslpid::{MIXER_MATRIX, PWM2RPM_SCALE};
@@ -86,8 +88,8 @@ fn cascade_reaches_a_point_while_yawed() {
         let mut start = State::at_rest(r.pos + Vector3::new(0.4, -0.3, 0.0));
         start.world_from_body = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
         for kind in ControllerKind::ALL {
-            let mut c = controller(kind, empty_world());
-            let f = fly(c.as_mut(), &r, start, 8.0);
+            let c = controller(kind, empty_world());
+            let f = fly(c, Arc::new(YawedPoint { pos: r.pos, yaw }), start, 8.0);
             let (_, last) = f.states[f.states.len() - 1];
             let err = (last.pos_world - r.pos).norm();
             let yaw_err = (last.rpy().z - yaw).abs();

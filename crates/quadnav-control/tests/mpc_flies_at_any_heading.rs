@@ -4,6 +4,8 @@
 //! points where the MPC asked whatever the yaw.
 mod common;
 
+use std::sync::Arc;
+
 use common::*;
 use quadnav_control::{ControllerConfig, ControllerKind, YawMode};
 use quadnav_core::{Figure8, RefPoint, Reference, State};
@@ -24,15 +26,15 @@ impl<R: Reference> Reference for Heading<R> {
 }
 
 /// Figure-8 flight with `yaw`: position RMSE, the spread of the measured yaw and its final value.
-fn fly_figure8(yaw: YawMode, reference: &dyn Reference) -> (f64, f64, f64) {
+fn fly_figure8(yaw: YawMode, reference: Arc<dyn Reference>) -> (f64, f64, f64) {
     let f8 = Figure8::spec();
     let cfg = ControllerConfig {
         yaw,
         ..ControllerConfig::default()
     };
-    let mut c = controller_with(ControllerKind::Mpc, &cfg, empty_world());
+    let c = controller_with(ControllerKind::Mpc, &cfg, empty_world());
     let flight = fly(
-        c.as_mut(),
+        c,
         reference,
         State::at_rest(f8.sample(0.0).pos),
         f8.duration(),
@@ -47,7 +49,7 @@ fn fly_figure8(yaw: YawMode, reference: &dyn Reference) -> (f64, f64, f64) {
 #[test]
 fn the_nose_follows_the_path_and_the_position_is_still_tracked() {
     let f8 = Figure8::spec();
-    let (fixed, spread_fixed, _) = fly_figure8(YawMode::Fixed, &f8);
+    let (fixed, spread_fixed, _) = fly_figure8(YawMode::Fixed, Arc::new(f8));
     // With ki = 0 the yaw loop has a small steady error under the rotors' reaction torques:
     // ±0.06 rad over the figure-8, as before active yaw.
     assert!(
@@ -55,7 +57,7 @@ fn the_nose_follows_the_path_and_the_position_is_still_tracked() {
         "fixed yaw wandered by {spread_fixed} rad"
     );
     for mode in [YawMode::Path, YawMode::LookAhead] {
-        let (rmse, spread, _) = fly_figure8(mode, &f8);
+        let (rmse, spread, _) = fly_figure8(mode, Arc::new(f8));
         println!(
             "{}: RMSE {rmse:.4} m (fixed {fixed:.4} m), yaw spread {spread:.2} rad",
             mode.as_str()
@@ -69,9 +71,10 @@ fn the_nose_follows_the_path_and_the_position_is_still_tracked() {
 #[test]
 fn any_fixed_heading_tracks_alike() {
     let f8 = Figure8::spec();
-    let (zero, _, _) = fly_figure8(YawMode::Fixed, &f8);
+    let (zero, _, _) = fly_figure8(YawMode::Fixed, Arc::new(f8));
     for heading in [1.2, -2.5, 3.0] {
-        let (rmse, spread, last) = fly_figure8(YawMode::Fixed, &Heading(Figure8::spec(), heading));
+        let (rmse, spread, last) =
+            fly_figure8(YawMode::Fixed, Arc::new(Heading(Figure8::spec(), heading)));
         println!("heading {heading}: RMSE {rmse:.4} m (0 rad: {zero:.4} m), final yaw {last:.3}");
         assert!(
             (last - heading).abs() < 0.06,

@@ -3,16 +3,18 @@
 //! the paper reports 0.0417 m); 0.0112 m with DSLPIDControl's attitude law under the MPC.
 mod common;
 
+use std::sync::Arc;
+
 use common::*;
 use quadnav_control::{AttitudeLaw, ControllerConfig, ControllerKind};
 use quadnav_core::{Figure8, Reference, State};
 
 fn rmse(cfg: &ControllerConfig) -> (f64, f64) {
     let f8 = Figure8::spec();
-    let mut c = controller_with(ControllerKind::Mpc, cfg, empty_world());
+    let c = controller_with(ControllerKind::Mpc, cfg, empty_world());
     let flight = fly(
-        c.as_mut(),
-        &f8,
+        c,
+        Arc::new(f8),
         State::at_rest(f8.sample(0.0).pos),
         f8.duration(),
     );

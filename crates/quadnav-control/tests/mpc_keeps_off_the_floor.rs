@@ -7,10 +7,10 @@ mod common;
 use std::sync::Arc;
 
 use common::*;
-use quadnav_control::{Controller, ControllerConfig, MpcCascade};
+use quadnav_control::{ControllerConfig, ControllerKind, MpcCascade};
 use quadnav_core::nalgebra::Vector3;
 use quadnav_core::{Aabb, Obstacle, RefPoint, Reference, Shape, State, Vehicle, World};
-use quadnav_sim::{Plant, PlantConfig};
+use quadnav_sim::PlantConfig;
 
 /// Along x at 0.5 m/s, 0.25 m up, dipping to 2 cm above the floor between x = 2 and 3 m.
 struct LowLine;
@@ -50,41 +50,46 @@ fn a_low_flight_under_a_table_never_touches_the_ground() {
         .expect("valid"),
     );
     let vehicle = Vehicle::cf2x();
-    let mut c =
-        MpcCascade::new(&ControllerConfig::default(), &vehicle, world.clone()).expect("builds");
-    let floor_bound = c.mpc().inflation();
-    let mut plant = Plant::new(
-        vehicle.clone(),
-        G,
-        PlantConfig::default(),
-        State::at_rest(Vector3::new(0.0, 0.0, 0.25)),
-    );
+    let floor_bound = MpcCascade::new(
+        &ControllerConfig::default(),
+        &vehicle,
+        world.clone(),
+        vec![],
+    )
+    .expect("builds")
+    .mpc()
+    .inflation();
     let mut lowest: f64 = f64::INFINITY;
     let mut lowest_plan: f64 = f64::INFINITY;
     let mut bound_active = 0;
-    for i in 0..(10.0 / DT) as usize {
-        let t = i as f64 * DT;
-        let s = plant.state();
-        let cmd = c.update(t, &s, &LowLine).expect("update");
-        assert_eq!(
-            world.contact(t, &s, &vehicle).expect("query"),
-            None,
-            "t = {t:.2}: {s:?}"
-        );
-        lowest = lowest.min(s.pos_world.z);
-        if cmd.solve.is_some() {
-            lowest_plan = c.mpc().predicted_path()[1..]
-                .iter()
-                .map(|p| p.z)
-                .fold(lowest_plan, f64::min);
-            bound_active += usize::from(c.mpc().active_bounds() > 0);
-        }
-        plant.step(&cmd.rpm);
-    }
+    let mut fallbacks = 0;
+    // The episode loop ends the flight at the first contact (fly_in asserts it did not).
+    let flight = fly_in(
+        &world,
+        controller(ControllerKind::Mpc, world.clone()),
+        Arc::new(LowLine),
+        State::at_rest(Vector3::new(0.0, 0.0, 0.25)),
+        10.0,
+        PlantConfig::default(),
+        |tick| {
+            lowest = lowest.min(tick.state.pos_world.z);
+            let Some(mpc) = tick.autonomy.controller().mpc() else {
+                return;
+            };
+            if tick.cmd.solve.is_some() {
+                lowest_plan = mpc.predicted_path()[1..]
+                    .iter()
+                    .map(|p| p.z)
+                    .fold(lowest_plan, f64::min);
+                bound_active += usize::from(mpc.active_bounds() > 0);
+                fallbacks = mpc.fallbacks();
+            }
+        },
+    );
     println!(
         "lowest flown z {lowest:.3} m, lowest planned z {lowest_plan:.3} m (floor bound {floor_bound:.3} m), {bound_active} steps with a violated bound row"
     );
-    assert_eq!(c.mpc().fallbacks(), 0);
+    assert_eq!(fallbacks, 0);
     // The reference asks for 2 cm; the plan pays for at most millimetres below the bound.
     assert!(lowest_plan > floor_bound - 0.005, "{lowest_plan}");
     assert!(lowest > floor_bound - 0.02, "{lowest}");
@@ -92,5 +97,5 @@ fn a_low_flight_under_a_table_never_touches_the_ground() {
     // exact penalty keeps the plan on the bound with no slack to speak of).
     assert!(lowest_plan < floor_bound + 0.005, "{lowest_plan}");
     // Under the table (x in 1..3) it stayed below the top as well.
-    assert!(plant.state().pos_world.x > 3.5);
+    assert!(flight.states.last().map_or(0.0, |(_, s)| s.pos_world.x) > 3.5);
 }

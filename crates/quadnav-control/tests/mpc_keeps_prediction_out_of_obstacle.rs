@@ -1,16 +1,17 @@
 //! Obstacles on the reference: the MPC's predicted positions stay outside the obstacles
 //! inflated by the drone's radius (up to the soft constraints' slack), and the flown drone never
-//! touches them — for a static cylinder standing on a straight-line reference and for a box
-//! crossing it.
+//! touches them (the episode loop ends a flight at the first contact) — for a static cylinder
+//! standing on a straight-line reference and for a box crossing it, which the MPC only observes
+//! and predicts at constant velocity.
 mod common;
 
 use std::sync::Arc;
 
 use common::*;
-use quadnav_control::{Backend, Controller, ControllerConfig, MpcCascade};
+use quadnav_control::{Backend, ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
 use quadnav_core::{Aabb, Motion, Obstacle, RefPoint, Reference, Shape, State, Vehicle, World};
-use quadnav_sim::{Plant, PlantConfig};
+use quadnav_sim::PlantConfig;
 
 /// Straight line from `a` at `speed` m/s along +x, held at its end.
 struct Line {
@@ -49,63 +50,47 @@ fn fly_past(world: Arc<World>, backend: Backend) -> (f64, f64, f64, f64) {
     let vehicle = Vehicle::cf2x();
     let mut cfg = ControllerConfig::default();
     cfg.mpc.backend = backend;
-    let mut mpc = MpcCascade::new(&cfg, &vehicle, world.clone()).expect("builds");
     let line = Line {
         a: Vector3::new(0.0, 0.0, 1.0),
         speed: 0.5,
         length: 4.0,
     };
-    let mut plant = Plant::new(
-        vehicle.clone(),
-        G,
-        PlantConfig::default(),
-        State::at_rest(line.a),
-    );
     let mut worst_pred = f64::INFINITY;
     let mut worst_any = f64::INFINITY;
     let mut worst_flown = f64::INFINITY;
-    let dt_mpc = mpc.mpc().dt();
-    for i in 0..(12.0 / DT) as usize {
-        let t = i as f64 * DT;
-        let s = plant.state();
-        let cmd = mpc.update(t, &s, &line).expect("update");
-        if cmd.solve.is_some() {
-            let inflate = mpc.mpc().inflation();
-            for (k, p) in mpc.mpc().predicted_path().iter().enumerate().skip(1) {
-                for o in 0..world.obstacles().len() {
-                    let d = world.point_distance(o, t + k as f64 * dt_mpc, p) - inflate;
-                    // p_1 is fixed by the measured state and p_2 barely moves with u_0: only
-                    // the later steps are the plan's to keep clear.
-                    if k >= FIRST_FREE_STEP {
-                        worst_pred = worst_pred.min(d);
+    let flight = fly_in(
+        &world,
+        controller_with(ControllerKind::Mpc, &cfg, world.clone()),
+        Arc::new(line),
+        State::at_rest(Vector3::new(0.0, 0.0, 1.0)),
+        12.0,
+        PlantConfig::default(),
+        |tick| {
+            let t = tick.t;
+            let Some(mpc) = tick.autonomy.controller().mpc() else {
+                return;
+            };
+            if tick.cmd.solve.is_some() {
+                let inflate = mpc.inflation();
+                for (k, p) in mpc.predicted_path().iter().enumerate().skip(1) {
+                    for o in 0..world.obstacles().len() {
+                        let d = world.point_distance(o, t + k as f64 * mpc.dt(), p) - inflate;
+                        // p_1 is fixed by the measured state and p_2 barely moves with u_0:
+                        // only the later steps are the plan's to keep clear.
+                        if k >= FIRST_FREE_STEP {
+                            worst_pred = worst_pred.min(d);
+                        }
+                        worst_any = worst_any.min(d);
                     }
-                    worst_any = worst_any.min(d);
                 }
             }
-        }
-        plant.step(&cmd.rpm);
-        let after = plant.state();
-        assert!(
-            world
-                .contact(t + DT, &after, &vehicle)
-                .expect("supported")
-                .is_none(),
-            "collision at t = {t}: {:?}",
-            after.pos_world
-        );
-        if let Some(c) = world
-            .clearance(t + DT, &after, &vehicle)
-            .expect("supported")
-        {
-            worst_flown = worst_flown.min(c.distance);
-        }
-    }
-    (
-        worst_pred,
-        worst_any,
-        worst_flown,
-        plant.state().pos_world.x,
-    )
+            if let Some(c) = world.clearance(t, tick.state, &vehicle).expect("supported") {
+                worst_flown = worst_flown.min(c.distance);
+            }
+        },
+    );
+    let last = flight.states.last().map_or(0.0, |(_, s)| s.pos_world.x);
+    (worst_pred, worst_any, worst_flown, last)
 }
 
 fn backends() -> Vec<Backend> {
@@ -164,6 +149,7 @@ fn static_cylinder_on_the_line() {
 #[test]
 fn moving_box_crossing_the_line() {
     let crossing = Obstacle {
+        spawn_at: None,
         name: "cart".into(),
         shape: Shape::Box {
             size: [0.4, 0.4, 2.0],

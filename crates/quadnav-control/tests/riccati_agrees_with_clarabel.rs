@@ -18,10 +18,10 @@ use quadnav_control::qp::ocp::{
 use quadnav_control::qp::riccati::{IpmSettings, RiccatiSolver};
 use quadnav_control::qp::sparse::SparseOcp;
 use quadnav_control::qp::QpSettings;
-use quadnav_control::{Backend, Controller, ControllerConfig, Mpc, MpcCascade, MpcConfig};
+use quadnav_control::{Backend, ControllerKind, Mpc, MpcConfig, PredictionConfig};
 use quadnav_core::nalgebra::{Matrix3, Matrix6, Matrix6x3, Vector3, Vector6};
 use quadnav_core::{Aabb, Hover, Obstacle, Shape, SolveStatus, State, Vehicle, World};
-use quadnav_sim::{Plant, PlantConfig};
+use quadnav_sim::PlantConfig;
 
 const PRICE: SlackWeight = SlackWeight {
     linear: 1000.0,
@@ -318,7 +318,14 @@ fn an_mpc_whose_solver_gives_up_keeps_the_shifted_plan() {
         pos: Vector3::new(0.5, 0.0, 1.0),
         duration: 10.0,
     };
-    let mut good = Mpc::new(&MpcConfig::default(), &vehicle, world.clone()).expect("builds");
+    let mut good = Mpc::new(
+        &MpcConfig::default(),
+        &vehicle,
+        world.clone(),
+        vec![],
+        &PredictionConfig::default(),
+    )
+    .expect("builds");
     let s0 = State::at_rest(Vector3::new(0.0, 0.0, 1.0));
     good.step(0.0, &s0, &goal).expect("step");
     let mut capped = Mpc::new(
@@ -328,6 +335,8 @@ fn an_mpc_whose_solver_gives_up_keeps_the_shifted_plan() {
         },
         &vehicle,
         world,
+        vec![],
+        &PredictionConfig::default(),
     )
     .expect("builds");
     let out = capped.step(0.0, &s0, &goal).expect("step");
@@ -374,14 +383,6 @@ fn mpc_steps_agree_with_clarabel_past_obstacles() {
         pos: Vector3::new(1.2, 0.0, 1.0),
         duration: 10.0,
     };
-    let mut c =
-        MpcCascade::new(&ControllerConfig::default(), &vehicle, world.clone()).expect("builds");
-    let mut plant = Plant::new(
-        vehicle.clone(),
-        G,
-        PlantConfig::default(),
-        State::at_rest(Vector3::new(-0.2, 0.0, 1.0)),
-    );
     // Two MPCs, one per backend, fed the same flown states: both warm-started from their own
     // previous plans (the path every in-flight step takes), they must keep choosing the same input.
     let mpc = |backend| {
@@ -389,26 +390,38 @@ fn mpc_steps_agree_with_clarabel_past_obstacles() {
             backend,
             ..MpcConfig::default()
         };
-        Mpc::new(&cfg, &vehicle, world.clone()).expect("builds")
+        Mpc::new(
+            &cfg,
+            &vehicle,
+            world.clone(),
+            vec![],
+            &PredictionConfig::default(),
+        )
+        .expect("builds")
     };
     let (mut ric, mut cla) = (mpc(Backend::Riccati), mpc(Backend::Clarabel));
     let mut checked = 0;
     let mut active = 0;
-    for i in 0..(4.0 / DT) as usize {
-        let t = i as f64 * DT;
-        let state = plant.state();
-        let cmd = c.update(t, &state, &goal).expect("update");
-        if cmd.solve.is_some() {
-            let a = ric.step(t, &state, &goal).expect("step");
-            let b = cla.step(t, &state, &goal).expect("step");
-            assert_eq!(a.status, b.status, "t = {t:.2}");
-            let d = (0..3).map(|j| (a.u[j] - b.u[j]).abs()).fold(0.0, f64::max);
-            assert!(d < 1e-3, "t = {t:.2}: u {:?} vs {:?}", a.u, b.u);
-            checked += 1;
-            active += usize::from(ric.active_half_spaces() > 0);
-        }
-        plant.step(&cmd.rpm);
-    }
+    common::fly_in(
+        &world,
+        common::controller(ControllerKind::Mpc, world.clone()),
+        Arc::new(goal),
+        State::at_rest(Vector3::new(-0.2, 0.0, 1.0)),
+        4.0,
+        PlantConfig::default(),
+        |tick| {
+            let (t, state) = (tick.t, tick.state);
+            if tick.cmd.solve.is_some() {
+                let a = ric.step(t, state, &goal).expect("step");
+                let b = cla.step(t, state, &goal).expect("step");
+                assert_eq!(a.status, b.status, "t = {t:.2}");
+                let d = (0..3).map(|j| (a.u[j] - b.u[j]).abs()).fold(0.0, f64::max);
+                assert!(d < 1e-3, "t = {t:.2}: u {:?} vs {:?}", a.u, b.u);
+                checked += 1;
+                active += usize::from(ric.active_half_spaces() > 0);
+            }
+        },
+    );
     assert!(checked >= 190, "{checked}");
     assert!(
         active >= 1,

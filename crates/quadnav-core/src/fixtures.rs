@@ -30,6 +30,7 @@ pub fn corridor() -> World {
     }
     for (i, (x, s0)) in [(4.5, 0.7), (7.5, 3.7)].iter().enumerate() {
         obs.push(Obstacle {
+            spawn_at: None,
             name: format!("student_{}", i + 1),
             shape: Shape::Cylinder {
                 radius: 0.25,

@@ -12,6 +12,7 @@ pub mod bvh;
 pub mod error;
 pub mod fixtures;
 pub mod limits;
+pub mod observe;
 pub mod path;
 pub mod reference;
 pub mod state;
@@ -21,6 +22,7 @@ pub mod world;
 
 pub use aabb::Aabb;
 pub use error::CoreError;
+pub use observe::{Observation, Sampled, Track, Tracked};
 pub use path::Path;
 pub use reference::{Figure8, Hover, RefPoint, Reference};
 pub use state::{AttitudeTarget, Command, SolveInfo, SolveStatus, State};

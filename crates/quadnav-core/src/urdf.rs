@@ -113,6 +113,7 @@ pub fn load_urdf(
             let (r, p, y) = iso.rotation.euler_angles();
             let t: Vector3<f64> = iso.translation.vector;
             Obstacle {
+                spawn_at: None,
                 name: if single {
                     name.to_string()
                 } else {

@@ -147,13 +147,21 @@ pub enum Motion {
         /// Arc-length offset at t = 0, m.
         s0: f64,
     },
+    /// Moved by the episode step by step (a pedestrian model, or a client's observation), not
+    /// by a law of time: `position` is where it is now. Not written in scenario files (people
+    /// are declared in `[[world.people]]`).
+    #[serde(skip_deserializing)]
+    Driven {
+        /// Centre now, m.
+        position: [f64; 3],
+    },
 }
 
 impl Motion {
     /// Centre at time `t`, m.
     pub fn position(&self, t: f64) -> Vector3<f64> {
         match self {
-            Motion::Fixed { position } => Vector3::from(*position),
+            Motion::Fixed { position } | Motion::Driven { position } => Vector3::from(*position),
             Motion::PingPong {
                 from,
                 to,
@@ -207,6 +215,9 @@ impl Motion {
             Motion::Fixed { position } => Motion::Fixed {
                 position: shift(position),
             },
+            Motion::Driven { position } => Motion::Driven {
+                position: shift(position),
+            },
             Motion::PingPong {
                 from,
                 to,
@@ -234,7 +245,7 @@ impl Motion {
     /// Checks numbers; errors name `key`.
     pub fn validate(&self, key: &str) -> Result<(), CoreError> {
         match self {
-            Motion::Fixed { position } => {
+            Motion::Fixed { position } | Motion::Driven { position } => {
                 coord3(&format!("{key}.position"), *position)?;
             }
             Motion::PingPong {
@@ -275,7 +286,7 @@ impl Motion {
     /// Every point the centre can reach lies in this box.
     fn swept_box(&self) -> Aabb {
         let pts: Vec<[f64; 3]> = match self {
-            Motion::Fixed { position } => vec![*position],
+            Motion::Fixed { position } | Motion::Driven { position } => vec![*position],
             Motion::PingPong { from, to, .. } => vec![*from, *to],
             Motion::Loop { points, .. } => points.clone(),
         };
@@ -299,6 +310,11 @@ pub struct Obstacle {
     pub rpy: [f64; 3],
     /// Motion of the centre.
     pub motion: Motion,
+    /// Time the obstacle appears, s (`None`: there from the start). Before it, every query
+    /// ignores it; the planners' fixed-obstacle model never contains it (the drone has to see it
+    /// and replan).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spawn_at: Option<f64>,
 }
 
 impl Obstacle {
@@ -309,7 +325,43 @@ impl Obstacle {
             shape,
             rpy: [0.0; 3],
             motion: Motion::Fixed { position },
+            spawn_at: None,
         }
+    }
+
+    /// True when the obstacle is in the world at time `t` (s).
+    pub fn present(&self, t: f64) -> bool {
+        self.spawn_at.is_none_or(|s| t >= s)
+    }
+
+    /// True for an obstacle that stands still and is there from the start: what a planner may
+    /// know beforehand.
+    pub fn is_static(&self) -> bool {
+        self.motion.is_fixed() && self.spawn_at.is_none()
+    }
+
+    /// Projects `p` (m) on the surface of this obstacle's shape placed with its centre at
+    /// `center` (m), whatever its motion: how a controller places an obstacle it predicts.
+    pub fn project_point_at(&self, center: &Vector3<f64>, p: &Vector3<f64>) -> Projection {
+        let mut rotation = self.rotation();
+        if matches!(self.shape, Shape::Cylinder { .. }) {
+            rotation *= y_up_to_z_up();
+        }
+        let iso = Isometry3::from_parts(Translation3::from(*center), rotation);
+        let proj = self
+            .shape
+            .to_parry()
+            .shape()
+            .project_point(&iso, &Point3::from(*p), false);
+        Projection {
+            point: proj.point.coords,
+            inside: proj.is_inside,
+        }
+    }
+
+    /// Half extents of the world-axis-aligned box around the (rotated) shape, m.
+    pub fn half_extents(&self) -> Vector3<f64> {
+        self.rotation().to_rotation_matrix().matrix().abs() * self.shape.local_half_extents()
     }
 
     /// Orientation of the obstacle.
@@ -467,8 +519,11 @@ impl World {
             let r = o.rotation().to_rotation_matrix();
             let he = o.shape.local_half_extents();
             let half_extents = r.matrix().abs() * he;
+            if let Some(ts) = o.spawn_at {
+                in_range(&format!("{key}.spawn_at"), ts, 0.0, 1e7, "s")?;
+            }
             let fixed_aabb = match &o.motion {
-                Motion::Fixed { position } => {
+                Motion::Fixed { position } if o.spawn_at.is_none() => {
                     let c = Vector3::from(*position);
                     Some(Aabb::new(
                         (c - half_extents).into(),
@@ -532,7 +587,7 @@ impl World {
                 .collect(),
         );
         let moving = (0..obstacles.len())
-            .filter(|&i| !obstacles[i].motion.is_fixed())
+            .filter(|&i| !obstacles[i].is_static())
             .collect();
         Ok(Self {
             bounds,
@@ -607,10 +662,48 @@ impl World {
         mut f: impl FnMut(usize) -> bool,
     ) -> bool {
         self.fixed_index.any_in(region, |k| f(self.fixed[k]))
-            || self
-                .moving
+            || self.moving.iter().any(|&i| {
+                self.obstacles[i].present(t) && self.obstacle_aabb(i, t).intersects(region) && f(i)
+            })
+    }
+
+    /// True when obstacle `i` is in the world at time `t` (see [`Obstacle::spawn_at`]).
+    pub fn present(&self, i: usize, t: f64) -> bool {
+        self.obstacles[i].present(t)
+    }
+
+    /// Moves a [`Motion::Driven`] obstacle's centre to `position` (m). Errors for any other
+    /// motion (a law of time is not overridden) or a non-finite position.
+    pub fn set_driven_position(&mut self, i: usize, position: [f64; 3]) -> Result<(), CoreError> {
+        let name = self.obstacles.get(i).map_or("?", |o| o.name.as_str());
+        let key = format!("world.obstacles (`{name}`)");
+        coord3(&format!("{key}.position"), position)?;
+        match self.obstacles.get_mut(i).map(|o| &mut o.motion) {
+            Some(Motion::Driven { position: p }) => {
+                *p = position;
+                Ok(())
+            }
+            _ => Err(CoreError::invalid(
+                key,
+                "only a driven obstacle (a person of `[[world.people]]`) can be moved",
+            )),
+        }
+    }
+
+    /// The same world with only its static obstacles (fixed and present from the start): what a
+    /// controller or planner may know beforehand. Every moving or appearing obstacle reaches
+    /// them only through observations.
+    pub fn static_view(&self) -> Result<World, CoreError> {
+        World::new(
+            self.bounds,
+            self.ground,
+            self.gravity,
+            self.obstacles
                 .iter()
-                .any(|&i| self.obstacle_aabb(i, t).intersects(region) && f(i))
+                .filter(|o| o.is_static())
+                .cloned()
+                .collect(),
+        )
     }
 
     /// Flight bounds, m.
@@ -807,6 +900,28 @@ impl World {
         }
     }
 
+    /// Distance between the drone's collision cylinder and obstacle `i` at time `t`, m (0 in
+    /// contact; `INFINITY` before it appears). Errors as [`World::contact`].
+    pub fn obstacle_clearance(
+        &self,
+        i: usize,
+        t: f64,
+        state: &State,
+        vehicle: &Vehicle,
+    ) -> Result<f64, CoreError> {
+        if !self.present(i, t) {
+            return Ok(f64::INFINITY);
+        }
+        let drone = DroneShape::new(state, vehicle);
+        query::distance(
+            &drone.iso,
+            &drone.cylinder,
+            &self.iso(i, t),
+            self.prepared[i].parry.shape(),
+        )
+        .map_err(|_| self.unsupported(i))
+    }
+
     /// Signed clearance between the drone's collision cylinder and the nearest obstacle (ground
     /// included) at time `t`. `None` when the world is empty. Errors as [`World::contact`].
     pub fn clearance(
@@ -828,11 +943,16 @@ impl World {
         // h − bounding_radius from the drone, so nothing outside can beat a best below that.
         let p = state.pos_world;
         // Everything there is to find: the bounds, the fixed obstacles and the moving ones now.
-        let reach = self.moving.iter().map(|&i| self.obstacle_aabb(i, t)).fold(
-            self.bounds
-                .union(&self.fixed_index.extent().unwrap_or(self.bounds)),
-            |r, b| r.union(&b),
-        );
+        let reach = self
+            .moving
+            .iter()
+            .filter(|&&i| self.present(i, t))
+            .map(|&i| self.obstacle_aabb(i, t))
+            .fold(
+                self.bounds
+                    .union(&self.fixed_index.extent().unwrap_or(self.bounds)),
+                |r, b| r.union(&b),
+            );
         let far = reach.distance_to_point(&p) + reach.size().norm() + drone.bounding_radius;
         let mut h = CLEARANCE_START.max(drone.bounding_radius * 2.0);
         let mut candidates: Vec<(f64, usize)> = Vec::new();
@@ -936,6 +1056,7 @@ mod tests {
                     [3.0, 0.0, 0.5],
                 ),
                 Obstacle {
+                    spawn_at: None,
                     name: "walker".into(),
                     shape: Shape::Cylinder {
                         radius: 0.25,
@@ -989,6 +1110,7 @@ mod tests {
             false,
             9.8,
             vec![Obstacle {
+                spawn_at: None,
                 name: "walker".into(),
                 shape: Shape::Sphere { radius: 0.1 },
                 rpy: [0.0; 3],

@@ -40,6 +40,7 @@ fn obstacles(rng: &mut ChaCha8Rng) -> Vec<Obstacle> {
             Motion::Fixed { position: c }
         };
         out.push(Obstacle {
+            spawn_at: None,
             name: format!("o{i}"),
             shape,
             rpy: if i % 4 == 0 {

@@ -19,6 +19,7 @@ fn world() -> World {
                 [2.0, 0.0, 0.4],
             ),
             Obstacle {
+                spawn_at: None,
                 name: "tilted".into(),
                 shape: Shape::Box {
                     size: [0.4, 0.4, 1.0],
@@ -30,6 +31,7 @@ fn world() -> World {
             },
             Obstacle::fixed("ball", Shape::Sphere { radius: 0.3 }, [4.0, -1.0, 1.5]),
             Obstacle {
+                spawn_at: None,
                 name: "walker".into(),
                 shape: Shape::Cylinder {
                     radius: 0.25,

@@ -13,6 +13,12 @@
 //! `d(·)` is the PyBullet-damping switch: (0.04 + 0.04·|x|)·x. The ground is not a support
 //! surface: touching it is a collision that the runner reports (as SPEC §7 counts it).
 
+pub mod crowd;
+pub mod episode;
+pub mod perception;
+
+pub use crowd::{Crowd, CrowdError, CrowdParams, DroneAgent, PersonSpec, WalkModel, Wall2};
+
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use quadnav_core::vehicle::N_ROTORS;
 use quadnav_core::{State, Vehicle};

@@ -1,64 +1,57 @@
-//! Fly the MPC in your own loop: quadnav's planner, controller and plant as a library.
+//! Fly the MPC from your own code: quadnav's planner, autonomy and plant as a library, through
+//! the same loop `quadnav run` uses, with your own observer hooked into every plant step.
 //!
-//! `cargo run --release --example fly_your_own_loop` plans the paper's corridor, then steps the
-//! controller and the plant by hand (what `quadnav run` does, minus the bookkeeping) and prints
+//! `cargo run --release --example fly_your_own_loop` plans the paper's corridor, assembles the
+//! episode (scene, perception, constant-velocity prediction, MPC, plant), flies it and prints
 //! the position every second and how close the drone came to the students.
 
 use std::path::Path;
-use std::sync::Arc;
 
-use quadnav::Scenario;
-use quadnav_control::{build_controller, ControllerKind};
-use quadnav_core::Reference;
-use quadnav_sim::Plant;
+use quadnav::{assemble, RunOptions, Scenario};
+use quadnav_control::ControllerKind;
+use quadnav_sim::episode::Tick;
 
 fn main() -> anyhow::Result<()> {
     let scn = Scenario::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/corridor.toml"),
     )?;
-    let world = Arc::new(scn.world.clone());
-    let plan = scn.plan(&world, &scn.file.planner, scn.file.seed)?;
-    let reference = &plan.reference;
-    println!(
-        "planned {:.2} m, {:.1} s",
-        plan.smoothed.path.length(),
-        reference.duration()
-    );
-
-    let mut controller = build_controller(
-        ControllerKind::Mpc,
-        &scn.file.controller,
-        &scn.vehicle,
-        world.clone(),
-    )?;
-    let mut plant = Plant::new(
-        scn.vehicle.clone(),
-        world.gravity(),
-        scn.file.sim,
-        scn.initial_state(),
-    );
+    let opts = RunOptions {
+        controller: ControllerKind::Mpc,
+        seed: scn.file.seed,
+        randomize_phases: false,
+        keep_samples: false,
+    };
+    let mut assembled = assemble(&scn, &opts)?;
+    if let Some(plan) = &assembled.plan {
+        println!(
+            "planned {:.2} m, {:.1} s",
+            plan.smoothed.path.length(),
+            quadnav_core::Reference::duration(&plan.reference)
+        );
+    }
+    let people = assembled.people.clone();
     let mut closest = f64::INFINITY;
-    let steps = ((reference.duration() + 1.0) / plant.dt()) as usize;
-    for step in 0..steps {
-        let t = step as f64 * plant.dt();
-        let state = plant.state();
-        let cmd = controller.update(t, &state, reference)?;
-        plant.step(&cmd.rpm);
-        // The state after the step meets the obstacles where they are at t + dt.
-        if let Some(c) = world.clearance(t + plant.dt(), &plant.state(), &scn.vehicle)? {
-            if world.name(c.obstacle).starts_with("student") {
-                closest = closest.min(c.distance);
-            }
+    // An observer sees every plant step after the controller acted, with the true world at t.
+    let mut watch = |tick: &Tick<'_>| -> Result<(), quadnav_core::CoreError> {
+        for &i in &people {
+            closest =
+                closest.min(
+                    tick.world
+                        .obstacle_clearance(i, tick.t, tick.state, tick.vehicle)?,
+                );
         }
-        if step % 240 == 0 {
-            let p = state.pos_world;
-            let e = (reference.sample(t).pos - p).norm();
+        if tick.step % 240 == 0 {
+            let p = tick.state.pos_world;
+            let e = (tick.autonomy.reference().sample(tick.t).pos - p).norm();
             println!(
-                "t {t:5.1} s  p ({:5.2}, {:5.2}, {:4.2}) m  error {e:.3} m",
-                p.x, p.y, p.z
+                "t {:5.1} s  p ({:5.2}, {:5.2}, {:4.2}) m  error {e:.3} m",
+                tick.t, p.x, p.y, p.z
             );
         }
-    }
+        Ok(())
+    };
+    let (outcome, t) = assembled.episode.run(&mut [&mut watch])?;
+    println!("{} at t = {t:.2} s", outcome.label());
     println!("closest approach to a student: {closest:.3} m");
     Ok(())
 }

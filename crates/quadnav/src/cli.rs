@@ -192,6 +192,10 @@ pub fn check_summary(scn: &Scenario) -> String {
             quadnav_core::Motion::Loop { points, speed, .. } => {
                 format!("loop of {} points at {speed} m/s", points.len())
             }
+            quadnav_core::Motion::Driven { position } => format!(
+                "walking, starts at ({:.2}, {:.2})",
+                position[0], position[1]
+            ),
         };
         let _ = writeln!(
             s,
@@ -551,6 +555,20 @@ pub struct SweepRow {
     pub path_length_m: f64,
     /// Planning wall time, ms.
     pub plan_ms: f64,
+    /// The obstacle of the collision, empty without one.
+    pub collision_with: String,
+    /// `drone` (it moved into the obstacle), `passive` (a person ran into a drone that was
+    /// stationary or moving away), empty without a collision.
+    pub collision_fault: String,
+    /// Smallest clearance to a person, m (NaN without people).
+    pub people_clearance_m: f64,
+    /// Time within the personal-space distance of a person, s.
+    pub intrusion_s: f64,
+    /// Replans requested.
+    pub replans: usize,
+    /// Time to goal over the first plan's reference duration (the empty-world time; NaN if
+    /// not reached).
+    pub time_ratio: f64,
 }
 
 /// Summary of one parameter combination.
@@ -588,6 +606,20 @@ pub struct SweepSummary {
     pub almost_solved: usize,
     /// Most solver iterations of any solve.
     pub iterations_max: u32,
+    /// Collisions in which the drone moved into the obstacle.
+    pub collisions_at_fault: usize,
+    /// Collisions in which a person ran into a stationary or retreating drone.
+    pub collisions_passive: usize,
+    /// Smallest clearance to a person over all episodes, m.
+    pub people_clearance_m: f64,
+    /// Median time within personal space, s.
+    pub intrusion_median_s: f64,
+    /// Replans in all episodes.
+    pub replans: usize,
+    /// Fewest replans of one episode.
+    pub replans_min: usize,
+    /// Median time-to-goal ratio over successful episodes.
+    pub time_ratio_median: f64,
 }
 
 /// Wilson score interval for `k` successes in `n` trials at 95%.
@@ -635,6 +667,29 @@ fn row_of(
             iterations_max: ep.metrics.solve_iterations.max,
             path_length_m: ep.plan.as_ref().map_or(nan, |p| p.smoothed.path.length()),
             plan_ms: ep.plan_wall_s * 1e3,
+            collision_with: match &ep.outcome {
+                crate::Outcome::Collision { obstacle, .. } => obstacle.clone(),
+                _ => String::new(),
+            },
+            collision_fault: match &ep.outcome {
+                crate::Outcome::Collision { at_fault, .. } => {
+                    if *at_fault { "drone" } else { "passive" }.to_string()
+                }
+                _ => String::new(),
+            },
+            people_clearance_m: ep
+                .metrics
+                .people
+                .as_ref()
+                .map_or(nan, |p| p.min_clearance_m),
+            intrusion_s: ep.metrics.people.as_ref().map_or(0.0, |p| p.intrusion_s),
+            replans: ep.metrics.replans,
+            time_ratio: match (&ep.outcome, &ep.plan) {
+                (crate::Outcome::ReachedGoal { t }, Some(p)) => {
+                    t / quadnav_core::Reference::duration(&p.reference)
+                }
+                _ => nan,
+            },
         },
         Err(e) => SweepRow {
             combo,
@@ -656,6 +711,12 @@ fn row_of(
             iterations_max: 0,
             path_length_m: nan,
             plan_ms: nan,
+            collision_with: String::new(),
+            collision_fault: String::new(),
+            people_clearance_m: nan,
+            intrusion_s: 0.0,
+            replans: 0,
+            time_ratio: nan,
         },
     }
 }
@@ -707,6 +768,32 @@ fn summarise(params: &str, x: Option<f64>, rows: &[&SweepRow]) -> SweepSummary {
         fallbacks: rows.iter().map(|r| r.fallbacks).sum(),
         almost_solved: rows.iter().map(|r| r.almost_solved).sum(),
         iterations_max: rows.iter().map(|r| r.iterations_max).max().unwrap_or(0),
+        collisions_at_fault: rows.iter().filter(|r| r.collision_fault == "drone").count(),
+        collisions_passive: rows
+            .iter()
+            .filter(|r| r.collision_fault == "passive")
+            .count(),
+        people_clearance_m: rows
+            .iter()
+            .map(|r| r.people_clearance_m)
+            .filter(|v| v.is_finite())
+            .fold(f64::INFINITY, f64::min),
+        intrusion_median_s: {
+            let mut v: Vec<f64> = rows.iter().map(|r| r.intrusion_s).collect();
+            v.sort_by(f64::total_cmp);
+            percentile(&v, 50.0)
+        },
+        replans: rows.iter().map(|r| r.replans).sum(),
+        replans_min: rows.iter().map(|r| r.replans).min().unwrap_or(0),
+        time_ratio_median: {
+            let mut v: Vec<f64> = ok
+                .iter()
+                .map(|r| r.time_ratio)
+                .filter(|v| v.is_finite())
+                .collect();
+            v.sort_by(f64::total_cmp);
+            percentile(&v, 50.0)
+        },
     }
 }
 
@@ -877,11 +964,11 @@ pub fn sweep_command(
     }
     let wall = clock.elapsed().as_secs_f64();
     let dir = prepare_dir(out, force)?;
-    let mut csv = String::from("combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms\n");
+    let mut csv = String::from("combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms,collision_with,collision_fault,people_clearance_m,intrusion_s,replans,time_ratio\n");
     for r in &rows {
         let _ = writeln!(
             csv,
-            "{},\"{}\",{},{},{},\"{}\",{:.5},{},{:.4},{:.3},{:.4},{:.4},{:.4},{},{},{},{},{:.3},{:.3}",
+            "{},\"{}\",{},{},{},\"{}\",{:.5},{},{:.4},{:.3},{:.4},{:.4},{:.4},{},{},{},{},{:.3},{:.3},{},{},{:.4},{:.3},{},{:.4}",
             r.combo,
             r.params,
             r.episode,
@@ -900,7 +987,13 @@ pub fn sweep_command(
             r.iterations_p99,
             r.iterations_max,
             r.path_length_m,
-            r.plan_ms
+            r.plan_ms,
+            r.collision_with,
+            r.collision_fault,
+            r.people_clearance_m,
+            r.intrusion_s,
+            r.replans,
+            r.time_ratio
         );
     }
     std::fs::write(dir.join("episodes.csv"), csv).context("writing episodes.csv")?;
@@ -932,11 +1025,11 @@ pub fn sweep_command(
             .map_err(anyhow::Error::msg)
             .context("drawing sweep.png")?;
     }
-    sayln!("| params | episodes | success | 95% CI | collision eps | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] | fallbacks | almost solved | max iterations |");
-    sayln!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    sayln!("| params | episodes | success | 95% CI | collision eps (drone at fault / passive) | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] | people clearance [m] | personal space median [s] | replans (min per ep) | time ratio median | fallbacks | almost solved | max iterations |");
+    sayln!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for s in &summaries {
         sayln!(
-            "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} | {} | {} | {} |",
+            "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} ({} / {}) | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {} ({}) | {:.3} | {} | {} | {} |",
             if s.params.is_empty() {
                 "(scenario)"
             } else {
@@ -947,12 +1040,19 @@ pub fn sweep_command(
             100.0 * s.success_ci95[0],
             100.0 * s.success_ci95[1],
             s.collision_episodes,
+            s.collisions_at_fault,
+            s.collisions_passive,
             s.errors,
             s.rmse_median_m,
             s.rmse_p95_m,
             s.solve_median_ms,
             s.solve_p99_max_ms,
             s.min_clearance_m,
+            s.people_clearance_m,
+            s.intrusion_median_s,
+            s.replans,
+            s.replans_min,
+            s.time_ratio_median,
             s.fallbacks,
             s.almost_solved,
             s.iterations_max

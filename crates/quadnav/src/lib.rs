@@ -7,11 +7,12 @@
 pub mod cli;
 pub mod metrics;
 pub mod plot;
+pub mod replan;
 pub mod report;
 pub mod runner;
 pub mod scenario;
 pub mod serve;
 
 pub use metrics::{Metrics, Sample};
-pub use runner::{episode_seed, run_episode, Episode, Outcome, RunOptions};
+pub use runner::{assemble, episode_seed, run_episode, Assembled, Episode, Outcome, RunOptions};
 pub use scenario::{Scenario, ScenarioError};

@@ -188,6 +188,27 @@ pub struct Metrics {
     pub min_clearance_obstacle: Option<String>,
     /// Flown path length over the measured window, m.
     pub path_length_m: f64,
+    /// The prediction model the MPC used for the obstacles it observes (`constant_velocity`,
+    /// `uncertain`, `oracle`).
+    pub prediction: &'static str,
+    /// Replans requested during the run (successful or not).
+    pub replans: usize,
+    /// How close the drone came to people (moving obstacles), when there are any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub people: Option<PeopleMetrics>,
+}
+
+/// The drone among people (every moving obstacle counts as one).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PeopleMetrics {
+    /// Number of people.
+    pub count: usize,
+    /// Smallest distance between the drone's collision shape and any person, m (0: contact).
+    pub min_clearance_m: f64,
+    /// Time the drone spent within `personal_space_m` of a person, s (control steps × period).
+    pub intrusion_s: f64,
+    /// The personal-space distance, m.
+    pub personal_space_m: f64,
 }
 
 /// Definition strings written with every metrics file.
@@ -297,6 +318,9 @@ impl Metrics {
             min_clearance_m: min_c,
             min_clearance_obstacle: min_o,
             path_length_m: path_length,
+            prediction: "constant_velocity",
+            replans: 0,
+            people: None,
         }
     }
 }

@@ -101,8 +101,23 @@ pub struct MetricsJson<'a> {
     pub collisions: &'a [CollisionEvent],
     /// Planner summary (planned references).
     pub plan: Option<PlanJson>,
+    /// How the controller predicted the obstacles it observes, and how it observed them.
+    pub prediction: PredictionJson<'a>,
+    /// Every replan of the run.
+    pub replans: &'a [quadnav_sim::episode::ReplanEvent],
     /// Wall times, s.
     pub wall_time_s: WallJson,
+}
+
+/// The resolved prediction model and perception in `metrics.json`.
+#[derive(Debug, Serialize)]
+pub struct PredictionJson<'a> {
+    /// `constant_velocity`, `uncertain` or `oracle`.
+    pub model: &'static str,
+    /// The prediction settings.
+    pub config: &'a quadnav_control::PredictionConfig,
+    /// The perception settings (`[perception]`).
+    pub perception: &'a quadnav_sim::perception::PerceptionConfig,
 }
 
 /// Planner summary in `metrics.json`.
@@ -232,6 +247,12 @@ pub fn metrics_json<'a>(scn: &'a Scenario, ep: &'a Episode, seed: u64) -> Metric
             reference_duration_s: quadnav_core::Reference::duration(&p.reference),
             time_s: p.plan.stats.time_s,
         }),
+        prediction: PredictionJson {
+            model: ep.prediction.as_str(),
+            config: &scn.file.controller.prediction,
+            perception: &scn.file.perception,
+        },
+        replans: &ep.replans,
         wall_time_s: WallJson {
             plan: ep.plan_wall_s,
             flight: ep.flight_wall_s,
@@ -313,7 +334,18 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
     let detail = match &ep.outcome {
         Outcome::ReachedGoal { t } => format!("at t = {t:.2} s"),
         Outcome::Completed { t } => format!("at t = {t:.2} s"),
-        Outcome::Collision { obstacle, t } => format!("with `{obstacle}` at t = {t:.2} s"),
+        Outcome::Collision {
+            obstacle,
+            t,
+            at_fault,
+        } => format!(
+            "with `{obstacle}` at t = {t:.2} s ({})",
+            if *at_fault {
+                "drone at fault"
+            } else {
+                "passive: it ran into the drone"
+            }
+        ),
         Outcome::TimeLimit { t } => format!("{t:.1} s"),
         Outcome::Diverged { reason, t } => format!("{reason} at t = {t:.2} s"),
     };
@@ -366,6 +398,40 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
     let _ = writeln!(s, "collisions             {:>12}", m.collisions);
     if let (Some(c), Some(o)) = (m.min_clearance_m, &m.min_clearance_obstacle) {
         let _ = writeln!(s, "min clearance          {c:>12.3} m   (to `{o}`)");
+    }
+    if !ep.world.tracked_indices().is_empty() {
+        let p = &scn.file.perception;
+        let sensing = if p.is_ideal() {
+            format!("ideal perception at {} Hz", p.rate_hz)
+        } else {
+            format!(
+                "perception {} Hz, noise {} m, latency {} s, dropout {}",
+                p.rate_hz, p.noise_std, p.latency, p.dropout
+            )
+        };
+        let _ = writeln!(
+            s,
+            "prediction             {:>12}   ({sensing})",
+            ep.prediction.as_str()
+        );
+    }
+    if let Some(pm) = &m.people {
+        let _ = writeln!(
+            s,
+            "people                 {:>12}   (min clearance {:.3} m, {:.2} s within {} m)",
+            pm.count, pm.min_clearance_m, pm.intrusion_s, pm.personal_space_m
+        );
+    }
+    if !ep.replans.is_empty() {
+        let ok = ep.replans.iter().filter(|r| r.applied_at.is_some()).count();
+        let first = &ep.replans[0];
+        let _ = writeln!(
+            s,
+            "replans                {:>12}   ({ok} applied; first at t = {:.2} s: {})",
+            ep.replans.len(),
+            first.t,
+            first.reason
+        );
     }
     let _ = writeln!(s, "flown path length      {:>12.2} m", m.path_length_m);
     let _ = writeln!(

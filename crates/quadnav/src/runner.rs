@@ -1,77 +1,25 @@
-//! The closed loop (SPEC §1): plan once, then fly — controller every plant step (its outer loop
-//! at its own rate), plant at 1/240 s, collision check every plant step — until the goal, a
-//! collision, divergence or the time limit, recording one [`Sample`] per control step.
+//! One run of a scenario (SPEC §1): plan on the static world, assemble the scene (moving
+//! obstacles, people), the drone's autonomy (perception, replanner, controller) and the plant,
+//! and fly them through the one loop of [`quadnav_sim::episode`] until the goal, a collision,
+//! divergence or the time limit, recording one [`Sample`] per control step.
 
 use std::sync::Arc;
 
 use nalgebra::Vector3;
-use quadnav_control::{build_controller, ControllerKind};
-use quadnav_core::{Reference, SolveStatus, State, World};
+use quadnav_control::{build_controller, ControllerKind, PredictionModel};
+use quadnav_core::{Reference, SolveStatus, World};
 use quadnav_plan::PlanResult;
+use quadnav_sim::episode::{Autonomy, EpisodeRules, Goal, Observer, ReplanEvent, Scene, Tick};
+use quadnav_sim::perception::Perception;
 use quadnav_sim::Plant;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
 use thiserror::Error;
 
-use crate::metrics::{CollisionEvent, Metrics, Sample};
+use crate::metrics::{CollisionEvent, Metrics, PeopleMetrics, Sample};
 use crate::scenario::Scenario;
 
-/// How a run ended.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Outcome {
-    /// Within the goal tolerance and slower than the goal speed.
-    ReachedGoal {
-        /// Time to goal, s.
-        t: f64,
-    },
-    /// An analytic reference was flown to its end.
-    Completed {
-        /// End time, s.
-        t: f64,
-    },
-    /// The drone touched an obstacle.
-    Collision {
-        /// Obstacle name.
-        obstacle: String,
-        /// Time of contact, s.
-        t: f64,
-    },
-    /// The time limit passed first.
-    TimeLimit {
-        /// The limit, s.
-        t: f64,
-    },
-    /// The state left the flight bounds or stopped being finite.
-    Diverged {
-        /// Why.
-        reason: String,
-        /// When, s.
-        t: f64,
-    },
-}
-
-impl Outcome {
-    /// Short name for tables.
-    pub fn label(&self) -> &'static str {
-        match self {
-            Outcome::ReachedGoal { .. } => "reached goal",
-            Outcome::Completed { .. } => "completed",
-            Outcome::Collision { .. } => "collision",
-            Outcome::TimeLimit { .. } => "time limit",
-            Outcome::Diverged { .. } => "diverged",
-        }
-    }
-
-    /// True for the successful endings.
-    pub fn is_success(&self) -> bool {
-        matches!(
-            self,
-            Outcome::ReachedGoal { .. } | Outcome::Completed { .. }
-        )
-    }
-}
+pub use quadnav_sim::episode::Outcome;
 
 /// Why a run could not be carried out at all (bad configuration, planner failure).
 #[derive(Debug, Error)]
@@ -85,6 +33,9 @@ pub enum RunError {
     /// The world could not be rebuilt with new phases.
     #[error("world: {0}")]
     World(#[from] quadnav_core::CoreError),
+    /// The loop could not go on (a world query failed).
+    #[error("episode: {0}")]
+    Episode(#[from] quadnav_sim::episode::EpisodeError),
 }
 
 /// What varies between episodes of one scenario.
@@ -122,6 +73,10 @@ pub struct Episode {
     pub flight_wall_s: f64,
     /// Simulated time, s.
     pub sim_time_s: f64,
+    /// Replans (requests, successful or not).
+    pub replans: Vec<ReplanEvent>,
+    /// The prediction model the controller used.
+    pub prediction: PredictionModel,
 }
 
 /// Derives the seed of episode `i` from the scenario seed (SplitMix64 step, so neighbouring
@@ -158,7 +113,7 @@ fn world_with_phases(world: &World, seed: u64) -> Result<World, quadnav_core::Co
                         .sum();
                     *s0 = rng.gen_range(0.0..total.max(f64::MIN_POSITIVE));
                 }
-                Motion::Fixed { .. } => {}
+                Motion::Fixed { .. } | Motion::Driven { .. } => {}
             }
             o
         })
@@ -171,13 +126,99 @@ fn world_with_phases(world: &World, seed: u64) -> Result<World, quadnav_core::Co
     )
 }
 
-/// Plans (for planned references) and flies one episode.
-pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunError> {
-    let world = Arc::new(if opts.randomize_phases {
+/// Distance to a person within which the drone intrudes on personal space, m.
+pub const PERSONAL_SPACE: f64 = 0.5;
+
+/// Records one [`Sample`] per control step, counts fallbacks and measures the people's
+/// clearances.
+struct Recorder<'a> {
+    sample_every: usize,
+    window: (f64, f64),
+    period: f64,
+    people: &'a [usize],
+    samples: Vec<Sample>,
+    fallbacks: usize,
+    last_solve: (f64, Option<SolveStatus>, u32),
+    people_min: f64,
+    intrusion_s: f64,
+}
+
+impl Observer for Recorder<'_> {
+    fn on_tick(&mut self, tick: &Tick<'_>) -> Result<(), quadnav_core::CoreError> {
+        let (t, state, cmd) = (tick.t, tick.state, tick.cmd);
+        if let Some(s) = cmd.solve {
+            self.last_solve = (s.wall_time, Some(s.status), s.iterations);
+            if s.status.is_fallback() {
+                self.fallbacks += 1;
+            }
+        }
+        if tick.step % self.sample_every != 0 {
+            return Ok(());
+        }
+        let r = tick.autonomy.reference().sample(t);
+        let clearance = tick.world.clearance(t, state, tick.vehicle)?;
+        let mut nearest_person = f64::INFINITY;
+        for &i in self.people {
+            nearest_person =
+                nearest_person.min(tick.world.obstacle_clearance(i, t, state, tick.vehicle)?);
+        }
+        self.people_min = self.people_min.min(nearest_person);
+        if nearest_person < PERSONAL_SPACE {
+            self.intrusion_s += self.period;
+        }
+        let rpy = state.rpy();
+        self.samples.push(Sample {
+            t,
+            ref_pos: r.pos.into(),
+            ref_vel: r.vel.into(),
+            pos: state.pos_world.into(),
+            vel: state.vel_world.into(),
+            rpy: rpy.into(),
+            cmd_roll: cmd.target.roll,
+            cmd_pitch: cmd.target.pitch,
+            cmd_yaw: cmd.target.yaw,
+            cmd_thrust: cmd.target.thrust,
+            rpm: cmd.rpm,
+            solve_time: self.last_solve.0,
+            solve_iterations: self.last_solve.2,
+            solve_status: self.last_solve.1,
+            clearance: clearance.map_or(f64::NAN, |c| c.distance),
+            nearest: clearance.map(|c| c.obstacle),
+            measured: t >= self.window.0 - 1e-9 && t <= self.window.1 + 1e-9,
+        });
+        self.last_solve = (f64::NAN, None, 0);
+        Ok(())
+    }
+}
+
+/// An episode assembled and ready to fly, with what was planned for it.
+pub struct Assembled {
+    /// The loop: scene, autonomy, plant, rules. Fly it with
+    /// [`quadnav_sim::episode::Episode::run`].
+    pub episode: quadnav_sim::episode::Episode,
+    /// The plan, for planned references.
+    pub plan: Option<PlanResult>,
+    /// Wall time of planning, s.
+    pub plan_wall_s: f64,
+    /// Start and end of the measured window, s.
+    pub window: (f64, f64),
+    /// World indices of the people (moving obstacles).
+    pub people: Vec<usize>,
+    /// The prediction model of the controller.
+    pub prediction: PredictionModel,
+}
+
+/// Plans (for planned references) and assembles one episode: the scene (moving obstacles,
+/// people drawn from `opts.seed`), the autonomy (perception, replanner, controller built for
+/// the static world) and the plant. What `run_episode` flies; the library's way into the loop.
+pub fn assemble(scn: &Scenario, opts: &RunOptions) -> Result<Assembled, RunError> {
+    let world = if opts.randomize_phases {
         world_with_phases(&scn.world, opts.seed)?
     } else {
         scn.world.clone()
-    });
+    };
+    // Planner and controller know the static world only; the rest they observe.
+    let static_world = Arc::new(world.static_view()?);
     let vehicle = &scn.vehicle;
     let mission = &scn.file.mission;
     let plan_clock = std::time::Instant::now();
@@ -189,146 +230,142 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
                 (f.hover_time, f.hover_time + f.flight_time),
             ),
             None => {
-                let plan = scn.plan(&world, &scn.file.planner, opts.seed)?;
+                let plan = scn.plan(&static_world, &scn.file.planner, opts.seed)?;
                 let r: Arc<dyn Reference> = Arc::new(plan.reference.clone());
                 (r, Some(plan), (0.0, f64::INFINITY))
             }
         };
     let plan_wall_s = plan_clock.elapsed().as_secs_f64();
 
-    let mut controller = build_controller(
-        opts.controller,
-        &scn.file.controller,
-        vehicle,
-        world.clone(),
-    )?;
-    let mut plant = Plant::new(
-        vehicle.clone(),
-        world.gravity(),
-        scn.file.sim,
-        scn.initial_state(),
-    );
-    let dt = plant.dt();
-    let period = controller.control_period();
-    let sample_every = ((period / dt).round() as usize).max(1);
     let time_limit = match scn.figure8() {
         Some(_) => mission.time_limit.min(reference.duration()),
         None => mission.time_limit,
     };
-    let n_steps = (time_limit / dt).round() as usize;
-    let goal = Vector3::from(mission.goal);
-    let start = Vector3::from(mission.start);
-    // Leaving the flight bounds is divergence, exactly as the scenario format says.
-    let flight_bounds = world.bounds();
-    let weight = vehicle.weight(world.gravity());
-
-    let analytic = scn.figure8().is_some();
-    let mut samples: Vec<Sample> = Vec::new();
-    let mut collisions = Vec::new();
-    let mut fallbacks = 0usize;
-    let mut last_solve: (f64, Option<SolveStatus>, u32) = (f64::NAN, None, 0);
-    let mut outcome = None;
-    let flight_clock = std::time::Instant::now();
-    let mut t = 0.0;
-    for step in 0..=n_steps {
-        t = step as f64 * dt;
-        let state = plant.state();
-        if let Some(o) = diverged(&state, &flight_bounds, t) {
-            outcome = Some(o);
-            break;
-        }
-        let cmd = match controller.update(t, &state, reference.as_ref()) {
-            Ok(c) => c,
-            Err(e) => {
-                outcome = Some(Outcome::Diverged {
-                    reason: format!("controller: {e}"),
-                    t,
-                });
-                break;
-            }
-        };
-        if let Some(s) = cmd.solve {
-            last_solve = (s.wall_time, Some(s.status), s.iterations);
-            if s.status.is_fallback() {
-                fallbacks += 1;
-            }
-        }
-        if step % sample_every == 0 {
-            let r = reference.sample(t);
-            let clearance = world.clearance(t, &state, vehicle)?;
-            let rpy = state.rpy();
-            let sample = Sample {
-                t,
-                ref_pos: r.pos.into(),
-                ref_vel: r.vel.into(),
-                pos: state.pos_world.into(),
-                vel: state.vel_world.into(),
-                rpy: rpy.into(),
-                cmd_roll: cmd.target.roll,
-                cmd_pitch: cmd.target.pitch,
-                cmd_yaw: cmd.target.yaw,
-                cmd_thrust: cmd.target.thrust,
-                rpm: cmd.rpm,
-                solve_time: last_solve.0,
-                solve_iterations: last_solve.2,
-                solve_status: last_solve.1,
-                clearance: clearance.map_or(f64::NAN, |c| c.distance),
-                nearest: clearance.map(|c| c.obstacle),
-                measured: t >= window.0 - 1e-9 && t <= window.1 + 1e-9,
-            };
-            last_solve = (f64::NAN, None, 0);
-            samples.push(sample);
-        }
-        if !analytic
-            && (state.pos_world - goal).norm() < mission.goal_tolerance
-            && state.vel_world.norm() < mission.goal_speed
-        {
-            outcome = Some(Outcome::ReachedGoal { t });
-            break;
-        }
-        if step == n_steps {
-            break;
-        }
-        plant.step(&cmd.rpm);
-        let after = plant.state();
-        let t_next = t + dt;
-        // Ground contacts near start and goal are take-off and landing, not collisions.
-        let in_zone = [start, goal]
-            .iter()
-            .any(|p| (after.pos_world.xy() - p.xy()).norm() < mission.takeoff_zone_radius);
-        let hit = if in_zone {
-            world.contact_obstacles(t_next, &after, vehicle)?
-        } else {
-            world.contact(t_next, &after, vehicle)?
-        };
-        // The run stops at the first contact event (SPEC §1), so each run has at most one.
-        if let Some(id) = hit {
-            collisions.push(CollisionEvent {
-                t: t_next,
-                obstacle: world.name(id).to_string(),
-                pos: after.pos_world.into(),
-            });
-            outcome = Some(Outcome::Collision {
-                obstacle: world.name(id).to_string(),
-                t: t_next,
-            });
-            break;
-        }
-    }
-    let flight_wall_s = flight_clock.elapsed().as_secs_f64();
-    let outcome = outcome.unwrap_or(if analytic {
-        Outcome::Completed { t }
+    let (crowd, people) = scn.crowd(opts.seed)?;
+    let scene = Scene::new(world, crowd, people)?;
+    let dt = scn.file.sim.dt;
+    let prediction = scn.file.controller.prediction.model;
+    let tracked = if prediction == PredictionModel::Oracle {
+        let horizon = scn.file.controller.mpc.horizon as f64 * scn.file.controller.mpc.dt();
+        scene.tracked_with_oracles(dt, time_limit + horizon + 1.0)
     } else {
-        Outcome::TimeLimit { t: time_limit }
-    });
-    let metrics = Metrics::compute(
+        scene.world().tracked()
+    };
+    let controller = build_controller(
+        opts.controller,
+        &scn.file.controller,
+        vehicle,
+        static_world.clone(),
+        tracked.clone(),
+    )?;
+    let perception = Perception::new(
+        &scn.file.perception,
+        scene.world().tracked_indices(),
+        opts.seed,
+    )?;
+    let replanner: Option<Box<dyn quadnav_sim::episode::Replanner>> =
+        (plan.is_some() && scn.file.replan.enabled).then(|| {
+            Box::new(crate::replan::PathReplanner::new(
+                &scn.file.replan,
+                &scn.file.planner,
+                scn.planning_bounds,
+                vehicle.collision_radius,
+                Vector3::from(mission.goal),
+                opts.seed,
+            )) as Box<dyn quadnav_sim::episode::Replanner>
+        });
+    let autonomy = Autonomy::new(
+        controller,
+        perception,
+        static_world,
+        tracked,
+        reference.clone(),
+        replanner,
+    );
+    let plant = Plant::new(
+        vehicle.clone(),
+        scene.world().gravity(),
+        scn.file.sim,
+        scn.initial_state(),
+    );
+    let analytic = scn.figure8().is_some();
+    let rules = EpisodeRules {
+        time_limit,
+        goal: (!analytic).then(|| Goal {
+            pos: Vector3::from(mission.goal),
+            tolerance: mission.goal_tolerance,
+            speed: mission.goal_speed,
+        }),
+        zones: vec![Vector3::from(mission.start), Vector3::from(mission.goal)],
+        zone_radius: mission.takeoff_zone_radius,
+    };
+    let people = scn.people_indices(scene.world());
+    Ok(Assembled {
+        episode: quadnav_sim::episode::Episode::new(scene, autonomy, plant, rules),
+        plan,
+        plan_wall_s,
+        window,
+        people,
+        prediction,
+    })
+}
+
+/// Plans (for planned references) and flies one episode.
+pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunError> {
+    let Assembled {
+        mut episode,
+        plan,
+        plan_wall_s,
+        window,
+        people: people_idx,
+        prediction,
+    } = assemble(scn, opts)?;
+    let vehicle = &scn.vehicle;
+    let period = episode.autonomy().controller().control_period();
+    let mut recorder = Recorder {
+        sample_every: ((period / scn.file.sim.dt).round() as usize).max(1),
+        window,
+        period,
+        people: &people_idx,
+        samples: Vec::new(),
+        fallbacks: 0,
+        last_solve: (f64::NAN, None, 0),
+        people_min: f64::INFINITY,
+        intrusion_s: 0.0,
+    };
+    let weight = vehicle.weight(episode.scene().world().gravity());
+    let flight_clock = std::time::Instant::now();
+    let (outcome, t) = episode.run(&mut [&mut recorder])?;
+    let flight_wall_s = flight_clock.elapsed().as_secs_f64();
+    let (scene, autonomy, plant) = episode.into_parts();
+    let world = Arc::new(scene.into_world());
+    let mut collisions = Vec::new();
+    if let Outcome::Collision { obstacle, t, .. } = &outcome {
+        collisions.push(CollisionEvent {
+            t: *t,
+            obstacle: obstacle.clone(),
+            pos: plant.state().pos_world.into(),
+        });
+    }
+    let mut samples = recorder.samples;
+    let mut metrics = Metrics::compute(
         &samples,
         weight,
         period,
         collisions.len(),
-        fallbacks,
+        recorder.fallbacks,
         |id| world.name(id).to_string(),
     );
+    if !people_idx.is_empty() {
+        metrics.people = Some(PeopleMetrics {
+            count: people_idx.len(),
+            min_clearance_m: recorder.people_min,
+            intrusion_s: recorder.intrusion_s,
+            personal_space_m: PERSONAL_SPACE,
+        });
+    }
+    metrics.replans = autonomy.replans().len();
+    metrics.prediction = prediction.as_str();
     if !opts.keep_samples {
         samples = Vec::new();
     }
@@ -338,29 +375,12 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         samples,
         collisions,
         plan,
-        world: world.clone(),
-        controller: controller.name().to_string(),
+        world,
+        controller: autonomy.controller().name().to_string(),
         plan_wall_s,
         flight_wall_s,
         sim_time_s: t,
+        replans: autonomy.replans().to_vec(),
+        prediction,
     })
-}
-
-fn diverged(state: &State, bounds: &quadnav_core::Aabb, t: f64) -> Option<Outcome> {
-    if !state.is_finite() {
-        return Some(Outcome::Diverged {
-            reason: "state is not finite".into(),
-            t,
-        });
-    }
-    if !bounds.contains(&state.pos_world) {
-        return Some(Outcome::Diverged {
-            reason: format!(
-                "left the flight bounds at {:?}",
-                <[f64; 3]>::from(state.pos_world)
-            ),
-            t,
-        });
-    }
-    None
 }

@@ -129,6 +129,103 @@ pub struct ObstacleSpec {
     pub motion: Option<Motion>,
     /// The parts of a `compound` obstacle.
     pub parts: Option<Vec<PartSpec>>,
+    /// Time the obstacle appears, s (default: there from the start). Planners never know it
+    /// beforehand; the drone sees it appear and may replan.
+    pub spawn_at: Option<f64>,
+}
+
+/// One `[[world.people]]` entry: a person walking by their own model (an upright cylinder
+/// standing on the floor).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PersonToml {
+    /// Unique name used in every output.
+    pub name: String,
+    /// Start (x, y), m.
+    pub start: [f64; 2],
+    /// Radius of the person's cylinder, m (default 0.25).
+    #[serde(default = "default_person_radius")]
+    pub radius: f64,
+    /// Height of the person, m (default 1.75).
+    #[serde(default = "default_person_height")]
+    pub height: f64,
+    /// Avoids the drone (ORCA reciprocity) instead of ignoring it (default false).
+    #[serde(default)]
+    pub reacts: bool,
+    /// How they walk: `{ kind = "social_force", goals = [[x, y], ...], speed_mean, speed_std }`
+    /// or `{ kind = "random_waypoint", region_min, region_max, speed_mean, speed_std, pause_s }`.
+    pub model: quadnav_sim::WalkModel,
+}
+
+fn default_person_radius() -> f64 {
+    0.25
+}
+fn default_person_height() -> f64 {
+    1.75
+}
+
+/// `[world.crowd]`: constants of the people's models and an optional generator of
+/// social-force pedestrians crossing between doors.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct CrowdSpec {
+    /// Model constants (`quadnav_sim::CrowdParams`).
+    pub params: quadnav_sim::CrowdParams,
+    /// Generated pedestrians.
+    pub generate: Option<CrowdGenerator>,
+}
+
+/// `[world.crowd.generate]`: `count` people named `person_<k>`, starting at seeded random free
+/// points of the region (per episode seed), each crossing between the `doors` in a seeded
+/// order; heights spread evenly over [height_min, height_max].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CrowdGenerator {
+    /// Number of people.
+    pub count: usize,
+    /// Door positions (x, y) they walk between, m (at least two).
+    pub doors: Vec<[f64; 2]>,
+    /// Lower corner (x, y) of the region they start in, m.
+    pub region_min: [f64; 2],
+    /// Upper corner (x, y) of that region, m.
+    pub region_max: [f64; 2],
+    /// Shortest person, m (default 1.6).
+    #[serde(default = "default_height_min")]
+    pub height_min: f64,
+    /// Tallest person, m (default 1.9).
+    #[serde(default = "default_height_max")]
+    pub height_max: f64,
+    /// Radius, m (default 0.25).
+    #[serde(default = "default_person_radius")]
+    pub radius: f64,
+    /// Mean desired walking speed, m/s (default 1.34).
+    #[serde(default = "default_walk_speed")]
+    pub speed_mean: f64,
+    /// Its standard deviation, m/s (default 0.26).
+    #[serde(default = "default_walk_std")]
+    pub speed_std: f64,
+    /// They avoid the drone (default false: they ignore it).
+    #[serde(default)]
+    pub reacts: bool,
+    /// No one starts closer than this to the mission's start or goal, m (default 1.5).
+    #[serde(default = "default_crowd_clear")]
+    pub keep_clear: f64,
+}
+
+fn default_height_min() -> f64 {
+    1.6
+}
+fn default_height_max() -> f64 {
+    1.9
+}
+fn default_walk_speed() -> f64 {
+    1.34
+}
+fn default_walk_std() -> f64 {
+    0.26
+}
+fn default_crowd_clear() -> f64 {
+    1.5
 }
 
 /// `[world.random_boxes]`: a seeded generator of axis-aligned boxes standing on the ground.
@@ -172,6 +269,12 @@ pub struct WorldSpec {
     pub obstacles: Vec<ObstacleSpec>,
     /// Optional generated clutter.
     pub random_boxes: Option<RandomBoxes>,
+    /// People walking by their own models.
+    #[serde(default)]
+    pub people: Vec<PersonToml>,
+    /// The people's model constants and generated pedestrians.
+    #[serde(default)]
+    pub crowd: CrowdSpec,
 }
 
 fn yes() -> bool {
@@ -284,6 +387,13 @@ pub struct ScenarioFile {
     /// Simulator settings (`quadnav_sim::PlantConfig`).
     #[serde(default)]
     pub sim: PlantConfig,
+    /// How the drone perceives the obstacles it cannot know beforehand
+    /// (`quadnav_sim::perception::PerceptionConfig`; ideal by default).
+    #[serde(default)]
+    pub perception: quadnav_sim::perception::PerceptionConfig,
+    /// Iterative replanning (`quadnav::replan::ReplanConfig`).
+    #[serde(default)]
+    pub replan: crate::replan::ReplanConfig,
 }
 
 fn default_vehicle() -> String {
@@ -406,20 +516,43 @@ impl Scenario {
         }
         validate_rates(&file).map_err(invalid)?;
         validate_work(&file, &vehicle, &world, &planning_bounds).map_err(invalid)?;
+        file.perception.validate().map_err(invalid)?;
+        file.replan.validate().map_err(invalid)?;
         // Build the controllers once, so that a Riccati equation that cannot be solved (or any
-        // other set-up failure) is found by `check`, not by `run`.
-        let shared = std::sync::Arc::new(world.clone());
-        for kind in quadnav_control::ControllerKind::ALL {
-            quadnav_control::build_controller(kind, &file.controller, &vehicle, shared.clone())
-                .map_err(|e| invalid(CoreError::invalid("controller", e.to_string())))?;
+        // other set-up failure) is found by `check`, not by `run`; the oracle gets the futures
+        // an episode would give it (none for people who react to the drone).
+        let shared = std::sync::Arc::new(world.static_view().map_err(invalid)?);
+        let mut tracked = world.tracked();
+        let reacting: Vec<String> = people_specs(&file, file.seed)
+            .map_err(invalid)?
+            .into_iter()
+            .filter(|p| p.reacts)
+            .map(|p| p.name)
+            .collect();
+        for t in &mut tracked {
+            if t.oracle.is_none() && !reacting.contains(&t.silhouette.name) {
+                t.oracle = Some(std::sync::Arc::new(t.silhouette.motion.clone()));
+            }
         }
-        Ok(Self {
+        for kind in quadnav_control::ControllerKind::ALL {
+            quadnav_control::build_controller(
+                kind,
+                &file.controller,
+                &vehicle,
+                shared.clone(),
+                tracked.clone(),
+            )
+            .map_err(|e| invalid(CoreError::invalid("controller", e.to_string())))?;
+        }
+        let scn = Self {
             path: path.to_path_buf(),
             file,
             vehicle,
             world,
             planning_bounds,
-        })
+        };
+        scn.crowd(scn.file.seed).map_err(invalid)?;
+        Ok(scn)
     }
 
     /// The vehicle's initial state: at rest, level, at `mission.start`.
@@ -539,6 +672,36 @@ fn build_world(file: &ScenarioFile, base: &Path) -> Result<(World, Aabb), CoreEr
     if let Some(rb) = &w.random_boxes {
         obstacles.extend(random_boxes(rb, &file.mission)?);
     }
+    for (i, p) in people_specs(file, file.seed)?.into_iter().enumerate() {
+        let key = format!("world.people[{i}]");
+        if p.name.contains('/') {
+            return Err(CoreError::invalid(
+                format!("{key}.name"),
+                "`/` is reserved for the parts of compound and URDF obstacles",
+            ));
+        }
+        in_range(&format!("{key}.radius"), p.radius, 0.05, 2.0, "m")?;
+        in_range(&format!("{key}.height"), p.height, 0.1, 3.0, "m")?;
+        coord3(&format!("{key}.start"), [p.start[0], p.start[1], 0.0])?;
+        obstacles.push(Obstacle {
+            name: p.name.clone(),
+            shape: Shape::Cylinder {
+                radius: p.radius,
+                height: p.height,
+            },
+            rpy: [0.0; 3],
+            motion: Motion::Driven {
+                position: [p.start[0], p.start[1], 0.5 * p.height],
+            },
+            spawn_at: None,
+        });
+    }
+    if obstacles.len() > MAX_OBSTACLES {
+        return Err(CoreError::invalid(
+            "world.people",
+            format!("brings the world past {MAX_OBSTACLES} obstacles"),
+        ));
+    }
     let bounds: Aabb = w.bounds.into();
     let world = World::new(bounds, w.ground, w.gravity, obstacles)?;
     let planning: Aabb = w.planning_bounds.map(Aabb::from).unwrap_or(bounds);
@@ -569,6 +732,17 @@ fn obstacle_from_spec(
     key: &str,
     base: &Path,
 ) -> Result<Vec<Obstacle>, CoreError> {
+    let mut parts = obstacle_parts(o, key, base)?;
+    if let Some(ts) = o.spawn_at {
+        in_range(&format!("{key}.spawn_at"), ts, 0.0, MAX_TIME_LIMIT, "s")?;
+        for p in &mut parts {
+            p.spawn_at = Some(ts);
+        }
+    }
+    Ok(parts)
+}
+
+fn obstacle_parts(o: &ObstacleSpec, key: &str, base: &Path) -> Result<Vec<Obstacle>, CoreError> {
     if o.name.contains('/') {
         return Err(CoreError::invalid(
             format!("{key}.name"),
@@ -638,6 +812,7 @@ fn obstacle_from_spec(
     };
     let shape = primitive(kind, o.size, o.radius, o.height, key)?;
     Ok(vec![Obstacle {
+        spawn_at: None,
         name: o.name.clone(),
         shape,
         rpy: o.rpy,
@@ -751,6 +926,7 @@ fn compound(o: &ObstacleSpec, key: &str, motion: Motion) -> Result<Vec<Obstacle>
         let rot = frame * UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]);
         let (r, pi, y) = rot.euler_angles();
         out.push(Obstacle {
+            spawn_at: None,
             name: format!("{}/{label}", o.name),
             shape,
             rpy: [r, pi, y],
@@ -1226,4 +1402,194 @@ fn validate_against_mission(file: &ScenarioFile) -> Result<(), CoreError> {
         }
     }
     Ok(())
+}
+
+/// Static obstacles reaching below this height (m) are walls to the people.
+const PEOPLE_WALL_TOP: f64 = 1.5;
+/// Stream of the episode seed the generated people's starts and door orders are drawn from.
+const CROWD_START_STREAM: u64 = 4;
+/// Draws of a generated person's start before giving up.
+const START_TRIES: usize = 1000;
+
+/// The people's walls: the x–y footprints of the static obstacles that reach below
+/// [`PEOPLE_WALL_TOP`].
+fn crowd_walls(obstacles: &[Obstacle]) -> Vec<quadnav_sim::Wall2> {
+    obstacles
+        .iter()
+        .filter(|o| o.is_static())
+        .filter_map(|o| {
+            let Motion::Fixed { position } = o.motion else {
+                return None;
+            };
+            let he = o.half_extents();
+            (position[2] - he.z < PEOPLE_WALL_TOP).then(|| {
+                quadnav_sim::Wall2::new(
+                    [position[0] - he.x, position[1] - he.y],
+                    [position[0] + he.x, position[1] + he.y],
+                )
+            })
+        })
+        .collect()
+}
+
+/// The scenario's people: the listed ones, then the generated ones with starts and door orders
+/// drawn from `seed`.
+fn people_specs(file: &ScenarioFile, seed: u64) -> Result<Vec<PersonToml>, CoreError> {
+    let mut people = file.world.people.clone();
+    let Some(g) = &file.world.crowd.generate else {
+        return Ok(people);
+    };
+    let key = "world.crowd.generate";
+    if g.count > 256 {
+        return Err(CoreError::invalid(
+            format!("{key}.count"),
+            format!("at most 256 generated people, got {}", g.count),
+        ));
+    }
+    if g.doors.len() < 2 {
+        return Err(CoreError::invalid(
+            format!("{key}.doors"),
+            "needs at least two doors to walk between",
+        ));
+    }
+    for (i, d) in g.doors.iter().enumerate() {
+        coord3(&format!("{key}.doors[{i}]"), [d[0], d[1], 0.0])?;
+    }
+    coord3(
+        &format!("{key}.region_min"),
+        [g.region_min[0], g.region_min[1], 0.0],
+    )?;
+    coord3(
+        &format!("{key}.region_max"),
+        [g.region_max[0], g.region_max[1], 0.0],
+    )?;
+    if g.region_min[0] >= g.region_max[0] || g.region_min[1] >= g.region_max[1] {
+        return Err(CoreError::invalid(
+            format!("{key}.region_min"),
+            "must be below region_max on both axes",
+        ));
+    }
+    in_range(&format!("{key}.height_min"), g.height_min, 0.1, 3.0, "m")?;
+    in_range(
+        &format!("{key}.height_max"),
+        g.height_max,
+        g.height_min,
+        3.0,
+        "m",
+    )?;
+    in_range(&format!("{key}.radius"), g.radius, 0.05, 2.0, "m")?;
+    in_range(&format!("{key}.speed_mean"), g.speed_mean, 0.1, 3.0, "m/s")?;
+    in_range(&format!("{key}.speed_std"), g.speed_std, 0.0, 2.0, "m/s")?;
+    in_range(&format!("{key}.keep_clear"), g.keep_clear, 0.0, 100.0, "m")?;
+    // The walls of the listed static obstacles (generated people only need these to start in
+    // the free space).
+    let mut statics = Vec::new();
+    for (i, o) in file.world.obstacles.iter().enumerate() {
+        if o.urdf.is_none() {
+            statics.extend(obstacle_parts(
+                o,
+                &format!("world.obstacles[{i}]"),
+                Path::new("."),
+            )?);
+        }
+    }
+    let walls = crowd_walls(&statics);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(CROWD_START_STREAM);
+    let mission = [file.mission.start, file.mission.goal];
+    let golden = 0.618_033_988_749_894_9;
+    for k in 0..g.count {
+        let mut start = None;
+        for _ in 0..START_TRIES {
+            let p = [
+                rng.gen_range(g.region_min[0]..g.region_max[0]),
+                rng.gen_range(g.region_min[1]..g.region_max[1]),
+            ];
+            let clear_of_walls = walls.iter().all(|w| w.distance(p) > g.radius + 0.1);
+            let clear_of_mission = mission
+                .iter()
+                .all(|m| (m[0] - p[0]).hypot(m[1] - p[1]) > g.keep_clear);
+            let clear_of_people = people.iter().all(|q: &PersonToml| {
+                (q.start[0] - p[0]).hypot(q.start[1] - p[1]) > q.radius + g.radius + 0.1
+            });
+            if clear_of_walls && clear_of_mission && clear_of_people {
+                start = Some(p);
+                break;
+            }
+        }
+        let Some(start) = start else {
+            return Err(CoreError::invalid(
+                format!("{key}.count"),
+                format!("found no free start for person {k} in {START_TRIES} draws: the region is too crowded"),
+            ));
+        };
+        let first = rng.gen_range(0..g.doors.len());
+        let goals: Vec<[f64; 2]> = (0..g.doors.len())
+            .map(|d| g.doors[(first + d) % g.doors.len()])
+            .collect();
+        let frac = ((k as f64 + 0.5) * golden).fract();
+        people.push(PersonToml {
+            name: format!("person_{k}"),
+            start,
+            radius: g.radius,
+            height: g.height_min + (g.height_max - g.height_min) * frac,
+            reacts: g.reacts,
+            model: quadnav_sim::WalkModel::SocialForce {
+                goals,
+                speed_mean: g.speed_mean,
+                speed_std: g.speed_std,
+            },
+        });
+    }
+    Ok(people)
+}
+
+impl Scenario {
+    /// The people of an episode drawn from `seed` (generated starts, walking noise), with the
+    /// world index of each person's obstacle; `(None, [])` without people.
+    pub fn crowd(&self, seed: u64) -> Result<(Option<quadnav_sim::Crowd>, Vec<usize>), CoreError> {
+        let specs = people_specs(&self.file, seed)?;
+        if specs.is_empty() {
+            return Ok((None, Vec::new()));
+        }
+        let mut indices = Vec::with_capacity(specs.len());
+        for p in &specs {
+            let i = self
+                .world
+                .obstacles()
+                .iter()
+                .position(|o| o.name == p.name)
+                .ok_or_else(|| {
+                    CoreError::invalid("world.people", format!("`{}` is not in the world", p.name))
+                })?;
+            indices.push(i);
+        }
+        let walls = crowd_walls(self.world.obstacles());
+        let b = self.world.bounds();
+        let crowd = quadnav_sim::Crowd::new(
+            specs
+                .into_iter()
+                .map(|p| quadnav_sim::PersonSpec {
+                    start: p.start,
+                    radius: p.radius,
+                    model: p.model,
+                    reacts: p.reacts,
+                })
+                .collect(),
+            walls,
+            [b.min[0], b.min[1]],
+            [b.max[0], b.max[1]],
+            self.file.world.crowd.params,
+            seed,
+        )
+        .map_err(|e| CoreError::invalid(format!("world.{}", e.key), e.reason.clone()))?;
+        Ok((Some(crowd), indices))
+    }
+
+    /// World indices of the people: every obstacle that moves (scripted or walking).
+    pub fn people_indices(&self, world: &World) -> Vec<usize> {
+        (0..world.obstacles().len())
+            .filter(|&i| !world.obstacles()[i].motion.is_fixed())
+            .collect()
+    }
 }

@@ -28,8 +28,10 @@ use std::io::{BufRead, Write};
 use std::sync::Arc;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use quadnav_control::{build_controller, Controller, ControllerKind};
+use quadnav_control::{build_controller, ControllerKind, PredictionModel};
 use quadnav_core::{Command, RefPoint, Reference, State};
+use quadnav_sim::episode::{Autonomy, ClientObservation, Scene};
+use quadnav_sim::perception::Perception;
 use serde::{Deserialize, Serialize};
 
 use quadnav_core::limits::{MAX_BODY_RATE, MAX_CLIENT_TIME, MAX_COORD, MAX_LINE_BYTES, MAX_SPEED};
@@ -53,6 +55,23 @@ pub struct Request {
     pub target_pos: Option<[f64; 3]>,
     /// Optional target velocity, m/s.
     pub target_vel: Option<[f64; 3]>,
+    /// Optional obstacles the client observes: they replace the server's own simulation of the
+    /// moving obstacles and people from then on.
+    pub obstacles: Option<Vec<ObstacleJson>>,
+}
+
+/// One observed obstacle, in a request (what the client perceives) or a reply (where the
+/// server's own simulation put it).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleJson {
+    /// The obstacle's name in the scenario (a moving, appearing or walking one).
+    pub name: String,
+    /// Centre, m, world frame.
+    pub pos: [f64; 3],
+    /// Velocity, m/s (optional in requests: estimated from successive positions when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vel: Option<[f64; 3]>,
 }
 
 /// The command part of a reply.
@@ -89,17 +108,29 @@ pub struct Reply {
     /// Something the client should know (time going backwards, the reference switching).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub warning: Option<String>,
+    /// Where the server's own simulation put the moving obstacles and people at `t` (absent
+    /// once the client sends its own observations, and for worlds without them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obstacles: Option<Vec<ObstacleJson>>,
 }
 
 impl Reply {
     fn all_finite(&self) -> bool {
         let c = &self.cmd;
-        self.rpm
-            .iter()
-            .chain(&self.ref_pos)
-            .chain(&self.ref_vel)
-            .chain(&[c.roll, c.pitch, c.yaw, c.thrust_n, self.solve_us])
-            .all(|x| x.is_finite())
+        let obstacles_finite = self.obstacles.iter().flatten().all(|o| {
+            o.pos
+                .iter()
+                .chain(o.vel.iter().flatten())
+                .all(|x| x.is_finite())
+        });
+        obstacles_finite
+            && self
+                .rpm
+                .iter()
+                .chain(&self.ref_pos)
+                .chain(&self.ref_vel)
+                .chain(&[c.roll, c.pitch, c.yaw, c.thrust_n, self.solve_us])
+                .all(|x| x.is_finite())
     }
 }
 
@@ -136,9 +167,19 @@ impl Reference for ClientTarget {
     }
 }
 
-/// The server: a controller, the scenario's reference and the last client target.
+/// The server: the drone's autonomy (controller, perception, replanner), the scene it
+/// simulates itself until the client sends observations, the scenario's reference and the last
+/// client target.
 pub struct Server {
-    controller: Box<dyn Controller>,
+    autonomy: Autonomy,
+    scene: Scene,
+    scene_t: f64,
+    /// Tracked id of each obstacle name the client may send.
+    names: std::collections::HashMap<String, usize>,
+    /// World index of tracked obstacle j.
+    tracked_world: Vec<usize>,
+    client_perception: bool,
+    drone_radius: f64,
     reference: Arc<dyn Reference>,
     target: Option<ClientTarget>,
     substeps: usize,
@@ -149,7 +190,7 @@ pub struct Server {
 pub type LineResult = Result<Reply, String>;
 
 impl Server {
-    /// Plans (or builds the analytic reference) and the controller. Log lines go to `log`.
+    /// Plans (or builds the analytic reference) and the autonomy. Log lines go to `log`.
     pub fn new(
         scn: &Scenario,
         kind: ControllerKind,
@@ -161,12 +202,13 @@ impl Server {
                 crate::cli::UsageError("--attitude-substeps must be at least 1".into()).into(),
             );
         }
-        let world = Arc::new(scn.world.clone());
+        let static_world = Arc::new(scn.world.static_view()?);
+        let mut planned = false;
         let reference: Arc<dyn Reference> = match scn.figure8() {
             Some(f) => Arc::new(f),
             None => {
                 let plan = scn
-                    .plan(&world, &scn.file.planner, scn.file.seed)
+                    .plan(&static_world, &scn.file.planner, scn.file.seed)
                     .map_err(crate::runner::RunError::from)?;
                 let _ = writeln!(
                     log,
@@ -175,24 +217,142 @@ impl Server {
                     plan.smoothed.path.length(),
                     plan.reference.duration()
                 );
+                planned = true;
                 Arc::new(plan.reference)
             }
         };
-        let controller = build_controller(kind, &scn.file.controller, &scn.vehicle, world)
-            .map_err(crate::runner::RunError::from)?;
+        let (crowd, people) = scn.crowd(scn.file.seed)?;
+        let scene = Scene::new(scn.world.clone(), crowd, people)?;
+        let tracked = if scn.file.controller.prediction.model == PredictionModel::Oracle {
+            let horizon = scn.file.controller.mpc.horizon as f64 * scn.file.controller.mpc.dt();
+            scene.tracked_with_oracles(scn.file.sim.dt, scn.file.mission.time_limit + horizon)
+        } else {
+            scene.world().tracked()
+        };
+        let controller = build_controller(
+            kind,
+            &scn.file.controller,
+            &scn.vehicle,
+            static_world.clone(),
+            tracked.clone(),
+        )
+        .map_err(crate::runner::RunError::from)?;
+        let tracked_world = scene.world().tracked_indices();
+        let perception =
+            Perception::new(&scn.file.perception, tracked_world.clone(), scn.file.seed)?;
+        let replanner: Option<Box<dyn quadnav_sim::episode::Replanner>> =
+            (planned && scn.file.replan.enabled).then(|| {
+                Box::new(crate::replan::PathReplanner::new(
+                    &scn.file.replan,
+                    &scn.file.planner,
+                    scn.planning_bounds,
+                    scn.vehicle.collision_radius,
+                    Vector3::from(scn.file.mission.goal),
+                    scn.file.seed,
+                )) as Box<dyn quadnav_sim::episode::Replanner>
+            });
+        let names = tracked
+            .iter()
+            .enumerate()
+            .map(|(j, t)| (t.silhouette.name.clone(), j))
+            .collect();
         let _ = writeln!(
             log,
-            "quadnav serve: {} on `{}`, reading JSON Lines on stdin",
+            "quadnav serve: {} on `{}` ({} observed obstacles, {} prediction), reading JSON Lines on stdin",
             controller.name(),
-            scn.file.name
+            scn.file.name,
+            tracked.len(),
+            scn.file.controller.prediction.model.as_str()
+        );
+        let autonomy = Autonomy::new(
+            controller,
+            perception,
+            static_world,
+            tracked,
+            reference.clone(),
+            replanner,
         );
         Ok(Self {
-            controller,
+            autonomy,
+            scene,
+            scene_t: 0.0,
+            names,
+            tracked_world,
+            client_perception: false,
+            drone_radius: scn.vehicle.collision_radius,
             reference,
             target: None,
             substeps,
             last_t: None,
         })
+    }
+
+    /// The client's observations as tracked ones, all checked (a bad one rejects the request).
+    fn client_observations(
+        &self,
+        t: f64,
+        obstacles: &[ObstacleJson],
+    ) -> Result<Vec<ClientObservation>, String> {
+        if obstacles.len() > self.names.len().max(1) * 4 {
+            return Err(format!(
+                "`obstacles` lists {} entries; the scenario has {} observable obstacles",
+                obstacles.len(),
+                self.names.len()
+            ));
+        }
+        obstacles
+            .iter()
+            .map(|o| {
+                let id = *self.names.get(&o.name).ok_or_else(|| {
+                    let mut known: Vec<&str> = self.names.keys().map(String::as_str).collect();
+                    known.sort_unstable();
+                    format!(
+                        "`obstacles`: `{}` is not a moving, appearing or walking obstacle of the scenario (known: {})",
+                        o.name,
+                        if known.is_empty() { "none".to_string() } else { known.join(", ") }
+                    )
+                })?;
+                bounded("obstacles.pos", &o.pos, MAX_COORD, "m")?;
+                if let Some(v) = &o.vel {
+                    bounded("obstacles.vel", v, MAX_SPEED, "m/s")?;
+                }
+                Ok(ClientObservation {
+                    id,
+                    stamp: t,
+                    pos: Vector3::from(o.pos),
+                    vel: o.vel.map(Vector3::from),
+                })
+            })
+            .collect()
+    }
+
+    /// Where the server's simulation has the observable obstacles at `t`.
+    fn simulated_obstacles(&self, t: f64) -> Vec<ObstacleJson> {
+        let world = self.scene.world();
+        self.tracked_world
+            .iter()
+            .filter(|&&i| world.present(i, t))
+            .map(|&i| {
+                let o = &world.obstacles()[i];
+                let pos = world.obstacle_position(i, t);
+                let vel = match &o.motion {
+                    quadnav_core::Motion::Driven { .. } => self.scene.crowd().and_then(|c| {
+                        let k = self.scene.person_of(i)?;
+                        let v = c.velocity(k);
+                        Some([v.x, v.y, 0.0])
+                    }),
+                    m => {
+                        let h = 1e-3;
+                        Some(((m.position(t + h) - m.position(t - h)) / (2.0 * h)).into())
+                    }
+                };
+                ObstacleJson {
+                    name: o.name.clone(),
+                    pos: pos.into(),
+                    vel,
+                }
+            })
+            .collect()
     }
 
     /// Handles one request line. A rejected request leaves the session as it was.
@@ -249,13 +409,36 @@ impl Server {
                 req.t
             ));
         }
-        let reference: &dyn Reference = match &target {
-            Some(t) => t,
-            None => self.reference.as_ref(),
+        let client_obs = match &req.obstacles {
+            Some(list) => {
+                if !self.client_perception {
+                    warnings.push(
+                        "obstacles given: from now on this session uses the client's observations, not its own simulation of the moving obstacles"
+                            .to_string(),
+                    );
+                }
+                Some(self.client_observations(req.t, list)?)
+            }
+            None => None,
+        };
+        let client_perception = self.client_perception || client_obs.is_some();
+        let reference: Arc<dyn Reference> = match &target {
+            Some(t) => Arc::new(*t),
+            None => self.reference.clone(),
         };
         let r = reference.sample(req.t);
         if !(r.pos.iter().chain(r.vel.iter()).all(|x| x.is_finite())) {
             return Err("the reference is not finite at this `t`".into());
+        }
+        // The server's own scene follows the client's clock forward (never back).
+        if !client_perception && req.t > self.scene_t {
+            self.scene
+                .advance(req.t - self.scene_t, &state, self.drone_radius)
+                .map_err(|e| format!("scene: {e}"))?;
+            self.scene_t = req.t;
+        }
+        if target.is_some() {
+            self.autonomy.set_reference(reference.clone(), false);
         }
         let span = self.last_t.map_or(0.0, |t0| (req.t - t0).max(0.0));
         let mut solve: Option<quadnav_core::SolveInfo> = None;
@@ -263,9 +446,16 @@ impl Server {
         for k in 0..self.substeps {
             // Substeps cover the interval since the previous request, ending at `t`.
             let t = req.t - span * (self.substeps - 1 - k) as f64 / self.substeps as f64;
+            let last = k + 1 == self.substeps;
+            // Observations at the request's time only, so with its last substep.
+            let (scene, client) = if client_perception {
+                (None, client_obs.as_deref().filter(|_| last))
+            } else {
+                (last.then(|| self.scene.world()), None)
+            };
             let c = self
-                .controller
-                .update(t, &state, reference)
+                .autonomy
+                .tick(t, &state, scene, client)
                 .map_err(|e| format!("controller: {e}"))?;
             solve = c.solve.or(solve);
             cmd = Some(c);
@@ -273,6 +463,9 @@ impl Server {
         let Some(c) = cmd else {
             return Err("no controller update ran".into());
         };
+        let r = self.autonomy.reference().sample(req.t);
+        let obstacles = (!client_perception && !self.tracked_world.is_empty())
+            .then(|| self.simulated_obstacles(req.t));
         let reply = Reply {
             rpm: c.rpm,
             cmd: CmdJson {
@@ -292,13 +485,15 @@ impl Server {
             }
             .to_string(),
             warning: (!warnings.is_empty()).then(|| warnings.join("; ")),
+            obstacles,
         };
         if !reply.all_finite() {
             // Never `null` on the wire; the controller restarts from this request's state.
-            self.controller.reset();
+            self.autonomy.reset();
             return Err("the controller produced a non-finite command; it was reset".into());
         }
         self.target = target;
+        self.client_perception = client_perception;
         self.last_t = Some(req.t);
         Ok(reply)
     }

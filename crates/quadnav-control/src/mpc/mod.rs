@@ -18,18 +18,20 @@
 
 pub mod halfspaces;
 pub mod model;
+pub mod predict;
 
 use std::sync::Arc;
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
-use quadnav_core::{Reference, SolveStatus, State, Vehicle, World};
+use quadnav_core::{Observation, Reference, SolveStatus, State, Tracked, Vehicle, World};
 
-use crate::config::{MpcConfig, TerminalCost};
+use crate::config::{MpcConfig, PredictionConfig, TerminalCost};
 use crate::error::ControlError;
 use crate::qp::ocp::{self, OcpQp, OcpSolver, SlackWeight, SoftHalfSpace, StateStage};
 use crate::qp::{make_solver, QpSettings};
 pub use halfspaces::HalfSpace;
 pub use model::Model;
+pub use predict::{Predicted, Predictor};
 
 /// A slack above this (m) counts its half-space as active (violated by the plan).
 pub const ACTIVE_SLACK: f64 = 1e-6;
@@ -69,7 +71,9 @@ enum RowOwner {
 /// The MPC position controller.
 pub struct Mpc {
     cfg: MpcConfig,
+    /// Static obstacles only: everything else arrives as observations.
     world: Arc<World>,
+    predictor: Predictor,
     model: Model,
     dt: f64,
     n: usize,
@@ -97,13 +101,28 @@ pub struct Mpc {
 }
 
 impl Mpc {
-    /// Sets the problem up once for `vehicle` in `world` (gravity and bounds from the world).
+    /// Sets the problem up once for `vehicle` in `world` (gravity, bounds and the static
+    /// obstacles from the world: its moving or appearing obstacles are dropped, the MPC learns
+    /// of them only through [`Mpc::observe`], as the obstacles of `tracked`, predicted by
+    /// `prediction`).
     pub fn new(
         cfg: &MpcConfig,
         vehicle: &Vehicle,
         world: Arc<World>,
+        tracked: Vec<Tracked>,
+        prediction: &PredictionConfig,
     ) -> Result<Self, ControlError> {
         cfg.validate("controller.mpc")?;
+        let world = if world.obstacles().iter().all(|o| o.is_static()) {
+            world
+        } else {
+            Arc::new(
+                world
+                    .static_view()
+                    .map_err(|e| ControlError::invalid("world", e.to_string()))?,
+            )
+        };
+        let predictor = Predictor::new(prediction, tracked)?;
         let dt = cfg.dt();
         let g = world.gravity();
         let model = Model::new(dt, g, vehicle.mass);
@@ -114,7 +133,9 @@ impl Mpc {
             TerminalCost::Q => q_mat,
         };
         let n = cfg.horizon;
-        let slots = cfg.max_obstacles.min(world.obstacles().len());
+        let slots = cfg
+            .max_obstacles
+            .min(world.obstacles().len() + predictor.len());
         // The drone's collision cylinder fits in a sphere of this radius.
         let inflate = vehicle
             .collision_radius
@@ -145,6 +166,7 @@ impl Mpc {
         Ok(Self {
             cfg: cfg.clone(),
             world,
+            predictor,
             model,
             dt,
             n,
@@ -202,8 +224,32 @@ impl Mpc {
         ))
     }
 
-    /// Forgets the plan (the next step linearises around the reference).
+    /// Takes in obstacle observations (ids index the tracked list it was built with).
+    pub fn observe(&mut self, observations: &[Observation]) {
+        self.predictor.observe(observations);
+    }
+
+    /// The predictor of the observed obstacles.
+    pub fn predictor(&self) -> &Predictor {
+        &self.predictor
+    }
+
+    /// Name of the obstacle a [`HalfSpace::obstacle`] refers to.
+    pub fn obstacle_name(&self, id: usize) -> &str {
+        let s = self.world.obstacles().len();
+        match id.checked_sub(s) {
+            None => &self.world.obstacles()[id].name,
+            Some(j) => self
+                .predictor
+                .tracked()
+                .get(j)
+                .map_or("?", |t| t.silhouette.name.as_str()),
+        }
+    }
+
+    /// Forgets the plan (the next step linearises around the reference) and every observation.
     pub fn reset(&mut self) {
+        self.predictor.reset();
         self.have_plan = false;
         self.active = 0;
         self.active_bounds = 0;
@@ -387,16 +433,27 @@ impl Mpc {
             linear: self.cfg.bounds_slack_linear,
             quadratic: self.cfg.bounds_slack_quadratic,
         };
+        let n_static = self.world.obstacles().len();
         if self.slots > 0 {
-            halfspaces::select_obstacles(
-                &self.world,
-                t,
-                self.dt,
-                &self.lin,
-                self.cfg.obstacle_range,
-                &mut self.candidates,
-                &mut self.selected,
-            );
+            let range = self.cfg.obstacle_range;
+            halfspaces::static_candidates(&self.world, &self.lin, range, &mut self.candidates);
+            let samples = [0, n / 2, n];
+            for j in 0..self.predictor.len() {
+                let shape = &self.predictor.tracked()[j].silhouette;
+                let d = samples
+                    .iter()
+                    .filter_map(|&k| {
+                        let at = self.predictor.predict(j, t + k as f64 * self.dt)?;
+                        let proj = shape.project_point_at(&at.center, &self.lin[k]);
+                        let d = (proj.point - self.lin[k]).norm();
+                        Some(if proj.inside { -d } else { d } - at.inflation)
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                if d <= range {
+                    self.candidates.push((d, n_static + j));
+                }
+            }
+            halfspaces::rank(&mut self.candidates, &mut self.selected);
         }
         // Around a previous plan, far half-spaces are left out (see FAR_HALF_SPACE); around the
         // reference (no plan yet) every one is kept.
@@ -418,23 +475,38 @@ impl Mpc {
             for i in 0..self.slots {
                 let idx = (k - 1) * self.slots + i;
                 let hs = match self.selected[i] {
-                    Some(o) => {
-                        // The box distance bounds the true one from below: far by the box
-                        // means far, without the exact projection.
-                        let box_far =
-                            world.obstacle_aabb(o, tk).distance_to_point(&p) - self.inflate > far;
-                        let h = if box_far {
+                    // The box distance bounds the true one from below: far by the box means
+                    // far, without the exact projection.
+                    Some(o) if o < n_static => {
+                        if world.obstacle_aabb(o, tk).distance_to_point(&p) - self.inflate > far {
                             HalfSpace::UNUSED
                         } else {
-                            halfspaces::half_space(&world, o, tk, &p, self.inflate)
-                        };
-                        if box_far || h.normal.dot(&p) - h.offset > far {
-                            HalfSpace::UNUSED
-                        } else {
-                            h
+                            halfspaces::half_space(&world, o, &p, self.inflate)
                         }
                     }
+                    Some(o) => match self.predictor.predict(o - n_static, tk) {
+                        Some(at) => {
+                            let shape = &self.predictor.tracked()[o - n_static].silhouette;
+                            let he = shape.half_extents();
+                            let aabb = quadnav_core::Aabb::new(
+                                (at.center - he).into(),
+                                (at.center + he).into(),
+                            );
+                            let inflate = self.inflate + at.inflation;
+                            if aabb.distance_to_point(&p) - inflate > far {
+                                HalfSpace::UNUSED
+                            } else {
+                                halfspaces::half_space_at(o, shape, &at.center, &p, inflate)
+                            }
+                        }
+                        None => HalfSpace::UNUSED,
+                    },
                     None => HalfSpace::UNUSED,
+                };
+                let hs = if hs.obstacle.is_some() && hs.normal.dot(&p) - hs.offset > far {
+                    HalfSpace::UNUSED
+                } else {
+                    hs
                 };
                 if hs.obstacle.is_some() {
                     self.qp.states[k - 1].soft.push(SoftHalfSpace {

@@ -1,5 +1,6 @@
-//! Shared closed-loop helpers for the integration tests: a minimal runner (controller, then plant
-//! step, every 1/240 s) and the RMSE of SPEC §7 sampled at the control rate.
+//! Shared closed-loop helpers for the integration tests: flights through quadnav's one episode
+//! loop (`quadnav_sim::episode`) with an inspection hook, and the RMSE of SPEC §7 sampled at the
+//! control rate.
 #![allow(dead_code)]
 
 use std::sync::Arc;
@@ -7,6 +8,8 @@ use std::sync::Arc;
 use quadnav_control::{build_controller, Controller, ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
 use quadnav_core::{Aabb, Reference, State, Vehicle, World};
+use quadnav_sim::episode::{Autonomy, Episode, EpisodeRules, Outcome, Scene, Tick};
+use quadnav_sim::perception::{Perception, PerceptionConfig};
 use quadnav_sim::{Plant, PlantConfig};
 
 /// Plant step, s.
@@ -30,7 +33,8 @@ pub fn controller_with(
     cfg: &ControllerConfig,
     world: Arc<World>,
 ) -> Box<dyn Controller> {
-    build_controller(kind, cfg, &Vehicle::cf2x(), world).expect("controller builds")
+    let tracked = world.tracked();
+    build_controller(kind, cfg, &Vehicle::cf2x(), world, tracked).expect("controller builds")
 }
 
 /// Result of a closed-loop flight.
@@ -39,6 +43,8 @@ pub struct Flight {
     pub samples: Vec<(f64, Vector3<f64>, Vector3<f64>)>,
     /// Every plant state.
     pub states: Vec<(f64, State)>,
+    /// The controller flown, handed back.
+    pub controller: Box<dyn Controller>,
 }
 
 impl Flight {
@@ -63,42 +69,92 @@ impl Flight {
     }
 }
 
-/// Flies `controller` from `start` for `duration` s with plant switches `plant`, calling
-/// `inspect` after every controller update.
+/// Flies `controller` (built for `world`, its moving obstacles observed with ideal
+/// perception) from `start` for `duration` s with plant switches `plant`, through the episode
+/// loop, calling `inspect` after every controller update. Panics unless the flight lasts the
+/// whole `duration` (no contact, no divergence).
+pub fn fly_in(
+    world: &World,
+    controller: Box<dyn Controller>,
+    reference: Arc<dyn Reference>,
+    start: State,
+    duration: f64,
+    plant: PlantConfig,
+    mut inspect: impl FnMut(&Tick<'_>),
+) -> Flight {
+    let static_world = Arc::new(world.static_view().expect("static view"));
+    let perception = Perception::new(&PerceptionConfig::default(), world.tracked_indices(), 0)
+        .expect("perception");
+    let autonomy = Autonomy::new(
+        controller,
+        perception,
+        static_world,
+        world.tracked(),
+        reference,
+        None,
+    );
+    let plant = Plant::new(Vehicle::cf2x(), world.gravity(), plant, start);
+    let rules = EpisodeRules {
+        time_limit: duration,
+        goal: None,
+        zones: Vec::new(),
+        zone_radius: 0.0,
+    };
+    let mut episode = Episode::new(Scene::still(world.clone()), autonomy, plant, rules);
+    let mut samples = Vec::new();
+    let mut states = Vec::new();
+    let mut every = None;
+    let mut record = |tick: &Tick<'_>| -> Result<(), quadnav_core::CoreError> {
+        assert!(tick.cmd.rpm.iter().all(|r| r.is_finite()));
+        inspect(tick);
+        let every = *every.get_or_insert_with(|| {
+            (tick.autonomy.controller().control_period() / DT).round() as usize
+        });
+        if tick.step % every == 0 {
+            let r = tick.autonomy.reference().sample(tick.t);
+            samples.push((tick.t, r.pos, tick.state.pos_world));
+        }
+        states.push((tick.t, *tick.state));
+        Ok(())
+    };
+    let (outcome, _) = episode.run(&mut [&mut record]).expect("episode runs");
+    assert!(
+        matches!(outcome, Outcome::Completed { .. }),
+        "the flight ended early: {outcome:?}"
+    );
+    let (_, autonomy, _) = episode.into_parts();
+    Flight {
+        samples,
+        states,
+        controller: autonomy.into_controller(),
+    }
+}
+
+/// Flies `controller` from `start` for `duration` s with plant switches `plant` in an empty
+/// world, calling `inspect` after every controller update.
 pub fn fly_with(
-    controller: &mut dyn Controller,
-    reference: &dyn Reference,
+    controller: Box<dyn Controller>,
+    reference: Arc<dyn Reference>,
     start: State,
     duration: f64,
     plant: PlantConfig,
     mut inspect: impl FnMut(f64, &dyn Controller, &State),
 ) -> Flight {
-    let mut p = Plant::new(Vehicle::cf2x(), G, plant, start);
-    let every = (controller.control_period() / DT).round() as usize;
-    let steps = (duration / DT).round() as usize;
-    let mut samples = Vec::new();
-    let mut states = Vec::new();
-    for i in 0..=steps {
-        let t = i as f64 * DT;
-        let s = p.state();
-        let cmd = controller
-            .update(t, &s, reference)
-            .expect("controller update");
-        assert!(cmd.rpm.iter().all(|r| r.is_finite()));
-        inspect(t, controller, &s);
-        if i % every == 0 {
-            samples.push((t, reference.sample(t).pos, s.pos_world));
-        }
-        states.push((t, s));
-        p.step(&cmd.rpm);
-    }
-    Flight { samples, states }
+    fly_in(
+        &empty_world(),
+        controller,
+        reference,
+        start,
+        duration,
+        plant,
+        |tick| inspect(tick.t, tick.autonomy.controller(), tick.state),
+    )
 }
 
 /// [`fly_with`] on the default plant without inspection.
 pub fn fly(
-    controller: &mut dyn Controller,
-    reference: &dyn Reference,
+    controller: Box<dyn Controller>,
+    reference: Arc<dyn Reference>,
     start: State,
     duration: f64,
 ) -> Flight {

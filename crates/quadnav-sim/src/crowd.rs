@@ -1,0 +1,1879 @@
+//! A deterministic pedestrian (crowd) simulator in the x–y plane, for flying the drone among
+//! people. Each person is a disc of radius `r` that walks by one of two models and, if it
+//! `reacts`, also avoids the drone with ORCA.
+//!
+//! # Models
+//!
+//! **Random waypoint** (Johnson & Maltz 1996, "Dynamic source routing in ad hoc wireless
+//! networks"): a waypoint is drawn uniformly in the person's region (re-drawn up to
+//! [`CrowdParams::waypoint_redraws`] times while it lies inside a wall rectangle inflated by the
+//! radius); the person walks straight toward it at a speed drawn per leg from
+//! N(mean, std) clipped to [[`WAYPOINT_SPEED_MIN`], [`WAYPOINT_SPEED_MAX`]] m/s, its heading
+//! offset from the straight line by a small Ornstein–Uhlenbeck angle (stationary std
+//! [`CrowdParams::heading_noise_std_rad`], correlation time [`CrowdParams::heading_noise_tau_s`],
+//! so the noise does not depend on the step size), pauses `pause_s` on arrival (within
+//! [`CrowdParams::waypoint_tolerance_m`]) and draws the next waypoint. A leg that has not
+//! arrived after `2·distance/speed + 5 s` (blocked by a wall) is abandoned for a new waypoint.
+//! The person's centre is kept inside its region.
+//!
+//! **Social force** (Helbing & Molnár 1995; circular specification of Helbing, Farkas &
+//! Vicsek 2000), per unit mass:
+//! ```text
+//! a_i = (v0_i e_i − v_i)/τ                                    driving term toward the goal
+//!     + Σ_j A exp((r_ij − d_ij)/B) n_ij                       other people, while d_ij − r_ij < range
+//!     + Σ_j [k (r_ij − d_ij) + c (v_j − v_i)·n_ij] n_ij        body contact, only while d_ij < r_ij
+//!     + Σ_w A_w exp((r_i − d_iw)/B_w) n_iw                    walls, nearest point of each
+//!     + ξ_i,   ξ_i ~ N(0, σ_ξ² I) drawn every (sub)step        fluctuation
+//! v_i ← v_i + a_i h, capped at 1.3·v0_i;   p_i ← p_i + v_i h   semi-implicit Euler
+//! ```
+//! `r_ij = r_i + r_j`, `d_ij` the centre distance, `n_ij` the unit vector from j to i, `e_i` the
+//! unit vector toward the goal (or a detour corner, below). The desired speed `v0_i` is drawn
+//! once per person from N(`speed_mean`, `speed_std`) clipped to
+//! [[`SOCIAL_SPEED_MIN`], [`SOCIAL_SPEED_MAX`]] m/s. The person starts heading to `goals[0]`;
+//! within [`CrowdParams::goal_radius_m`] of its goal it picks a new goal uniformly among the
+//! other goals, so people cross between doors forever. Social-force people feel every person
+//! (either model); random-waypoint people feel nobody (unless they react, see below).
+//!
+//! Constants ([`CrowdParams::default`]) and where they come from:
+//!
+//! | constant | value | source |
+//! | --- | --- | --- |
+//! | relaxation time τ | 0.5 s | Helbing & Molnár 1995 (τ_α = 0.5 s); Helbing et al. 2000 |
+//! | desired speed v0 | N(1.34, 0.26) m/s (the caller's `speed_mean`/`speed_std`) | Helbing & Molnár 1995, after Henderson 1971 |
+//! | speed cap | 1.3·v0 | Helbing & Molnár 1995 (v_max = 1.3 v0) |
+//! | person repulsion A, B | 2.1 m/s², 0.3 m | the numbers of Helbing & Molnár 1995 (V⁰ = 2.1 m²/s², σ = 0.3 m), used as the acceleration amplitude and range of the exponential form of Helbing et al. 2000 |
+//! | wall repulsion A_w, B_w | 10 m/s², 0.2 m | Helbing & Molnár 1995 (U⁰ = 10 m²/s², R = 0.2 m), read the same way |
+//! | body force k | 1500 s⁻² | Helbing et al. 2000: k = 1.2·10⁵ kg/s² over m = 80 kg |
+//! | contact damping c | 55 s⁻¹ | ours: √(2k), critical damping of a pair's relative normal motion |
+//! | fluctuation σ_ξ | 0.3 m/s² per axis | ours: a small symmetry breaker (Helbing et al. 2000 add a fluctuation term too) |
+//! | interaction range | 2 m beyond contact | ours: A·exp(−2/0.3) ≈ 3·10⁻³ m/s² there, 1 % of σ_ξ |
+//!
+//! Helbing & Molnár's 1995 constants are potential strengths (their force is the gradient, a
+//! factor 1/σ larger); used as the amplitude of the force they give the gentler
+//! "A ≈ 2 m/s², B ≈ 0.3 m" crowd common in robot-navigation simulators. At contact that
+//! repulsion (2.1 m/s²) is weaker than the driving term from rest (v0/τ ≈ 2.7 m/s²), so without
+//! the body force head-on pairs walk through each other; the damping makes such bumps inelastic
+//! instead of bouncing people back at full speed. Helbing et al.'s sliding friction is left out
+//! (stiff at these overlaps). `body_force_k = contact_damping = 0` gives the pure exponential
+//! model. The fluctuation is white per (sub)step, so its effect on the velocity shrinks as
+//! √step (≈ 0.01 m/s rms at 240 Hz).
+//!
+//! What it gives: in a 12 × 8 m hall with four doors (the tests), 14 people (0.15 per m²) with
+//! v0 ~ N(1.34, 0.26) average ≈ 1.07 m/s over 60 s, 20–24 people ≈ 0.95–1.0 m/s. The loss is
+//! the turn at each door (≈ 7 % alone) and the counterflow where everyone converges on the
+//! same door points; bodies touch (d < r_i + r_j) rarely and overlap by at most a few percent.
+//!
+//! **Detours.** A goal hidden behind a wall would pin a social-force person to the wall's face
+//! (the repulsion cancels the driving term). So, as Helbing & Molnár route pedestrians along
+//! polygons of edges, a person whose straight line to its goal (widened by its radius) crosses
+//! a wall aims instead at the next corner of the shortest way around that wall, corners taken
+//! [`CrowdParams::detour_clearance_m`] beyond the radius, re-planned every
+//! [`CrowdParams::detour_period_s`]. It handles isolated convex obstacles one at a time, not
+//! mazes (give intermediate goals there). Random-waypoint people detour the same way, within
+//! their region. `detour_clearance_m = 0` walks straight.
+//!
+//! # Walls and bounds
+//!
+//! Walls ([`Wall2`]) are axis-aligned rectangles and are hard: after each integration step a disc
+//! overlapping a wall is pushed out along the nearest-point normal (along the nearest face if its
+//! centre is inside) and its inward velocity component removed; the same is done with
+//! `bounds` (the centre is kept `r` inside them) and, for random-waypoint people, with their
+//! region. Up to four passes are made; walls are applied last, so in a gap narrower than the
+//! person's diameter the walls win over the bounds. Bounds do not repel: the caller passes the
+//! hall's outer walls as [`Wall2`]s for that.
+//!
+//! # Reaction to the drone (ORCA)
+//!
+//! A person with `reacts: true` computes its preferred velocity from its model (the new
+//! social-force velocity `v + a h`, or the waypoint velocity), then runs ORCA (van den Berg,
+//! Guy, Lin & Manocha 2011, "Reciprocal n-body collision avoidance", Robotics Research, STAR 70)
+//! against the drone and the [`CrowdParams::orca_max_neighbours`] nearest other people within
+//! [`CrowdParams::orca_neighbour_dist_m`] (6 within 4 m by default), with time horizon
+//! [`CrowdParams::orca_time_horizon_s`] (2 s), and takes the ORCA velocity, capped at 1.3 times
+//! its nominal speed. ORCA is `dodgy_2d` 0.5 (a Rust port of RVO2): its
+//! `Agent::compute_avoiding_velocity` with no obstacles (walls stay hard constraints, and the
+//! preferred velocity already carries the wall repulsion). It works in `glam` f32; the person is
+//! put at the origin and its neighbours relative to it, so f32 loses nothing at large
+//! coordinates. The person's share of avoiding the drone is [`CrowdParams::orca_drone_share`]
+//! (0.5 = reciprocal ORCA, the drone's planner doing its half; 1 = the person assumes the drone
+//! does not avoid); with other people it is reciprocal (½). ORCA runs only while the drone is
+//! within reach: once the gap between the discs exceeds horizon × (the person's top speed + the
+//! drone's speed), no velocity can meet the drone within the horizon and the person walks by its
+//! model alone, exactly as without a drone.
+//!
+//! `dodgy_2d` draws a random direction from rand's thread RNG in one degenerate case (two discs
+//! already overlapping with the relative velocity exactly equal to relative position / step);
+//! a neighbour in that exact case is left out of that step's ORCA so the run stays
+//! deterministic. Non-finite input or output falls back to the preferred velocity.
+//!
+//! People with `reacts: false` never see the drone, so a crowd without reacting people is
+//! bit-identical with and without a drone. (A reacting person that dodges the drone moves
+//! differently and so pushes its neighbours differently: the drone's effect reaches
+//! non-reacting people only through reacting ones within the interaction range.)
+//!
+//! # Determinism
+//!
+//! There is no global RNG: person `i` owns a `ChaCha8Rng` seeded with `seed_from_u64(seed)` and
+//! `set_stream(i)`, so its draws do not depend on the others'. Gaussians are Box–Muller. Forces
+//! are computed from the state at the start of each (sub)step, so the update order does not
+//! matter. Same inputs, same seed → bit-identical trajectories on the same build.
+//!
+//! A step `dt` longer than [`CrowdParams::max_substep_s`] is split into equal substeps (at most
+//! [`MAX_SUBSTEPS`]); the noise is drawn per substep. A non-finite or non-positive `dt` is
+//! ignored. Nothing panics on input: accessors given an out-of-range index return NaN (or
+//! `false`).
+
+use std::borrow::Cow;
+use std::f64::consts::TAU;
+
+use dodgy_2d::{Agent, AvoidanceOptions, Vec2};
+use nalgebra::Vector2;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+type V2 = Vector2<f64>;
+
+/// Random-waypoint leg speeds are clipped to [this, [`WAYPOINT_SPEED_MAX`]], m/s.
+pub const WAYPOINT_SPEED_MIN: f64 = 0.2;
+/// See [`WAYPOINT_SPEED_MIN`].
+pub const WAYPOINT_SPEED_MAX: f64 = 2.5;
+/// Social-force desired speeds are clipped to [this, [`SOCIAL_SPEED_MAX`]], m/s.
+pub const SOCIAL_SPEED_MIN: f64 = 0.5;
+/// See [`SOCIAL_SPEED_MIN`].
+pub const SOCIAL_SPEED_MAX: f64 = 2.2;
+/// Most substeps one [`Crowd::step`] is split into.
+pub const MAX_SUBSTEPS: usize = 1000;
+/// Passes of the hard wall/bounds projection per step.
+const PROJECTION_PASSES: usize = 4;
+/// Extra time a random-waypoint leg gets beyond twice its nominal duration, s.
+const LEG_SLACK_S: f64 = 5.0;
+
+/// An axis-aligned wall rectangle in the x–y plane, m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Wall2 {
+    /// Lower-left corner.
+    pub min: [f64; 2],
+    /// Upper-right corner.
+    pub max: [f64; 2],
+}
+
+impl Wall2 {
+    /// The rectangle spanned by `min` and `max`.
+    pub fn new(min: [f64; 2], max: [f64; 2]) -> Self {
+        Self { min, max }
+    }
+
+    /// The point of the rectangle nearest to `p` (`p` itself when inside).
+    pub fn nearest_point(&self, p: [f64; 2]) -> [f64; 2] {
+        [
+            p[0].clamp(self.min[0], self.max[0]),
+            p[1].clamp(self.min[1], self.max[1]),
+        ]
+    }
+
+    /// Distance from `p` to the rectangle (0 inside).
+    pub fn distance(&self, p: [f64; 2]) -> f64 {
+        self.distance_squared(p).sqrt()
+    }
+
+    fn distance_squared(&self, p: [f64; 2]) -> f64 {
+        let q = self.nearest_point(p);
+        let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+        dx * dx + dy * dy
+    }
+
+    /// Whether `p` is strictly inside the rectangle.
+    pub fn contains_strictly(&self, p: [f64; 2]) -> bool {
+        p[0] > self.min[0] && p[0] < self.max[0] && p[1] > self.min[1] && p[1] < self.max[1]
+    }
+
+    fn min_v(&self) -> V2 {
+        V2::new(self.min[0], self.min[1])
+    }
+
+    fn max_v(&self) -> V2 {
+        V2::new(self.max[0], self.max[1])
+    }
+}
+
+/// How a person walks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum WalkModel {
+    /// Straight legs between uniformly random waypoints in a rectangle, with pauses.
+    RandomWaypoint {
+        /// Lower-left corner of the waypoint region, m (the centre is kept inside it).
+        region_min: [f64; 2],
+        /// Upper-right corner of the waypoint region, m.
+        region_max: [f64; 2],
+        /// Mean leg speed, m/s.
+        speed_mean: f64,
+        /// Standard deviation of the leg speed, m/s.
+        speed_std: f64,
+        /// Pause at each waypoint, s.
+        pause_s: f64,
+    },
+    /// Helbing's social force toward goals (doors), crossing between them forever.
+    SocialForce {
+        /// Goals, m (at least two); the person starts heading to `goals[0]`.
+        goals: Vec<[f64; 2]>,
+        /// Mean desired speed, m/s (1.34 in the literature).
+        speed_mean: f64,
+        /// Standard deviation of the desired speed, m/s (0.26 in the literature).
+        speed_std: f64,
+    },
+}
+
+/// One person as configured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PersonSpec {
+    /// Start position, m.
+    pub start: [f64; 2],
+    /// Disc radius, m (≈ 0.2–0.3 for an adult's shoulders).
+    pub radius: f64,
+    /// Walking model.
+    pub model: WalkModel,
+    /// Whether the person avoids the drone (ORCA); `false` ignores it entirely.
+    #[serde(default)]
+    pub reacts: bool,
+}
+
+/// Model constants shared by all people; see the module docs for their sources.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CrowdParams {
+    /// Social-force relaxation time τ, s.
+    pub tau_s: f64,
+    /// Person–person repulsion amplitude A, m/s².
+    pub person_repulsion_a: f64,
+    /// Person–person repulsion range B, m.
+    pub person_repulsion_b: f64,
+    /// Body (contact) force per metre of overlap, 1/s² (per unit mass); 0 disables it.
+    pub body_force_k: f64,
+    /// Normal damping of the body force on contact, 1/s (per unit mass); makes bumps inelastic.
+    pub contact_damping: f64,
+    /// Person–wall repulsion amplitude A_w, m/s².
+    pub wall_repulsion_a: f64,
+    /// Person–wall repulsion range B_w, m.
+    pub wall_repulsion_b: f64,
+    /// Social forces are ignored beyond this gap between discs (or disc and wall), m.
+    pub interaction_range_m: f64,
+    /// Standard deviation of the per-(sub)step force fluctuation, m/s² per axis.
+    pub force_noise_std: f64,
+    /// Speed cap as a multiple of the desired (or leg) speed.
+    pub max_speed_factor: f64,
+    /// A social-force person picks a new goal within this distance of its goal, m.
+    pub goal_radius_m: f64,
+    /// A random-waypoint person has arrived within this distance of its waypoint, m.
+    pub waypoint_tolerance_m: f64,
+    /// Draws of a waypoint before one inside an inflated wall is accepted anyway.
+    pub waypoint_redraws: u32,
+    /// Stationary standard deviation of the random-waypoint heading offset, rad.
+    pub heading_noise_std_rad: f64,
+    /// Correlation time of the random-waypoint heading offset, s.
+    pub heading_noise_tau_s: f64,
+    /// ORCA time horizon, s.
+    pub orca_time_horizon_s: f64,
+    /// People within this centre distance are ORCA neighbours of a reacting person, m.
+    pub orca_neighbour_dist_m: f64,
+    /// At most this many people (nearest first) are ORCA neighbours.
+    pub orca_max_neighbours: usize,
+    /// A reacting person's share of avoiding the drone, in (0, 1] (0.5 = reciprocal).
+    pub orca_drone_share: f64,
+    /// Longest integration substep, s.
+    pub max_substep_s: f64,
+    /// Clearance of the detour corners beyond the radius, m; 0 walks straight at the goal
+    /// even through walls (see the module docs).
+    pub detour_clearance_m: f64,
+    /// How often a person re-plans its detour, s.
+    pub detour_period_s: f64,
+}
+
+impl Default for CrowdParams {
+    fn default() -> Self {
+        Self {
+            tau_s: 0.5,
+            person_repulsion_a: 2.1,
+            person_repulsion_b: 0.3,
+            body_force_k: 1500.0,
+            contact_damping: 55.0,
+            wall_repulsion_a: 10.0,
+            wall_repulsion_b: 0.2,
+            interaction_range_m: 2.0,
+            force_noise_std: 0.3,
+            max_speed_factor: 1.3,
+            goal_radius_m: 0.5,
+            waypoint_tolerance_m: 0.1,
+            waypoint_redraws: 32,
+            heading_noise_std_rad: 0.1,
+            heading_noise_tau_s: 1.0,
+            orca_time_horizon_s: 2.0,
+            orca_neighbour_dist_m: 4.0,
+            orca_max_neighbours: 6,
+            orca_drone_share: 0.5,
+            max_substep_s: 0.01,
+            detour_clearance_m: 0.3,
+            detour_period_s: 0.1,
+        }
+    }
+}
+
+/// The drone as the people see it (its horizontal disc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DroneAgent {
+    /// Position in the x–y plane, m.
+    pub pos: [f64; 2],
+    /// Velocity in the x–y plane, m/s.
+    pub vel: [f64; 2],
+    /// Radius of its disc (arms plus margin), m.
+    pub radius: f64,
+}
+
+/// Invalid crowd input; `key` names the offending entry (`people[3].model.goals`,
+/// `walls[0].max`, `params.tau_s`, …).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {reason}")]
+pub struct CrowdError {
+    /// Path of the offending key.
+    pub key: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+fn err(key: impl Into<String>, reason: impl Into<String>) -> CrowdError {
+    CrowdError {
+        key: key.into(),
+        reason: reason.into(),
+    }
+}
+
+/// Box–Muller normal sampler keeping its spare draw.
+#[derive(Debug, Clone)]
+struct Normal {
+    rng: ChaCha8Rng,
+    spare: Option<f64>,
+}
+
+impl Normal {
+    fn uniform(&mut self) -> f64 {
+        self.rng.gen::<f64>()
+    }
+
+    fn pair(&mut self) -> (f64, f64) {
+        let u1 = 1.0 - self.rng.gen::<f64>(); // (0, 1]
+        let u2 = self.rng.gen::<f64>();
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (TAU * u2).sin_cos();
+        (r * c, r * s)
+    }
+
+    fn standard(&mut self) -> f64 {
+        match self.spare.take() {
+            Some(z) => z,
+            None => {
+                let (a, b) = self.pair();
+                self.spare = Some(b);
+                a
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Kind {
+    Waypoint {
+        region_min: V2,
+        region_max: V2,
+        speed_mean: f64,
+        speed_std: f64,
+        pause_s: f64,
+        target: V2,
+        leg_speed: f64,
+        /// Time left in the current pause, s (≤ 0 while walking).
+        pause_left: f64,
+        /// Time left before the leg is abandoned, s.
+        leg_left: f64,
+        /// Ornstein–Uhlenbeck heading offset, rad.
+        heading: f64,
+        walking: bool,
+    },
+    Social {
+        goals: Vec<V2>,
+        goal: usize,
+        v0: f64,
+    },
+}
+
+#[derive(Debug, Clone)]
+struct Person {
+    radius: f64,
+    reacts: bool,
+    p: V2,
+    v: V2,
+    /// Where the person aims (goal, waypoint or detour corner), the goal it was planned for,
+    /// and the time since.
+    aim: V2,
+    aim_goal: V2,
+    aim_age: f64,
+    normal: Normal,
+    kind: Kind,
+}
+
+/// The simulated crowd.
+#[derive(Debug, Clone)]
+pub struct Crowd {
+    people: Vec<Person>,
+    walls: Vec<Wall2>,
+    bounds_min: V2,
+    bounds_max: V2,
+    params: CrowdParams,
+    time: f64,
+    // Scratch buffers, reused every step.
+    acc: Vec<V2>,
+    dir: Vec<V2>,
+    vel_new: Vec<V2>,
+    near: Vec<(f64, usize)>,
+    agents: Vec<Cow<'static, Agent>>,
+}
+
+fn finite2(v: [f64; 2]) -> bool {
+    v[0].is_finite() && v[1].is_finite()
+}
+
+fn v2(a: [f64; 2]) -> V2 {
+    V2::new(a[0], a[1])
+}
+
+fn check_finite(key: String, v: [f64; 2]) -> Result<(), CrowdError> {
+    if finite2(v) {
+        Ok(())
+    } else {
+        Err(err(key, format!("must be finite, got {v:?}")))
+    }
+}
+
+fn check_positive(key: String, x: f64) -> Result<(), CrowdError> {
+    if x.is_finite() && x > 0.0 {
+        Ok(())
+    } else {
+        Err(err(key, format!("must be finite and > 0, got {x}")))
+    }
+}
+
+fn check_nonneg(key: String, x: f64) -> Result<(), CrowdError> {
+    if x.is_finite() && x >= 0.0 {
+        Ok(())
+    } else {
+        Err(err(key, format!("must be finite and ≥ 0, got {x}")))
+    }
+}
+
+fn check_rect(prefix: &str, min: [f64; 2], max: [f64; 2], strict: bool) -> Result<(), CrowdError> {
+    check_finite(format!("{prefix}min"), min)?;
+    check_finite(format!("{prefix}max"), max)?;
+    let bad = if strict {
+        max[0] <= min[0] || max[1] <= min[1]
+    } else {
+        max[0] < min[0] || max[1] < min[1]
+    };
+    if bad {
+        let rel = if strict { ">" } else { "≥" };
+        return Err(err(
+            format!("{prefix}max"),
+            format!("must be {rel} {prefix}min component-wise, got min {min:?}, max {max:?}"),
+        ));
+    }
+    Ok(())
+}
+
+fn validate_params(p: &CrowdParams) -> Result<(), CrowdError> {
+    let k = |name: &str| format!("params.{name}");
+    check_positive(k("tau_s"), p.tau_s)?;
+    check_nonneg(k("person_repulsion_a"), p.person_repulsion_a)?;
+    check_positive(k("person_repulsion_b"), p.person_repulsion_b)?;
+    check_nonneg(k("body_force_k"), p.body_force_k)?;
+    check_nonneg(k("contact_damping"), p.contact_damping)?;
+
+    check_nonneg(k("wall_repulsion_a"), p.wall_repulsion_a)?;
+    check_positive(k("wall_repulsion_b"), p.wall_repulsion_b)?;
+    check_nonneg(k("interaction_range_m"), p.interaction_range_m)?;
+    check_nonneg(k("force_noise_std"), p.force_noise_std)?;
+    check_positive(k("max_speed_factor"), p.max_speed_factor)?;
+    check_positive(k("goal_radius_m"), p.goal_radius_m)?;
+    check_positive(k("waypoint_tolerance_m"), p.waypoint_tolerance_m)?;
+    check_nonneg(k("heading_noise_std_rad"), p.heading_noise_std_rad)?;
+    check_positive(k("heading_noise_tau_s"), p.heading_noise_tau_s)?;
+    check_positive(k("orca_time_horizon_s"), p.orca_time_horizon_s)?;
+    check_nonneg(k("orca_neighbour_dist_m"), p.orca_neighbour_dist_m)?;
+    check_positive(k("max_substep_s"), p.max_substep_s)?;
+    check_nonneg(k("detour_clearance_m"), p.detour_clearance_m)?;
+    check_nonneg(k("detour_period_s"), p.detour_period_s)?;
+    let s = p.orca_drone_share;
+    if !(s.is_finite() && s > 0.0 && s <= 1.0) {
+        return Err(err(
+            k("orca_drone_share"),
+            format!("must be in (0, 1], got {s}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Pushes the disc (`p`, `r`) out of `wall` along the nearest-point normal and removes the
+/// inward velocity component; returns whether it moved.
+fn push_out_of_wall(p: &mut V2, v: &mut V2, r: f64, wall: &Wall2) -> bool {
+    let (lo, hi) = (wall.min_v(), wall.max_v());
+    let q = V2::new(p.x.clamp(lo.x, hi.x), p.y.clamp(lo.y, hi.y));
+    let d = *p - q;
+    let dist2 = d.norm_squared();
+    if dist2 >= r * r {
+        return false;
+    }
+    let dist = dist2.sqrt();
+    let n = if dist > 1e-12 {
+        let n = d / dist;
+        *p = q + n * r;
+        n
+    } else {
+        // Centre inside: leave through the nearest face.
+        let faces = [
+            (p.x - lo.x, V2::new(-1.0, 0.0)),
+            (hi.x - p.x, V2::new(1.0, 0.0)),
+            (p.y - lo.y, V2::new(0.0, -1.0)),
+            (hi.y - p.y, V2::new(0.0, 1.0)),
+        ];
+        let mut best = faces[0];
+        for f in &faces[1..] {
+            if f.0 < best.0 {
+                best = *f;
+            }
+        }
+        let n = best.1;
+        if n.x < 0.0 {
+            p.x = lo.x - r;
+        } else if n.x > 0.0 {
+            p.x = hi.x + r;
+        } else if n.y < 0.0 {
+            p.y = lo.y - r;
+        } else {
+            p.y = hi.y + r;
+        }
+        n
+    };
+    let vn = v.dot(&n);
+    if vn < 0.0 {
+        *v -= n * vn;
+    }
+    true
+}
+
+/// Keeps `p` inside [lo, hi] (per axis), zeroing the outward velocity; returns whether it moved.
+fn clamp_into(p: &mut V2, v: &mut V2, lo: V2, hi: V2) -> bool {
+    let mut moved = false;
+    for k in 0..2 {
+        if lo[k] > hi[k] {
+            let mid = 0.5 * (lo[k] + hi[k]);
+            if p[k] != mid {
+                p[k] = mid;
+                v[k] = 0.0;
+                moved = true;
+            }
+        } else if p[k] < lo[k] {
+            p[k] = lo[k];
+            v[k] = v[k].max(0.0);
+            moved = true;
+        } else if p[k] > hi[k] {
+            p[k] = hi[k];
+            v[k] = v[k].min(0.0);
+            moved = true;
+        }
+    }
+    moved
+}
+
+fn to_glam(v: V2) -> Vec2 {
+    Vec2::new(v.x as f32, v.y as f32)
+}
+
+impl Crowd {
+    /// A crowd of `people` among `walls` inside the rectangle [`bounds_min`, `bounds_max`], every
+    /// person's random draws seeded from (`seed`, its index).
+    pub fn new(
+        people: Vec<PersonSpec>,
+        walls: Vec<Wall2>,
+        bounds_min: [f64; 2],
+        bounds_max: [f64; 2],
+        params: CrowdParams,
+        seed: u64,
+    ) -> Result<Self, CrowdError> {
+        validate_params(&params)?;
+        check_finite("bounds_min".into(), bounds_min)?;
+        check_finite("bounds_max".into(), bounds_max)?;
+        if bounds_max[0] <= bounds_min[0] || bounds_max[1] <= bounds_min[1] {
+            return Err(err(
+                "bounds_max",
+                format!("must be > bounds_min component-wise, got min {bounds_min:?}, max {bounds_max:?}"),
+            ));
+        }
+        for (j, w) in walls.iter().enumerate() {
+            check_rect(&format!("walls[{j}]."), w.min, w.max, false)?;
+        }
+        let bounds = Wall2::new(bounds_min, bounds_max);
+        let mut out = Vec::with_capacity(people.len());
+        for (i, spec) in people.into_iter().enumerate() {
+            let key = |name: &str| format!("people[{i}].{name}");
+            check_finite(key("start"), spec.start)?;
+            check_positive(key("radius"), spec.radius)?;
+            let r = spec.radius;
+            if !(spec.start[0] >= bounds_min[0]
+                && spec.start[0] <= bounds_max[0]
+                && spec.start[1] >= bounds_min[1]
+                && spec.start[1] <= bounds_max[1])
+            {
+                return Err(err(
+                    key("start"),
+                    format!(
+                        "{:?} is outside the bounds {bounds_min:?}–{bounds_max:?}",
+                        spec.start
+                    ),
+                ));
+            }
+            for (j, w) in walls.iter().enumerate() {
+                let d = w.distance(spec.start);
+                if d < r {
+                    return Err(err(
+                        key("start"),
+                        format!(
+                            "{:?} puts the disc of radius {r} inside walls[{j}] (distance {d})",
+                            spec.start
+                        ),
+                    ));
+                }
+            }
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(i as u64);
+            let mut normal = Normal { rng, spare: None };
+            let p = v2(spec.start);
+            let kind = match spec.model {
+                WalkModel::RandomWaypoint {
+                    region_min,
+                    region_max,
+                    speed_mean,
+                    speed_std,
+                    pause_s,
+                } => {
+                    check_rect(&key("model.region_"), region_min, region_max, false)?;
+                    check_positive(key("model.speed_mean"), speed_mean)?;
+                    check_nonneg(key("model.speed_std"), speed_std)?;
+                    check_nonneg(key("model.pause_s"), pause_s)?;
+                    let (lo, hi) = (v2(region_min), v2(region_max));
+                    if p.x < lo.x || p.x > hi.x || p.y < lo.y || p.y > hi.y {
+                        return Err(err(
+                            key("start"),
+                            format!(
+                                "{:?} is outside model.region_min/max {region_min:?}–{region_max:?}",
+                                spec.start
+                            ),
+                        ));
+                    }
+                    let mut k = Kind::Waypoint {
+                        region_min: lo,
+                        region_max: hi,
+                        speed_mean,
+                        speed_std,
+                        pause_s,
+                        target: p,
+                        leg_speed: speed_mean,
+                        pause_left: 0.0,
+                        leg_left: 0.0,
+                        heading: 0.0,
+                        walking: true,
+                    };
+                    new_leg(&mut k, p, r, &walls, &params, &mut normal);
+                    k
+                }
+                WalkModel::SocialForce {
+                    goals,
+                    speed_mean,
+                    speed_std,
+                } => {
+                    if goals.len() < 2 {
+                        return Err(err(
+                            key("model.goals"),
+                            format!("needs at least 2 goals, got {}", goals.len()),
+                        ));
+                    }
+                    for (g, goal) in goals.iter().enumerate() {
+                        let gk = key(&format!("model.goals[{g}]"));
+                        check_finite(gk.clone(), *goal)?;
+                        if bounds.distance(*goal) > 0.0 {
+                            return Err(err(gk, format!("{goal:?} is outside the bounds")));
+                        }
+                        if let Some(j) = walls.iter().position(|w| w.contains_strictly(*goal)) {
+                            return Err(err(gk, format!("{goal:?} is inside walls[{j}]")));
+                        }
+                    }
+                    check_positive(key("model.speed_mean"), speed_mean)?;
+                    check_nonneg(key("model.speed_std"), speed_std)?;
+                    let v0 = (speed_mean + speed_std * normal.standard())
+                        .clamp(SOCIAL_SPEED_MIN, SOCIAL_SPEED_MAX);
+                    Kind::Social {
+                        goals: goals.into_iter().map(v2).collect(),
+                        goal: 0,
+                        v0,
+                    }
+                }
+            };
+            out.push(Person {
+                radius: r,
+                reacts: spec.reacts,
+                p,
+                v: V2::zeros(),
+                aim: p,
+                aim_goal: V2::from_element(f64::NAN),
+                aim_age: 0.0,
+                normal,
+                kind,
+            });
+        }
+        let n = out.len();
+        Ok(Self {
+            people: out,
+            walls,
+            bounds_min: v2(bounds_min),
+            bounds_max: v2(bounds_max),
+            params,
+            time: 0.0,
+            acc: vec![V2::zeros(); n],
+            dir: vec![V2::zeros(); n],
+            vel_new: vec![V2::zeros(); n],
+            near: Vec::with_capacity(n),
+            agents: Vec::with_capacity(n + 1),
+        })
+    }
+
+    /// Advances the crowd by `dt` seconds; `drone` is seen by reacting people only. A
+    /// non-finite or non-positive `dt` does nothing; a drone with a non-finite entry or a
+    /// non-positive radius is ignored.
+    pub fn step(&mut self, dt: f64, drone: Option<&DroneAgent>) {
+        if !(dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        let drone = drone
+            .filter(|d| finite2(d.pos) && finite2(d.vel) && d.radius.is_finite() && d.radius > 0.0);
+        let n_sub = ((dt / self.params.max_substep_s).ceil() as usize).clamp(1, MAX_SUBSTEPS);
+        let h = dt / n_sub as f64;
+        for _ in 0..n_sub {
+            self.substep(h, drone);
+        }
+        self.time += dt;
+    }
+
+    fn substep(&mut self, h: f64, drone: Option<&DroneAgent>) {
+        let n = self.people.len();
+        let prm = self.params;
+        // Where everyone aims (the goal or waypoint, or a detour corner, re-planned every
+        // `detour_period_s`), and the desired directions of the social-force people.
+        for i in 0..n {
+            let person = &mut self.people[i];
+            let r = person.radius;
+            let (mut lo_ok, mut hi_ok) = (
+                self.bounds_min.add_scalar(r),
+                self.bounds_max.add_scalar(-r),
+            );
+            let goal = match &person.kind {
+                Kind::Social { goals, goal, .. } => Some(goals[*goal]),
+                Kind::Waypoint {
+                    region_min,
+                    region_max,
+                    target,
+                    walking,
+                    ..
+                } => {
+                    lo_ok = lo_ok.sup(region_min);
+                    hi_ok = hi_ok.inf(region_max);
+                    walking.then_some(*target)
+                }
+            };
+            self.dir[i] = V2::zeros();
+            let Some(goal) = goal else {
+                continue;
+            };
+            if prm.detour_clearance_m <= 0.0 {
+                person.aim = goal;
+            } else if person.aim_goal != goal
+                || person.aim_age >= prm.detour_period_s
+                || (person.aim != goal
+                    && (person.aim - person.p).norm() < 0.5 * prm.detour_clearance_m)
+            {
+                person.aim = detour_target(person.p, goal, r, &self.walls, lo_ok, hi_ok, &prm);
+                person.aim_goal = goal;
+                person.aim_age = 0.0;
+            }
+            person.aim_age += h;
+            let to = person.aim - person.p;
+            let dist = to.norm();
+            if dist > 1e-9 {
+                self.dir[i] = to / dist;
+            }
+        }
+        self.social_accelerations();
+        let heading_decay = (-h / prm.heading_noise_tau_s).exp();
+        let heading_kick = prm.heading_noise_std_rad * (1.0 - heading_decay * heading_decay).sqrt();
+
+        // Preferred velocities (each person's own state and RNG only).
+        for i in 0..n {
+            let acc = self.acc[i];
+            let e = self.dir[i];
+            let person = &mut self.people[i];
+            let p = person.p;
+            let aim = person.aim;
+            let v_pref = match &mut person.kind {
+                Kind::Social { v0, .. } => {
+                    let (zx, zy) = person.normal.pair();
+                    let a = (e * *v0 - person.v) / prm.tau_s
+                        + acc
+                        + V2::new(zx, zy) * prm.force_noise_std;
+                    let mut v = person.v + a * h;
+                    let vmax = prm.max_speed_factor * *v0;
+                    let s = v.norm();
+                    if s > vmax {
+                        v *= vmax / s;
+                    }
+                    v
+                }
+                Kind::Waypoint {
+                    leg_speed,
+                    pause_left,
+                    heading,
+                    walking,
+                    ..
+                } => {
+                    let z = person.normal.standard();
+                    *heading = *heading * heading_decay + heading_kick * z;
+                    if *walking {
+                        let to = aim - p;
+                        let dist = to.norm();
+                        if dist <= *leg_speed * h {
+                            // Land on the waypoint (or corner) rather than overshoot it.
+                            to / h
+                        } else {
+                            let (s, c) = heading.sin_cos();
+                            let e = to / dist;
+                            V2::new(c * e.x - s * e.y, s * e.x + c * e.y) * *leg_speed
+                        }
+                    } else {
+                        *pause_left -= h;
+                        V2::zeros()
+                    }
+                }
+            };
+            self.vel_new[i] = v_pref;
+        }
+
+        // ORCA for the reacting people, from the state at the start of the substep.
+        for i in 0..n {
+            if self.people[i].reacts {
+                if let Some(v) = self.orca_velocity(i, h, drone) {
+                    self.vel_new[i] = v;
+                }
+            }
+        }
+
+        // Integrate, enforce the hard constraints, and handle arrivals.
+        for i in 0..n {
+            let v_new = self.vel_new[i];
+            let walls = &self.walls;
+            let (bmin, bmax) = (self.bounds_min, self.bounds_max);
+            let person = &mut self.people[i];
+            let r = person.radius;
+            person.v = v_new;
+            person.p += v_new * h;
+            let region = match &person.kind {
+                Kind::Waypoint {
+                    region_min,
+                    region_max,
+                    ..
+                } => Some((*region_min, *region_max)),
+                Kind::Social { .. } => None,
+            };
+            let (lo, hi) = (bmin.add_scalar(r), bmax.add_scalar(-r));
+            for _ in 0..PROJECTION_PASSES {
+                let mut moved = clamp_into(&mut person.p, &mut person.v, lo, hi);
+                if let Some((rlo, rhi)) = region {
+                    moved |= clamp_into(&mut person.p, &mut person.v, rlo, rhi);
+                }
+                for w in walls {
+                    moved |= push_out_of_wall(&mut person.p, &mut person.v, r, w);
+                }
+                if !moved {
+                    break;
+                }
+            }
+            let p = person.p;
+            match &mut person.kind {
+                Kind::Social { goals, goal, .. } => {
+                    if (goals[*goal] - p).norm() < prm.goal_radius_m {
+                        let m = goals.len();
+                        let k = (person.normal.uniform() * (m - 1) as f64) as usize;
+                        let k = k.min(m - 2);
+                        *goal = if k >= *goal { k + 1 } else { k };
+                    }
+                }
+                kind @ Kind::Waypoint { .. } => {
+                    let mut leg_over = false;
+                    if let Kind::Waypoint {
+                        target,
+                        pause_s,
+                        pause_left,
+                        leg_left,
+                        walking,
+                        ..
+                    } = kind
+                    {
+                        if *walking {
+                            *leg_left -= h;
+                            if (*target - p).norm() < prm.waypoint_tolerance_m {
+                                *walking = false;
+                                *pause_left = *pause_s;
+                                person.v = V2::zeros();
+                            } else if *leg_left <= 0.0 {
+                                leg_over = true;
+                            }
+                        }
+                        if !*walking && *pause_left <= 0.0 {
+                            leg_over = true;
+                        }
+                    }
+                    if leg_over {
+                        new_leg(kind, p, r, walls, &prm, &mut person.normal);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Social-force accelerations from other people and walls (no driving term, no noise) for
+    /// the social-force people; zero for the others.
+    fn social_accelerations(&mut self) {
+        let prm = &self.params;
+        let n = self.people.len();
+        for a in &mut self.acc {
+            *a = V2::zeros();
+        }
+        let range = prm.interaction_range_m;
+        for i in 0..n {
+            let pi = &self.people[i];
+            let si = matches!(pi.kind, Kind::Social { .. });
+            for j in (i + 1)..n {
+                let pj = &self.people[j];
+                let sj = matches!(pj.kind, Kind::Social { .. });
+                if !si && !sj {
+                    continue;
+                }
+                let d = pi.p - pj.p;
+                let rij = pi.radius + pj.radius;
+                let dist2 = d.norm_squared();
+                let reach = rij + range;
+                if dist2 > reach * reach {
+                    continue;
+                }
+                let dist = dist2.sqrt();
+                let nij = if dist > 1e-12 {
+                    d / dist
+                } else {
+                    V2::new(1.0, 0.0)
+                };
+                let overlap = rij - dist;
+                let mut mag = prm.person_repulsion_a * (overlap / prm.person_repulsion_b).exp();
+                if overlap > 0.0 {
+                    let closing = (pj.v - pi.v).dot(&nij);
+                    mag += prm.body_force_k * overlap + prm.contact_damping * closing;
+                }
+                let f = nij * mag;
+                if si {
+                    self.acc[i] += f;
+                }
+                if sj {
+                    self.acc[j] -= f;
+                }
+            }
+            if si {
+                let r = pi.radius;
+                let p = [pi.p.x, pi.p.y];
+                let mut a = V2::zeros();
+                let reach = r + range;
+                for w in &self.walls {
+                    let q = w.nearest_point(p);
+                    let d = V2::new(p[0] - q[0], p[1] - q[1]);
+                    let dist2 = d.norm_squared();
+                    if dist2 <= 1e-24 || dist2 > reach * reach {
+                        continue;
+                    }
+                    let dist = dist2.sqrt();
+                    a += d
+                        * (prm.wall_repulsion_a * ((r - dist) / prm.wall_repulsion_b).exp() / dist);
+                }
+                self.acc[i] += a;
+            }
+        }
+    }
+
+    /// The ORCA velocity of reacting person `i` given its preferred velocity in `vel_new[i]`;
+    /// `None` keeps the preferred velocity.
+    fn orca_velocity(&mut self, i: usize, h: f64, drone: Option<&DroneAgent>) -> Option<V2> {
+        let prm = &self.params;
+        let me = &self.people[i];
+        let d = drone?;
+        let v_pref = self.vel_new[i];
+        let nominal = match &me.kind {
+            Kind::Social { v0, .. } => *v0,
+            Kind::Waypoint {
+                leg_speed,
+                speed_mean,
+                ..
+            } => leg_speed.max(*speed_mean),
+        };
+        let vmax = prm.max_speed_factor * nominal;
+        // Out of reach within the horizon: no velocity of ours can meet the drone.
+        let gap = (v2(d.pos) - me.p).norm() - me.radius - d.radius;
+        if gap > prm.orca_time_horizon_s * (vmax + v2(d.vel).norm()) {
+            return None;
+        }
+        let max_speed = vmax as f32;
+        let time_step = h as f32;
+        let self_agent = Agent {
+            position: Vec2::ZERO,
+            velocity: to_glam(me.v),
+            radius: me.radius as f32,
+            avoidance_responsibility: 1.0,
+        };
+        // The `k` nearest people within the neighbour distance, nearest first (ties: lower index).
+        self.near.clear();
+        let nd2 = prm.orca_neighbour_dist_m * prm.orca_neighbour_dist_m;
+        let k = prm.orca_max_neighbours;
+        for (j, o) in self.people.iter().enumerate() {
+            if j == i || k == 0 {
+                continue;
+            }
+            let d2 = (o.p - me.p).norm_squared();
+            if d2 >= nd2 || (self.near.len() == k && self.near.last().is_some_and(|l| d2 >= l.0)) {
+                continue;
+            }
+            if self.near.len() == k {
+                self.near.pop();
+            }
+            let at = self.near.partition_point(|e| e.0 <= d2);
+            self.near.insert(at, (d2, j));
+        }
+        self.agents.clear();
+        let usable = |a: &Agent| {
+            // dodgy_2d's only random branch (see module docs): skip such a neighbour.
+            let rel = a.position;
+            let sum_r = self_agent.radius + a.radius;
+            let w = self_agent.velocity - a.velocity - rel / time_step;
+            let recip = w.length_recip();
+            rel.is_finite()
+                && a.velocity.is_finite()
+                && (rel.length_squared() > sum_r * sum_r || (recip.is_finite() && recip > 0.0))
+        };
+        let share = prm.orca_drone_share;
+        let a = Agent {
+            position: to_glam(v2(d.pos) - me.p),
+            velocity: to_glam(v2(d.vel)),
+            radius: d.radius as f32,
+            avoidance_responsibility: ((1.0 - share) / share) as f32,
+        };
+        if usable(&a) {
+            self.agents.push(Cow::Owned(a));
+        }
+        for &(_, j) in &self.near {
+            let o = &self.people[j];
+            let a = Agent {
+                position: to_glam(o.p - me.p),
+                velocity: to_glam(o.v),
+                radius: o.radius as f32,
+                avoidance_responsibility: 1.0,
+            };
+            if usable(&a) {
+                self.agents.push(Cow::Owned(a));
+            }
+        }
+        if self.agents.is_empty() {
+            return None;
+        }
+        let pref = to_glam(v_pref);
+        if !(pref.is_finite()
+            && self_agent.velocity.is_finite()
+            && max_speed.is_finite()
+            && time_step > 0.0)
+        {
+            return None;
+        }
+        let options = AvoidanceOptions {
+            obstacle_margin: 0.0,
+            time_horizon: prm.orca_time_horizon_s as f32,
+            obstacle_time_horizon: prm.orca_time_horizon_s as f32,
+        };
+        let v = self_agent.compute_avoiding_velocity(
+            &self.agents,
+            &[],
+            pref,
+            max_speed,
+            time_step,
+            &options,
+        );
+        v.is_finite()
+            .then(|| V2::new(f64::from(v.x), f64::from(v.y)))
+    }
+
+    /// Number of people.
+    pub fn len(&self) -> usize {
+        self.people.len()
+    }
+
+    /// Whether there are no people.
+    pub fn is_empty(&self) -> bool {
+        self.people.is_empty()
+    }
+
+    /// Position of person `i`, m (NaN if `i` is out of range).
+    pub fn position(&self, i: usize) -> Vector2<f64> {
+        self.people
+            .get(i)
+            .map_or(V2::from_element(f64::NAN), |p| p.p)
+    }
+
+    /// Velocity of person `i`, m/s (NaN if `i` is out of range).
+    pub fn velocity(&self, i: usize) -> Vector2<f64> {
+        self.people
+            .get(i)
+            .map_or(V2::from_element(f64::NAN), |p| p.v)
+    }
+
+    /// Radius of person `i`, m (NaN if `i` is out of range).
+    pub fn radius(&self, i: usize) -> f64 {
+        self.people.get(i).map_or(f64::NAN, |p| p.radius)
+    }
+
+    /// Whether person `i` avoids the drone (`false` if `i` is out of range).
+    pub fn reacts(&self, i: usize) -> bool {
+        self.people.get(i).is_some_and(|p| p.reacts)
+    }
+
+    /// Where person `i` is heading: its goal or waypoint, m (NaN if `i` is out of range).
+    pub fn target(&self, i: usize) -> Vector2<f64> {
+        match self.people.get(i).map(|p| &p.kind) {
+            Some(Kind::Social { goals, goal, .. }) => goals[*goal],
+            Some(Kind::Waypoint { target, .. }) => *target,
+            None => V2::from_element(f64::NAN),
+        }
+    }
+
+    /// The desired speed v0 of a social-force person, or the current leg speed of a
+    /// random-waypoint one, m/s (NaN if `i` is out of range).
+    pub fn nominal_speed(&self, i: usize) -> f64 {
+        match self.people.get(i).map(|p| &p.kind) {
+            Some(Kind::Social { v0, .. }) => *v0,
+            Some(Kind::Waypoint { leg_speed, .. }) => *leg_speed,
+            None => f64::NAN,
+        }
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The walls.
+    pub fn walls(&self) -> &[Wall2] {
+        &self.walls
+    }
+
+    /// The bounds rectangle (min, max), m.
+    pub fn bounds(&self) -> ([f64; 2], [f64; 2]) {
+        (
+            [self.bounds_min.x, self.bounds_min.y],
+            [self.bounds_max.x, self.bounds_max.y],
+        )
+    }
+
+    /// The model constants.
+    pub fn params(&self) -> &CrowdParams {
+        &self.params
+    }
+}
+
+/// Entry parameter in [0, 1] of the segment `a`→`b` into the rectangle [`lo`, `hi`], if it
+/// meets it (slab method).
+fn segment_hits(a: V2, b: V2, lo: V2, hi: V2) -> Option<f64> {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for k in 0..2 {
+        if d[k].abs() < 1e-12 {
+            if a[k] < lo[k] || a[k] > hi[k] {
+                return None;
+            }
+        } else {
+            let (u, w) = ((lo[k] - a[k]) / d[k], (hi[k] - a[k]) / d[k]);
+            t0 = t0.max(u.min(w));
+            t1 = t1.min(u.max(w));
+            if t0 > t1 {
+                return None;
+            }
+        }
+    }
+    Some(t0)
+}
+
+/// Margin by which `wall` is inflated for the line-of-sight test from `a` to `b`: the radius
+/// plus 5 cm, or nothing when an end is already that close (hugging a wall, or a goal beside
+/// one), so that only a segment crossing the wall itself counts as blocked there.
+fn sight_margin(a: V2, b: V2, r: f64, wall: &Wall2) -> f64 {
+    let m = r + 0.05;
+    let near = |p: V2| wall.distance_squared([p.x, p.y]) < m * m;
+    if near(a) || near(b) {
+        0.0
+    } else {
+        m
+    }
+}
+
+fn blocks(a: V2, b: V2, r: f64, wall: &Wall2) -> Option<f64> {
+    let m = r + 0.05;
+    // The raw rectangle is inside the inflated one: test that first, it is usually clear.
+    let t = segment_hits(
+        a,
+        b,
+        wall.min_v().add_scalar(-m),
+        wall.max_v().add_scalar(m),
+    )?;
+    if sight_margin(a, b, r, wall) == m {
+        Some(t)
+    } else {
+        segment_hits(a, b, wall.min_v(), wall.max_v())
+    }
+}
+
+/// Where a person at `p` heading for `goal` aims: `goal` itself when the straight line is clear
+/// of walls; otherwise the next corner of the shortest way around the first blocking wall,
+/// going round its corners (inflated by radius + clearance, inside [`lo_ok`, `hi_ok`] and clear
+/// of other walls) one way or the other until the goal is in sight. Helbing & Molnár (1995)
+/// route pedestrians along polygons of such edges; this is a local version of it that handles
+/// isolated convex obstacles (one wall at a time), not mazes.
+fn detour_target(
+    p: V2,
+    goal: V2,
+    r: f64,
+    walls: &[Wall2],
+    lo_ok: V2,
+    hi_ok: V2,
+    prm: &CrowdParams,
+) -> V2 {
+    let mut first: Option<(f64, usize)> = None;
+    for (j, w) in walls.iter().enumerate() {
+        if let Some(t) = blocks(p, goal, r, w) {
+            if first.is_none_or(|(t0, _)| t < t0) {
+                first = Some((t, j));
+            }
+        }
+    }
+    let Some((_, j)) = first else {
+        return goal;
+    };
+    let w = &walls[j];
+    let c = r + prm.detour_clearance_m;
+    let (lo, hi) = (w.min_v().add_scalar(-c), w.max_v().add_scalar(c));
+    // Counter-clockwise.
+    let corners = [lo, V2::new(hi.x, lo.y), hi, V2::new(lo.x, hi.y)];
+    let usable = corners.map(|k| {
+        k.x >= lo_ok.x
+            && k.x <= hi_ok.x
+            && k.y >= lo_ok.y
+            && k.y <= hi_ok.y
+            && walls
+                .iter()
+                .all(|o| o.distance_squared([k.x, k.y]) >= r * r)
+    });
+    // A corner this close counts as reached: aim at the next one.
+    let reach = 0.5 * prm.detour_clearance_m;
+    let mut best: Option<(f64, V2)> = None;
+    for s in 0..4 {
+        if !usable[s] || blocks(p, corners[s], r, w).is_some() {
+            continue;
+        }
+        for dir in [1, 3] {
+            let mut cost = (corners[s] - p).norm();
+            let mut k = s;
+            let mut path = [s; 4];
+            for len in 1..=4 {
+                if blocks(corners[k], goal, r, w).is_none() {
+                    cost += (goal - corners[k]).norm();
+                    let aim = if (corners[s] - p).norm() > reach {
+                        corners[s]
+                    } else if len > 1 {
+                        corners[path[1]]
+                    } else {
+                        goal
+                    };
+                    if best.is_none_or(|(c0, _)| cost < c0) {
+                        best = Some((cost, aim));
+                    }
+                    break;
+                }
+                if len == 4 {
+                    break;
+                }
+                let next = (k + dir) % 4;
+                if !usable[next] {
+                    break;
+                }
+                cost += (corners[next] - corners[k]).norm();
+                path[len] = next;
+                k = next;
+            }
+        }
+    }
+    best.map_or(goal, |(_, k)| k)
+}
+
+/// Starts a new random-waypoint leg from `p`: draws the waypoint and the leg speed.
+fn new_leg(
+    kind: &mut Kind,
+    p: V2,
+    r: f64,
+    walls: &[Wall2],
+    prm: &CrowdParams,
+    normal: &mut Normal,
+) {
+    if let Kind::Waypoint {
+        region_min,
+        region_max,
+        speed_mean,
+        speed_std,
+        target,
+        leg_speed,
+        pause_left,
+        leg_left,
+        walking,
+        ..
+    } = kind
+    {
+        let span = *region_max - *region_min;
+        let mut w = *region_min;
+        for _ in 0..prm.waypoint_redraws.max(1) {
+            let (ux, uy) = (normal.uniform(), normal.uniform());
+            w = *region_min + V2::new(ux * span.x, uy * span.y);
+            if walls.iter().all(|wall| wall.distance([w.x, w.y]) >= r) {
+                break;
+            }
+        }
+        *target = w;
+        *leg_speed = (*speed_mean + *speed_std * normal.standard())
+            .clamp(WAYPOINT_SPEED_MIN, WAYPOINT_SPEED_MAX);
+        *leg_left = 2.0 * (w - p).norm() / *leg_speed + LEG_SLACK_S;
+        *pause_left = 0.0;
+        *walking = true;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: f64 = 1.0 / 240.0;
+
+    /// 12 × 8 m hall: outer walls (0.3 m slabs just outside) with a 1.2 m door in the middle of
+    /// each side, and two pillars.
+    fn hall() -> (Vec<Wall2>, [f64; 2], [f64; 2], Vec<[f64; 2]>) {
+        let t = 0.3;
+        let walls = vec![
+            // bottom (y < 0), door at x ∈ [5.4, 6.6]
+            Wall2::new([-t, -t], [5.4, 0.0]),
+            Wall2::new([6.6, -t], [12.0 + t, 0.0]),
+            // top
+            Wall2::new([-t, 8.0], [5.4, 8.0 + t]),
+            Wall2::new([6.6, 8.0], [12.0 + t, 8.0 + t]),
+            // left (x < 0), door at y ∈ [3.4, 4.6]
+            Wall2::new([-t, -t], [0.0, 3.4]),
+            Wall2::new([-t, 4.6], [0.0, 8.0 + t]),
+            // right
+            Wall2::new([12.0, -t], [12.0 + t, 3.4]),
+            Wall2::new([12.0, 4.6], [12.0 + t, 8.0 + t]),
+            // pillars on door-to-door lines
+            Wall2::new([2.9, 1.9], [3.7, 2.7]),
+            Wall2::new([8.3, 5.3], [9.1, 6.1]),
+        ];
+        let goals = vec![[0.4, 4.0], [11.6, 4.0], [6.0, 0.4], [6.0, 7.6]];
+        (walls, [0.0, 0.0], [12.0, 8.0], goals)
+    }
+
+    /// `n` ≤ 24 social-force people on a grid in the hall, their first goals spread over the
+    /// doors.
+    fn social_crowd(n: usize, seed: u64) -> Crowd {
+        social_crowd_with(n, seed, false)
+    }
+
+    fn social_crowd_with(n: usize, seed: u64, reacts: bool) -> Crowd {
+        let (walls, bmin, bmax, goals) = hall();
+        let mut people = Vec::new();
+        let mut k = 0usize;
+        'outer: for row in 0..4 {
+            for col in 0..6 {
+                if people.len() == n {
+                    break 'outer;
+                }
+                let start = [1.5 + 1.8 * col as f64, 1.2 + 1.8 * row as f64];
+                let mut g = goals.clone();
+                g.rotate_left(k % 4);
+                k += 1;
+                people.push(PersonSpec {
+                    start,
+                    radius: 0.22 + 0.02 * (k % 4) as f64,
+                    model: WalkModel::SocialForce {
+                        goals: g,
+                        speed_mean: 1.34,
+                        speed_std: 0.26,
+                    },
+                    reacts,
+                });
+            }
+        }
+        assert_eq!(people.len(), n);
+        Crowd::new(people, walls, bmin, bmax, CrowdParams::default(), seed).expect("valid crowd")
+    }
+
+    fn trajectory(c: &mut Crowd, steps: usize, drone: Option<&DroneAgent>) -> Vec<u64> {
+        let mut out = Vec::new();
+        for _ in 0..steps {
+            c.step(DT, drone);
+            for i in 0..c.len() {
+                let p = c.position(i);
+                out.push(p.x.to_bits());
+                out.push(p.y.to_bits());
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn same_seed_is_bit_identical_and_seeds_differ() {
+        let a = trajectory(&mut social_crowd(12, 7), 2400, None);
+        let b = trajectory(&mut social_crowd(12, 7), 2400, None);
+        let c = trajectory(&mut social_crowd(12, 8), 2400, None);
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+    }
+
+    #[test]
+    fn social_force_hall_speeds_walls_and_spacing() {
+        // 14 people (0.15 per m²) for 60 s, pooled over three seeds. (At 20–24 people the
+        // door-to-door counterflow slows the pooled mean to ≈ 0.95–1.0 m/s.)
+        let mut speed_sum = 0.0;
+        let mut samples = 0usize;
+        let mut min_ratio = f64::INFINITY;
+        let mut goal_switches = 0usize;
+        let mut people = 0usize;
+        for seed in 0..3 {
+            let mut c = social_crowd(14, seed);
+            let n = c.len();
+            people += n;
+            let walls = c.walls().to_vec();
+            let mut targets: Vec<_> = (0..n).map(|i| c.target(i)).collect();
+            for _ in 0..(60.0 / DT) as usize {
+                c.step(DT, None);
+                for (i, last) in targets.iter_mut().enumerate() {
+                    let p = c.position(i);
+                    let r = c.radius(i);
+                    speed_sum += c.velocity(i).norm();
+                    samples += 1;
+                    assert!(
+                        p.x >= r - 1e-9 && p.x <= 12.0 - r + 1e-9,
+                        "x out of bounds: {p}"
+                    );
+                    assert!(
+                        p.y >= r - 1e-9 && p.y <= 8.0 - r + 1e-9,
+                        "y out of bounds: {p}"
+                    );
+                    for (j, w) in walls.iter().enumerate() {
+                        let d = w.distance([p.x, p.y]);
+                        assert!(d >= r - 1e-9, "person {i} overlaps wall {j}: {d} < {r}");
+                    }
+                    if c.target(i) != *last {
+                        goal_switches += 1;
+                        *last = c.target(i);
+                    }
+                    for j in (i + 1)..n {
+                        let ratio = (p - c.position(j)).norm() / (r + c.radius(j));
+                        min_ratio = min_ratio.min(ratio);
+                    }
+                }
+            }
+        }
+        let mean = speed_sum / samples as f64;
+        eprintln!(
+            "mean speed {mean:.3} m/s, min distance/(ri+rj) {min_ratio:.3}, \
+             goal switches {goal_switches} for {people} people"
+        );
+        assert!((1.0..=1.6).contains(&mean), "mean speed {mean}");
+        assert!(min_ratio > 0.5, "min pairwise distance ratio {min_ratio}");
+        // People really cross the hall: 60 s at ≈ 1 m/s over ≈ 6–11 m legs is ≈ 7 goals each.
+        assert!(
+            goal_switches >= 4 * people,
+            "only {goal_switches} goal switches"
+        );
+    }
+
+    #[test]
+    fn social_force_walks_around_a_pillar() {
+        let person = sf([1.0, 4.0], vec![[11.0, 4.0], [1.0, 4.0]]);
+        let pillar = Wall2::new([5.5, 3.6], [6.5, 4.4]);
+        let run = |params: CrowdParams| {
+            let mut c = Crowd::new(
+                vec![person.clone()],
+                vec![pillar],
+                [0.0, 0.0],
+                [12.0, 8.0],
+                params,
+                4,
+            )
+            .expect("ok");
+            for k in 0..(12.0 / DT) as usize {
+                c.step(DT, None);
+                let p = c.position(0);
+                assert!(
+                    pillar.distance([p.x, p.y]) >= c.radius(0) - 1e-9,
+                    "in the pillar: {p}"
+                );
+                if c.target(0).x < 5.0 {
+                    return Some(k as f64 * DT);
+                }
+            }
+            None
+        };
+        let with = run(CrowdParams::default());
+        let straight = run(CrowdParams {
+            detour_clearance_m: 0.0,
+            ..CrowdParams::default()
+        });
+        eprintln!("goal reached after {with:?} s with detours, {straight:?} s without");
+        // 10 m at v0 ≈ 1.3 m/s is ≈ 8 s; pinned to the pillar's face it takes far longer.
+        assert!(with.is_some_and(|t| t < 11.0), "{with:?}");
+        assert!(straight.is_none_or(|t| t > 11.0), "{straight:?}");
+    }
+
+    #[test]
+    fn random_waypoint_stays_in_region_and_moves() {
+        let (walls, bmin, bmax, _) = hall();
+        let (lo, hi) = ([1.0, 1.0], [6.0, 4.0]); // contains the pillar [2.9,3.7]×[1.9,2.7]
+        let people: Vec<_> = (0..4)
+            .map(|k| PersonSpec {
+                start: [1.5 + k as f64, 1.5],
+                radius: 0.25,
+                model: WalkModel::RandomWaypoint {
+                    region_min: lo,
+                    region_max: hi,
+                    speed_mean: 1.2,
+                    speed_std: 0.3,
+                    pause_s: 1.0,
+                },
+                reacts: k % 2 == 1,
+            })
+            .collect();
+        let mut c = Crowd::new(
+            people,
+            walls.clone(),
+            bmin,
+            bmax,
+            CrowdParams::default(),
+            11,
+        )
+        .expect("ok");
+        let mut switches = 0;
+        let mut targets: Vec<_> = (0..c.len()).map(|i| c.target(i)).collect();
+        let mut max_speed: f64 = 0.0;
+        for _ in 0..(120.0 / DT) as usize {
+            c.step(DT, None);
+            for (i, last) in targets.iter_mut().enumerate() {
+                let p = c.position(i);
+                let t = c.target(i);
+                assert!(
+                    p.x >= lo[0] && p.x <= hi[0] && p.y >= lo[1] && p.y <= hi[1],
+                    "person {i} left its region: {p}"
+                );
+                assert!(
+                    t.x >= lo[0] && t.x <= hi[0] && t.y >= lo[1] && t.y <= hi[1],
+                    "waypoint outside the region: {t}"
+                );
+                for w in &walls {
+                    assert!(
+                        w.distance([p.x, p.y]) >= c.radius(i) - 1e-9,
+                        "in a wall: {p}"
+                    );
+                }
+                max_speed = max_speed.max(c.velocity(i).norm());
+                if t != *last {
+                    switches += 1;
+                    *last = t;
+                }
+            }
+        }
+        eprintln!("waypoint switches {switches}, max speed {max_speed:.3}");
+        // 120 s of ≈ 3 m legs at ≈ 1.2 m/s with 1 s pauses: ≈ 30 legs each.
+        assert!(switches >= 40, "only {switches} waypoints reached");
+        assert!(
+            max_speed <= WAYPOINT_SPEED_MAX * 1.3 + 1e-6,
+            "max speed {max_speed}"
+        );
+    }
+
+    /// One social-force person walking from (1, 4) toward (11, 4) past a drone hovering at (6, 4).
+    /// Returns the minimum distance to the drone and the trajectory bits.
+    fn pass_drone(reacts: bool, drone: Option<&DroneAgent>) -> (f64, Vec<u64>) {
+        let person = PersonSpec {
+            start: [1.0, 4.0],
+            radius: 0.25,
+            model: WalkModel::SocialForce {
+                goals: vec![[11.0, 4.0], [1.0, 4.0]],
+                speed_mean: 1.34,
+                speed_std: 0.26,
+            },
+            reacts,
+        };
+        let mut c = Crowd::new(
+            vec![person],
+            vec![],
+            [0.0, 0.0],
+            [12.0, 8.0],
+            CrowdParams::default(),
+            5,
+        )
+        .expect("ok");
+        let mut min_d = f64::INFINITY;
+        let mut bits = Vec::new();
+        for _ in 0..(9.0 / DT) as usize {
+            c.step(DT, drone);
+            let p = c.position(0);
+            min_d = min_d.min((p - V2::new(6.0, 4.0)).norm());
+            bits.push(p.x.to_bits());
+            bits.push(p.y.to_bits());
+        }
+        assert!(
+            c.position(0).x > 9.0,
+            "never got past the drone: {}",
+            c.position(0)
+        );
+        (min_d, bits)
+    }
+
+    #[test]
+    fn reacting_person_avoids_drone_and_non_reacting_ignores_it() {
+        let drone = DroneAgent {
+            pos: [6.0, 4.0],
+            vel: [0.0, 0.0],
+            radius: 0.3,
+        };
+        let (d_react, _) = pass_drone(true, Some(&drone));
+        let (d_plain, bits_with) = pass_drone(false, Some(&drone));
+        let (_, bits_without) = pass_drone(false, None);
+        eprintln!("min distance: reacting {d_react:.3}, non-reacting {d_plain:.3}");
+        assert_eq!(bits_with, bits_without);
+        assert!(
+            d_plain < 0.3,
+            "non-reacting person should walk through: {d_plain}"
+        );
+        assert!(d_react > d_plain + 0.2, "{d_react} vs {d_plain}");
+        assert!(
+            d_react > 0.9 * (0.25 + 0.3),
+            "reacting person came too close: {d_react}"
+        );
+    }
+
+    #[test]
+    fn non_reacting_crowd_identical_with_and_without_drone() {
+        let drone = DroneAgent {
+            pos: [6.0, 4.0],
+            vel: [0.3, -0.2],
+            radius: 0.3,
+        };
+        let a = trajectory(&mut social_crowd(12, 2), 1200, Some(&drone));
+        let b = trajectory(&mut social_crowd(12, 2), 1200, None);
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn reacting_people_out_of_the_drones_reach_walk_by_their_model() {
+        let far = DroneAgent {
+            pos: [60.0, 40.0],
+            vel: [1.0, 0.0],
+            radius: 0.3,
+        };
+        let near = DroneAgent {
+            pos: [6.0, 4.0],
+            vel: [0.0, 0.0],
+            radius: 0.3,
+        };
+        let plain = trajectory(&mut social_crowd_with(12, 9, false), 1200, None);
+        let reacting = trajectory(&mut social_crowd_with(12, 9, true), 1200, None);
+        let reacting_far = trajectory(&mut social_crowd_with(12, 9, true), 1200, Some(&far));
+        let reacting_near = trajectory(&mut social_crowd_with(12, 9, true), 1200, Some(&near));
+        assert_eq!(plain, reacting);
+        assert_eq!(plain, reacting_far);
+        assert_ne!(plain, reacting_near);
+    }
+
+    fn sf(start: [f64; 2], goals: Vec<[f64; 2]>) -> PersonSpec {
+        PersonSpec {
+            start,
+            radius: 0.25,
+            model: WalkModel::SocialForce {
+                goals,
+                speed_mean: 1.34,
+                speed_std: 0.26,
+            },
+            reacts: false,
+        }
+    }
+
+    fn key_of(people: Vec<PersonSpec>, walls: Vec<Wall2>, params: CrowdParams) -> String {
+        match Crowd::new(people, walls, [0.0, 0.0], [12.0, 8.0], params, 1) {
+            Ok(_) => "ok".into(),
+            Err(e) => {
+                assert!(e.to_string().starts_with(&e.key), "{e}");
+                e.key
+            }
+        }
+    }
+
+    #[test]
+    fn constructor_errors_name_the_key() {
+        let g = vec![[1.0, 1.0], [5.0, 5.0]];
+        let good = sf([2.0, 2.0], g.clone());
+        let none = Vec::new;
+        let p = CrowdParams::default;
+        assert_eq!(key_of(vec![good.clone()], none(), p()), "ok");
+
+        let mut bad = good.clone();
+        bad.radius = 0.0;
+        assert_eq!(
+            key_of(vec![good.clone(), bad], none(), p()),
+            "people[1].radius"
+        );
+        let mut bad = good.clone();
+        bad.radius = f64::NAN;
+        assert_eq!(key_of(vec![bad], none(), p()), "people[0].radius");
+        let mut bad = good.clone();
+        bad.start = [f64::INFINITY, 0.0];
+        assert_eq!(key_of(vec![bad], none(), p()), "people[0].start");
+        let bad = sf([2.0, 2.0], vec![[1.0, 1.0]]);
+        assert_eq!(key_of(vec![bad], none(), p()), "people[0].model.goals");
+        let bad = sf([2.0, 2.0], vec![[1.0, 1.0], [f64::NAN, 1.0]]);
+        assert_eq!(key_of(vec![bad], none(), p()), "people[0].model.goals[1]");
+        let bad = sf([2.0, 2.0], vec![[1.0, 1.0], [3.5, 3.5]]);
+        let wall = Wall2::new([3.0, 3.0], [4.0, 4.0]);
+        assert_eq!(
+            key_of(vec![bad], vec![wall], p()),
+            "people[0].model.goals[1]"
+        );
+        let bad = sf([3.2, 2.9], g.clone()); // disc reaches into the wall
+        assert_eq!(key_of(vec![bad], vec![wall], p()), "people[0].start");
+        let bad = sf([13.0, 2.0], g.clone());
+        assert_eq!(key_of(vec![bad], none(), p()), "people[0].start");
+        let mut bad = good.clone();
+        bad.model = WalkModel::SocialForce {
+            goals: g.clone(),
+            speed_mean: -1.0,
+            speed_std: 0.1,
+        };
+        assert_eq!(key_of(vec![bad], none(), p()), "people[0].model.speed_mean");
+        let rw = |region_max: [f64; 2], speed_std: f64, pause_s: f64| PersonSpec {
+            start: [2.0, 2.0],
+            radius: 0.25,
+            model: WalkModel::RandomWaypoint {
+                region_min: [1.0, 1.0],
+                region_max,
+                speed_mean: 1.0,
+                speed_std,
+                pause_s,
+            },
+            reacts: true,
+        };
+        assert_eq!(key_of(vec![rw([4.0, 4.0], 0.1, 1.0)], none(), p()), "ok");
+        assert_eq!(
+            key_of(vec![rw([0.5, 4.0], 0.1, 1.0)], none(), p()),
+            "people[0].model.region_max"
+        );
+        assert_eq!(
+            key_of(vec![rw([4.0, 4.0], -0.1, 1.0)], none(), p()),
+            "people[0].model.speed_std"
+        );
+        assert_eq!(
+            key_of(vec![rw([4.0, 4.0], 0.1, f64::NAN)], none(), p()),
+            "people[0].model.pause_s"
+        );
+        assert_eq!(
+            key_of(vec![rw([1.5, 4.0], 0.1, 1.0)], none(), p()),
+            "people[0].start"
+        );
+        let w = Wall2::new([5.0, 5.0], [4.0, 6.0]);
+        assert_eq!(key_of(vec![good.clone()], vec![w], p()), "walls[0].max");
+        let mut prm = p();
+        prm.tau_s = 0.0;
+        assert_eq!(key_of(vec![good.clone()], none(), prm), "params.tau_s");
+        let mut prm = p();
+        prm.orca_drone_share = 1.5;
+        assert_eq!(
+            key_of(vec![good.clone()], none(), prm),
+            "params.orca_drone_share"
+        );
+        let e = Crowd::new(vec![], vec![], [0.0, 0.0], [0.0, 8.0], p(), 1);
+        assert_eq!(e.err().map(|e| e.key), Some("bounds_max".to_string()));
+    }
+
+    #[test]
+    fn bad_step_input_does_not_panic_or_move() {
+        let mut c = social_crowd(3, 1);
+        let before = trajectory(&mut c.clone(), 1, None);
+        let drone = DroneAgent {
+            pos: [f64::NAN, 0.0],
+            vel: [0.0, 0.0],
+            radius: 0.3,
+        };
+        c.step(f64::NAN, None);
+        c.step(-1.0, None);
+        c.step(0.0, Some(&drone));
+        assert_eq!(c.time(), 0.0);
+        assert_eq!(trajectory(&mut c, 1, Some(&drone)), before);
+        assert!(c.position(99).x.is_nan());
+        assert!(!c.reacts(99));
+        // A long step is substepped and stays within the walls.
+        c.step(5.0, None);
+        assert!((c.time() - 5.0 - DT).abs() < 1e-12);
+        for i in 0..c.len() {
+            let p = c.position(i);
+            assert!(c
+                .walls()
+                .iter()
+                .all(|w| w.distance([p.x, p.y]) >= c.radius(i) - 1e-9));
+        }
+    }
+
+    #[test]
+    fn specs_round_trip_through_serde() {
+        let spec = sf([2.0, 2.0], vec![[1.0, 1.0], [5.0, 5.0]]);
+        let json = serde_json::to_string(&spec).expect("serialize");
+        assert!(json.contains("\"kind\":\"social_force\""), "{json}");
+        let back: PersonSpec = serde_json::from_str(&json).expect("deserialize");
+        assert_eq!(back, spec);
+        let typo = json.replace("speed_std", "speed_sdt");
+        assert!(serde_json::from_str::<PersonSpec>(&typo).is_err());
+        let p: CrowdParams = serde_json::from_str(r#"{"tau_s": 0.4}"#).expect("partial params");
+        assert_eq!(p.tau_s, 0.4);
+        assert_eq!(
+            p.person_repulsion_b,
+            CrowdParams::default().person_repulsion_b
+        );
+    }
+}
