@@ -18,6 +18,7 @@ use crate::attitude::{desired_rotation, world_to_yaw_frame, AttitudeLoop};
 use crate::config::{ControllerConfig, YawMode};
 use crate::error::ControlError;
 use crate::mpc::Mpc;
+use crate::reactive::{self, ReactiveConfig};
 use crate::schedule::Schedule;
 use crate::{check_inputs, check_rpm, Controller};
 
@@ -39,6 +40,11 @@ pub struct MpcCascade {
     yaw_rate_max: f64,
     /// The heading reference has been set once (the first step jumps to it).
     yaw_set: bool,
+    reactive: ReactiveConfig,
+    radius: f64,
+    gravity: f64,
+    tilt_max: f64,
+    activations: usize,
 }
 
 /// Below this reference speed (m/s) or look-ahead distance (m) the heading is held.
@@ -77,6 +83,11 @@ impl MpcCascade {
             look_ahead: cfg.yaw_look_ahead,
             yaw_rate_max: cfg.yaw_rate_max,
             yaw_set: false,
+            reactive: cfg.reactive.clone(),
+            radius: vehicle.collision_radius,
+            gravity,
+            tilt_max: cfg.mpc.tilt_max,
+            activations: 0,
         })
     }
 
@@ -112,6 +123,38 @@ impl MpcCascade {
     }
 }
 
+impl MpcCascade {
+    /// The reactive layer (see [`crate::reactive`]): replaces the horizontal command when ORCA
+    /// finds the MPC's planned velocity unsafe.
+    fn react(&mut self, t: f64, state: &State) {
+        let k = (self.reactive.look_ahead / self.period).round() as usize;
+        let preferred = self.mpc.planned_velocity(k.max(1));
+        let r = reactive::safe_velocity(
+            &self.reactive,
+            t,
+            state,
+            self.radius,
+            &preferred,
+            self.mpc.predictor(),
+            self.mpc.predicted_path(),
+            self.period,
+        );
+        if !r.active {
+            return;
+        }
+        let mut a = (r.safe_velocity - Vector3::new(state.vel_world.x, state.vel_world.y, 0.0))
+            / self.reactive.response_time;
+        let a_max = self.gravity * self.tilt_max.tan();
+        if a.norm() > a_max {
+            a *= a_max / a.norm();
+        }
+        // The MPC's model: v̇x = g·θ, v̇y = −g·φ.
+        self.u[2] = (a.x / self.gravity).clamp(-self.tilt_max, self.tilt_max);
+        self.u[1] = (-a.y / self.gravity).clamp(-self.tilt_max, self.tilt_max);
+        self.activations += 1;
+    }
+}
+
 impl Controller for MpcCascade {
     fn name(&self) -> &str {
         &self.name
@@ -125,6 +168,7 @@ impl Controller for MpcCascade {
         self.yaw_ref = 0.0;
         self.yaw_rate = 0.0;
         self.yaw_set = false;
+        self.activations = 0;
     }
 
     fn observe(&mut self, observations: &[Observation]) {
@@ -133,6 +177,10 @@ impl Controller for MpcCascade {
 
     fn mpc(&self) -> Option<&Mpc> {
         Some(&self.mpc)
+    }
+
+    fn reactive_activations(&self) -> usize {
+        self.activations
     }
 
     fn control_period(&self) -> f64 {
@@ -153,6 +201,9 @@ impl Controller for MpcCascade {
                 return Err(ControlError::NonFiniteReference { t });
             }
             self.u = out.u;
+            if self.reactive.enabled {
+                self.react(t, state);
+            }
             let heading = self.heading(t, reference);
             self.yaw_rate = if self.yaw_set {
                 (heading - self.yaw_ref) / self.period

@@ -27,6 +27,8 @@ pub struct ControllerConfig {
     pub pid: PidConfig,
     /// How the MPC predicts the obstacles it observes along its horizon.
     pub prediction: PredictionConfig,
+    /// The reactive ORCA safety layer between the MPC and the attitude loop.
+    pub reactive: crate::reactive::ReactiveConfig,
 }
 
 /// Prediction model of the observed (moving or appearing) obstacles. TOML:
@@ -159,6 +161,7 @@ impl ControllerConfig {
         self.attitude.validate("controller.attitude")?;
         self.pid.validate("controller.pid")?;
         self.prediction.validate("controller.prediction")?;
+        self.reactive.validate("controller.reactive")?;
         Ok(())
     }
 }
@@ -173,6 +176,7 @@ impl Default for ControllerConfig {
             attitude: AttitudeConfig::default(),
             pid: PidConfig::default(),
             prediction: PredictionConfig::default(),
+            reactive: crate::reactive::ReactiveConfig::default(),
         }
     }
 }

@@ -30,6 +30,7 @@ pub mod dslpid;
 pub mod error;
 pub mod mpc;
 pub mod qp;
+pub mod reactive;
 mod schedule;
 
 use std::str::FromStr;
@@ -47,6 +48,7 @@ pub use config::{
 pub use dslpid::{DslPid, PidMode};
 pub use error::ControlError;
 pub use mpc::Mpc;
+pub use reactive::ReactiveConfig;
 
 /// A closed-loop controller, called once per plant step.
 pub trait Controller: Send {
@@ -80,6 +82,10 @@ pub trait Controller: Send {
     /// Predicted positions over the horizon (m, world frame), for controllers that plan.
     fn predicted_path(&self) -> Option<&[Vector3<f64>]> {
         None
+    }
+    /// MPC ticks at which a reactive safety layer replaced the command, since the last reset.
+    fn reactive_activations(&self) -> usize {
+        0
     }
     /// Number of obstacle half-spaces the current plan violates (slack > 1e-6), for controllers
     /// that have them.

@@ -566,6 +566,8 @@ pub struct SweepRow {
     pub intrusion_s: f64,
     /// Replans requested.
     pub replans: usize,
+    /// MPC ticks at which the reactive layer replaced the command.
+    pub reactive_activations: usize,
     /// Time to goal over the first plan's reference duration (the empty-world time; NaN if
     /// not reached).
     pub time_ratio: f64,
@@ -618,6 +620,8 @@ pub struct SweepSummary {
     pub replans: usize,
     /// Fewest replans of one episode.
     pub replans_min: usize,
+    /// Reactive-layer activations in all episodes.
+    pub reactive_activations: usize,
     /// Median time-to-goal ratio over successful episodes.
     pub time_ratio_median: f64,
 }
@@ -684,6 +688,7 @@ fn row_of(
                 .map_or(nan, |p| p.min_clearance_m),
             intrusion_s: ep.metrics.people.as_ref().map_or(0.0, |p| p.intrusion_s),
             replans: ep.metrics.replans,
+            reactive_activations: ep.metrics.reactive_activations,
             time_ratio: match (&ep.outcome, &ep.plan) {
                 (crate::Outcome::ReachedGoal { t }, Some(p)) => {
                     t / quadnav_core::Reference::duration(&p.reference)
@@ -716,6 +721,7 @@ fn row_of(
             people_clearance_m: nan,
             intrusion_s: 0.0,
             replans: 0,
+            reactive_activations: 0,
             time_ratio: nan,
         },
     }
@@ -785,6 +791,7 @@ fn summarise(params: &str, x: Option<f64>, rows: &[&SweepRow]) -> SweepSummary {
         },
         replans: rows.iter().map(|r| r.replans).sum(),
         replans_min: rows.iter().map(|r| r.replans).min().unwrap_or(0),
+        reactive_activations: rows.iter().map(|r| r.reactive_activations).sum(),
         time_ratio_median: {
             let mut v: Vec<f64> = ok
                 .iter()
@@ -964,11 +971,11 @@ pub fn sweep_command(
     }
     let wall = clock.elapsed().as_secs_f64();
     let dir = prepare_dir(out, force)?;
-    let mut csv = String::from("combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms,collision_with,collision_fault,people_clearance_m,intrusion_s,replans,time_ratio\n");
+    let mut csv = String::from("combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms,collision_with,collision_fault,people_clearance_m,intrusion_s,replans,reactive_activations,time_ratio\n");
     for r in &rows {
         let _ = writeln!(
             csv,
-            "{},\"{}\",{},{},{},\"{}\",{:.5},{},{:.4},{:.3},{:.4},{:.4},{:.4},{},{},{},{},{:.3},{:.3},{},{},{:.4},{:.3},{},{:.4}",
+            "{},\"{}\",{},{},{},\"{}\",{:.5},{},{:.4},{:.3},{:.4},{:.4},{:.4},{},{},{},{},{:.3},{:.3},{},{},{:.4},{:.3},{},{},{:.4}",
             r.combo,
             r.params,
             r.episode,
@@ -993,6 +1000,7 @@ pub fn sweep_command(
             r.people_clearance_m,
             r.intrusion_s,
             r.replans,
+            r.reactive_activations,
             r.time_ratio
         );
     }
@@ -1025,11 +1033,11 @@ pub fn sweep_command(
             .map_err(anyhow::Error::msg)
             .context("drawing sweep.png")?;
     }
-    sayln!("| params | episodes | success | 95% CI | collision eps (drone at fault / passive) | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] | people clearance [m] | personal space median [s] | replans (min per ep) | time ratio median | fallbacks | almost solved | max iterations |");
-    sayln!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    sayln!("| params | episodes | success | 95% CI | collision eps (drone at fault / passive) | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] | people clearance [m] | personal space median [s] | replans (min per ep) | reactive activations | time ratio median | fallbacks | almost solved | max iterations |");
+    sayln!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for s in &summaries {
         sayln!(
-            "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} ({} / {}) | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {} ({}) | {:.3} | {} | {} | {} |",
+            "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} ({} / {}) | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {} ({}) | {} | {:.3} | {} | {} | {} |",
             if s.params.is_empty() {
                 "(scenario)"
             } else {
@@ -1052,6 +1060,7 @@ pub fn sweep_command(
             s.intrusion_median_s,
             s.replans,
             s.replans_min,
+            s.reactive_activations,
             s.time_ratio_median,
             s.fallbacks,
             s.almost_solved,

@@ -193,6 +193,8 @@ pub struct Metrics {
     pub prediction: &'static str,
     /// Replans requested during the run (successful or not).
     pub replans: usize,
+    /// MPC ticks at which the reactive safety layer replaced the command.
+    pub reactive_activations: usize,
     /// How close the drone came to people (moving obstacles), when there are any.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub people: Option<PeopleMetrics>,
@@ -320,6 +322,7 @@ impl Metrics {
             path_length_m: path_length,
             prediction: "constant_velocity",
             replans: 0,
+            reactive_activations: 0,
             people: None,
         }
     }

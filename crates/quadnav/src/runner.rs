@@ -365,6 +365,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         });
     }
     metrics.replans = autonomy.replans().len();
+    metrics.reactive_activations = autonomy.controller().reactive_activations();
     metrics.prediction = prediction.as_str();
     if !opts.keep_samples {
         samples = Vec::new();

@@ -95,3 +95,83 @@ fn a_client_target_replaces_the_reference() {
     assert!(err < 0.05, "{err}");
     assert_eq!(c.finish(), 0);
 }
+
+/// `request` with extra JSON fields.
+fn request_with(t: f64, s: &State, extra: &str) -> String {
+    let mut r = request(t, s);
+    r.pop();
+    format!("{r},{extra}}}")
+}
+
+#[test]
+fn the_server_reports_its_people_and_takes_the_clients_instead() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/corridor.toml");
+    let scn = quadnav::Scenario::load(&path).expect("valid");
+    let mut log = Vec::new();
+    let mut server =
+        quadnav::serve::Server::new(&scn, quadnav_control::ControllerKind::Mpc, 1, &mut log)
+            .expect("server");
+    let s = State::at_rest(Vector3::new(0.5, 0.0, 0.5));
+    // Its own simulation: every reply says where the students are, by their motion law.
+    let r = server.handle(&request(0.5, &s)).expect("reply");
+    let obs = r.obstacles.expect("simulated obstacles");
+    assert_eq!(obs.len(), 2);
+    for o in &obs {
+        let i = scn
+            .world
+            .obstacles()
+            .iter()
+            .position(|w| w.name == o.name)
+            .expect("a scenario obstacle");
+        let truth = scn.world.obstacle_position(i, 0.5);
+        assert!((Vector3::from(o.pos) - truth).norm() < 1e-9, "{o:?}");
+        assert!((Vector3::from(o.vel.expect("velocity")).norm() - 0.6).abs() < 1e-6);
+    }
+    // An obstacle the scenario does not have is rejected and changes nothing.
+    let e = server
+        .handle(&request_with(
+            0.52,
+            &s,
+            r#""obstacles":[{"name":"nobody","pos":[1,0,0.5]}]"#,
+        ))
+        .expect_err("unknown obstacle");
+    assert!(e.contains("nobody") && e.contains("student_1"), "{e}");
+    assert!(server
+        .handle(&request(0.54, &s))
+        .expect("reply")
+        .obstacles
+        .is_some());
+    // The client's observations replace the simulation from then on...
+    let r = server
+        .handle(&request_with(
+            0.56,
+            &s,
+            r#""obstacles":[{"name":"student_1","pos":[0.9,0.0,0.9],"vel":[0,0,0]}]"#,
+        ))
+        .expect("reply");
+    assert!(r.obstacles.is_none());
+    assert!(r
+        .warning
+        .expect("switch warned")
+        .contains("client's observations"));
+    assert!(server
+        .handle(&request(0.58, &s))
+        .expect("reply")
+        .obstacles
+        .is_none());
+    // ...and the MPC acts on them: a student observed 0.4 m ahead pushes the plan back, one
+    // observed far away does not.
+    let plan_x = |pos: &str| {
+        let mut log = Vec::new();
+        let mut sv =
+            quadnav::serve::Server::new(&scn, quadnav_control::ControllerKind::Mpc, 1, &mut log)
+                .expect("server");
+        let extra = format!(r#""obstacles":[{{"name":"student_1","pos":{pos},"vel":[0,0,0]}}]"#);
+        let r = sv.handle(&request_with(0.0, &s, &extra)).expect("reply");
+        r.cmd.pitch
+    };
+    let near = plan_x("[0.9, 0.0, 0.5]");
+    let far = plan_x("[0.9, 5.0, 0.5]");
+    assert!(near < far - 0.01, "pitch near {near}, far {far}");
+}

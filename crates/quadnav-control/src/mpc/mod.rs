@@ -272,6 +272,12 @@ impl Mpc {
         &self.predicted
     }
 
+    /// Velocity of the plan in force at stage k (1 … N; clamped), m/s.
+    pub fn planned_velocity(&self, k: usize) -> Vector3<f64> {
+        let k = k.clamp(1, self.n);
+        self.plan_x[k - 1].fixed_rows::<3>(3).into_owned()
+    }
+
     /// Obstacle half-spaces of the last step, indexed (k − 1)·M + slot for k = 1 … N.
     pub fn half_spaces(&self) -> &[HalfSpace] {
         &self.planes
