@@ -1,7 +1,9 @@
 //! `mpc_step`: one MPC step (reference sampling, half-space update, data update, warm-started
 //! solve) on the corridor of SPEC §5 with its 7 obstacles (5 nearest in the QP) and on an empty
 //! world, for each backend. The drone follows the reference exactly (state = reference), so
-//! every step warm-starts from a relevant plan. Besides criterion's statistics, a plain timing
+//! every step warm-starts from a relevant plan; the students are observed exactly at every step
+//! (position and velocity) and predicted at constant velocity, as in a run with ideal
+//! perception. Besides criterion's statistics, a plain timing
 //! loop prints the median and p99 over `SAMPLES` consecutive steps.
 
 use std::hint::black_box;
@@ -11,7 +13,7 @@ use std::time::Instant;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 use quadnav_control::{Backend, Mpc, MpcConfig};
-use quadnav_core::{Aabb, Figure8, RefPoint, Reference, State, Vehicle, World};
+use quadnav_core::{Aabb, Figure8, Observation, RefPoint, Reference, State, Vehicle, World};
 
 /// Steps of the plain timing loop.
 const SAMPLES: usize = 2000;
@@ -37,6 +39,7 @@ impl Reference for Line {
 /// A stepper over a window of the reference, wrapping around.
 struct Run {
     mpc: Mpc,
+    world: World,
     reference: Box<dyn Reference>,
     t: f64,
     window: (f64, f64),
@@ -44,6 +47,26 @@ struct Run {
 
 impl Run {
     fn step(&mut self) {
+        let observations: Vec<Observation> = self
+            .world
+            .tracked_indices()
+            .iter()
+            .enumerate()
+            .map(|(id, &i)| {
+                let h = 1e-3;
+                let pos = self.world.obstacle_position(i, self.t);
+                let ahead = self.world.obstacle_position(i, self.t + h);
+                Observation {
+                    id,
+                    stamp: self.t,
+                    pos,
+                    vel: (ahead - pos) / h,
+                    accel_rms: 0.0,
+                    pos_std: 0.0,
+                }
+            })
+            .collect();
+        self.mpc.observe(&observations);
         let r = self.reference.sample(self.t);
         let mut s = State::at_rest(r.pos);
         s.vel_world = r.vel;
@@ -77,13 +100,14 @@ fn run(backend: Backend, obstacles: bool) -> Run {
     let mpc = Mpc::new(
         &cfg,
         &Vehicle::cf2x(),
-        Arc::new(world),
-        vec![],
+        Arc::new(world.clone()),
+        world.tracked(),
         &Default::default(),
     )
     .expect("mpc builds");
     Run {
         mpc,
+        world,
         reference,
         t: window.0,
         window,

@@ -197,6 +197,10 @@ pub fn check_summary(scn: &Scenario) -> String {
                 position[0], position[1]
             ),
         };
+        let motion = match o.spawn_at {
+            Some(ts) => format!("{motion}, appears at t = {ts} s"),
+            None => motion,
+        };
         let _ = writeln!(
             s,
             "  {:<2} {:<14} {:<30} {motion}",

@@ -1582,7 +1582,14 @@ impl Scenario {
             self.file.world.crowd.params,
             seed,
         )
-        .map_err(|e| CoreError::invalid(format!("world.{}", e.key), e.reason.clone()))?;
+        .map_err(|e| {
+            let key = if e.key.starts_with("params") {
+                format!("world.crowd.{}", e.key)
+            } else {
+                format!("world.{}", e.key)
+            };
+            CoreError::invalid(key, e.reason.clone())
+        })?;
         Ok((Some(crowd), indices))
     }
 

@@ -100,6 +100,13 @@ case!(
 case!(thrust_range_empty, "controller.mpc.thrust_min");
 case!(too_many_random_boxes, "world.random_boxes.count");
 case!(huge_time_limit, "mission.time_limit");
+case!(person_inside_wall, "world.people[0].start");
+case!(person_one_goal, "world.people[0].model.goals");
+case!(crowd_bad_param, "world.crowd.params.tau_s");
+case!(perception_bad_dropout, "perception.dropout");
+case!(spawn_at_negative, "world.obstacles[1].spawn_at");
+case!(unknown_prediction, "clairvoyant");
+case!(replan_zero_deadline, "replan.deadline");
 
 #[test]
 fn bad_arguments_exit_with_2() {
