@@ -447,6 +447,13 @@ impl Autonomy {
         self.controller.reset();
     }
 
+    /// Forgets every observation, in the perception and in the controller (whose plan restarts):
+    /// for a switch to another source of observations.
+    pub fn forget_observations(&mut self) {
+        self.perception.reset();
+        self.controller.reset();
+    }
+
     /// The controller.
     pub fn controller(&self) -> &dyn Controller {
         self.controller.as_ref()

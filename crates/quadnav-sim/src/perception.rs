@@ -131,6 +131,15 @@ impl Perception {
         })
     }
 
+    /// Forgets every measurement, estimate and pending delivery (the random stream goes on).
+    pub fn reset(&mut self) {
+        self.next = None;
+        self.pending.clear();
+        self.tracks.iter_mut().for_each(|t| *t = Track::default());
+        self.last.iter_mut().for_each(|o| *o = None);
+        self.delivered.clear();
+    }
+
     /// The settings.
     pub fn config(&self) -> &PerceptionConfig {
         &self.cfg

@@ -413,7 +413,7 @@ impl Server {
             Some(list) => {
                 if !self.client_perception {
                     warnings.push(
-                        "obstacles given: from now on this session uses the client's observations, not its own simulation of the moving obstacles"
+                        "obstacles given: from now on this session uses the client's observations, not its own simulation of the moving obstacles (the controller restarts without the simulated ones)"
                             .to_string(),
                     );
                 }
@@ -439,6 +439,11 @@ impl Server {
         }
         if target.is_some() {
             self.autonomy.set_reference(reference.clone(), false);
+        }
+        // Switching to the client's observations: nothing of the server's own simulation may
+        // linger in the estimates or the prediction.
+        if client_perception && !self.client_perception {
+            self.autonomy.forget_observations();
         }
         let span = self.last_t.map_or(0.0, |t0| (req.t - t0).max(0.0));
         let mut solve: Option<quadnav_core::SolveInfo> = None;
