@@ -63,6 +63,7 @@ impl Run {
                     vel: (ahead - pos) / h,
                     accel_rms: 0.0,
                     pos_std: 0.0,
+                    velocity_known: true,
                 }
             })
             .collect();

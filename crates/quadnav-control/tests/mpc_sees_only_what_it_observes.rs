@@ -60,6 +60,7 @@ fn a_moving_box_counts_only_once_observed() {
         vel: Vector3::zeros(),
         accel_rms: 0.0,
         pos_std: 0.0,
+        velocity_known: true,
     }]);
     mpc.step(0.0, &s, &goal).expect("step");
     let planes: Vec<_> = mpc

@@ -26,6 +26,9 @@ pub struct Observation {
     pub accel_rms: f64,
     /// Standard deviation of the position noise, m (0 for ideal perception).
     pub pos_std: f64,
+    /// False while the velocity is a guess (0 m/s from a single measurement): such an
+    /// obstacle is not known to stand still.
+    pub velocity_known: bool,
 }
 
 /// A future the episode knows exactly (a motion law, or a recorded trajectory of people who

@@ -194,20 +194,24 @@ impl Scene {
         self.place()
     }
 
-    /// The exact future of the people who ignore the drone, sampled every `dt` (s) for
-    /// `duration` (s) exactly as [`Scene::advance`] would move them (`None` for people who react:
-    /// nobody can know theirs). Entry k is person k.
-    pub fn foresee(&self, dt: f64, duration: f64) -> Vec<Option<Arc<dyn Track>>> {
+    /// The exact future of the people who ignore the drone for `duration` (s), simulated at
+    /// step `dt` exactly as [`Scene::advance`] moves them and kept every `keep` steps (linear in
+    /// between; `None` for people who react: nobody can know theirs). Entry k is person k.
+    pub fn foresee(&self, dt: f64, keep: usize, duration: f64) -> Vec<Option<Arc<dyn Track>>> {
         let Some(c) = &self.crowd else {
             return Vec::new();
         };
+        let keep = keep.max(1);
         let mut sim = c.clone();
         let steps = (duration / dt).ceil().max(0.0) as usize;
-        let mut tracks: Vec<Vec<Vector3<f64>>> = vec![Vec::with_capacity(steps + 1); c.len()];
+        let mut tracks: Vec<Vec<Vector3<f64>>> =
+            vec![Vec::with_capacity(steps / keep + 2); c.len()];
         for step in 0..=steps {
-            for (k, &(_, z)) in self.people.iter().enumerate() {
-                let p = sim.position(k);
-                tracks[k].push(Vector3::new(p.x, p.y, z));
+            if step % keep == 0 {
+                for (k, &(_, z)) in self.people.iter().enumerate() {
+                    let p = sim.position(k);
+                    tracks[k].push(Vector3::new(p.x, p.y, z));
+                }
             }
             if step < steps {
                 let mut left = dt;
@@ -218,6 +222,7 @@ impl Scene {
                 }
             }
         }
+        let dt = dt * keep as f64;
         tracks
             .into_iter()
             .enumerate()
@@ -234,12 +239,12 @@ impl Scene {
     }
 
     /// The tracked obstacles of the world (moving, driven, appearing), with oracles: motion laws
-    /// for scripted ones, the foreseen future for people who ignore the drone (`horizon` s at
-    /// step `dt`), none for people who react.
-    pub fn tracked_with_oracles(&self, dt: f64, horizon: f64) -> Vec<Tracked> {
+    /// for scripted ones, the foreseen future for people who ignore the drone (`horizon` s,
+    /// simulated at step `dt` and kept every `keep` steps), none for people who react.
+    pub fn tracked_with_oracles(&self, dt: f64, keep: usize, horizon: f64) -> Vec<Tracked> {
         let mut tracked = self.world.tracked();
         let idx = self.world.tracked_indices();
-        let futures = self.foresee(dt, horizon);
+        let futures = self.foresee(dt, keep, horizon);
         for (k, (i, _)) in self.people.iter().enumerate() {
             if let Some(j) = idx.iter().position(|x| x == i) {
                 tracked[j].oracle = futures.get(k).cloned().flatten();
@@ -647,7 +652,10 @@ impl Episode {
             };
             if let Some(id) = hit {
                 let at_fault = match id {
-                    quadnav_core::ObstacleId::Index(i) if !world.obstacles()[i].is_static() => {
+                    // A fixed obstacle (one that appeared too) cannot run into anything.
+                    quadnav_core::ObstacleId::Index(i)
+                        if !world.obstacles()[i].motion.is_fixed() =>
+                    {
                         let d = world.obstacle_position(i, t_next) - after.pos_world;
                         let v = after.vel_world;
                         let d_xy = Vector3::new(d.x, d.y, 0.0);

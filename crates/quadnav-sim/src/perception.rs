@@ -23,6 +23,8 @@ const TIME_EPS: f64 = 1e-9;
 const ACCEL_FORGET: f64 = 0.05;
 /// Most measurements kept per obstacle for the velocity fit.
 const MAX_WINDOW: usize = 64;
+/// Sensor periods without a measurement after which an obstacle's history restarts.
+const GAP_PERIODS: f64 = 3.0;
 
 /// `[perception]` of a scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -213,6 +215,7 @@ impl Perception {
         let mut o = self.update_track(j, stamp, pos);
         if let Some(v) = vel {
             o.vel = v;
+            o.velocity_known = true;
         }
         self.last[j] = Some(o);
         Some(o)
@@ -221,8 +224,15 @@ impl Perception {
     fn update_track(&mut self, j: usize, stamp: f64, pos: Vector3<f64>) -> Observation {
         let window = self.cfg.velocity_window;
         let tr = &mut self.tracks[j];
-        // A measurement not newer than the last one restarts the history (time went back).
-        if tr.history.back().is_some_and(|&(s, _)| s >= stamp) {
+        // A measurement not newer than the last one restarts the history (time went back), and
+        // so does a gap longer than the window and a few sensor periods (dropouts, out of range):
+        // a velocity across it would be an average over an unseen stretch.
+        let gap = GAP_PERIODS / self.cfg.rate_hz + window;
+        if tr
+            .history
+            .back()
+            .is_some_and(|&(s, _)| s >= stamp || stamp - s > gap)
+        {
             tr.history.clear();
             tr.last_vel = None;
         }
@@ -256,6 +266,7 @@ impl Perception {
             vel,
             accel_rms: tr.accel_ms.sqrt(),
             pos_std: self.cfg.noise_std,
+            velocity_known: tr.history.len() >= 2,
         }
     }
 

@@ -2,9 +2,8 @@
 //! blocked by an obstacle the drone sees standing still (a box that appeared, a door that
 //! closed, a person who stopped), when progress towards the goal stalls, or on a schedule. It
 //! plans against the static world plus those standing obstacles, from where the drone will be
-//! when the plan takes over (`deadline` later: the loop keeps flying the old reference
-//! meanwhile, so it never waits), and the new reference joins the old one smoothly over `blend`
-//! seconds.
+//! when the plan takes over (`deadline` later in simulated time: the loop keeps flying the old
+//! reference meanwhile), and the new reference joins the old one smoothly over `blend` seconds.
 
 use std::sync::Arc;
 
@@ -40,8 +39,9 @@ pub struct ReplanConfig {
     pub stall_progress: f64,
     /// Replan on a schedule every this many seconds (default 0: off).
     pub every: f64,
-    /// Time from the request to the new reference taking over, s; also the planner's wall-time
-    /// budget (default 0.25).
+    /// Simulated time from the request to the new reference taking over, s: the planning
+    /// latency the loop models (default 0.25). The planner itself runs with the scenario's
+    /// budgets, like the first plan, so that its result does not depend on the machine's load.
     pub deadline: f64,
     /// Time over which the new reference replaces the old one, s (default 1).
     pub blend: f64,
@@ -151,7 +151,7 @@ pub struct PathReplanner {
 
 impl PathReplanner {
     /// A replanner to `goal` in the planning region `bounds` with the scenario's planner
-    /// settings (its wall-time budget capped by the deadline), seeded from the episode seed.
+    /// settings, seeded from the episode seed.
     pub fn new(
         cfg: &ReplanConfig,
         planner: &PlannerConfig,
@@ -160,11 +160,9 @@ impl PathReplanner {
         goal: Vector3<f64>,
         seed: u64,
     ) -> Self {
-        let mut planner = planner.clone();
-        planner.time_limit = planner.time_limit.min(cfg.deadline);
         Self {
             cfg: cfg.clone(),
-            planner,
+            planner: planner.clone(),
             bounds,
             drone_radius,
             goal,
@@ -184,7 +182,9 @@ impl PathReplanner {
             .enumerate()
             .filter_map(|(j, o)| {
                 let o = o.as_ref()?;
-                let still = o.vel.norm() < self.cfg.stationary_speed && t - o.stamp < STALE;
+                let still = o.velocity_known
+                    && o.vel.norm() < self.cfg.stationary_speed
+                    && t - o.stamp < STALE;
                 still.then(|| {
                     let mut ob = known.tracked[j].silhouette.clone();
                     ob.motion = Motion::Fixed {

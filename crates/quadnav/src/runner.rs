@@ -247,7 +247,8 @@ pub fn assemble(scn: &Scenario, opts: &RunOptions) -> Result<Assembled, RunError
     let prediction = scn.file.controller.prediction.model;
     let tracked = if prediction == PredictionModel::Oracle {
         let horizon = scn.file.controller.mpc.horizon as f64 * scn.file.controller.mpc.dt();
-        scene.tracked_with_oracles(dt, time_limit + horizon + 1.0)
+        let keep = (scn.file.controller.mpc.dt() / dt).round().max(1.0) as usize;
+        scene.tracked_with_oracles(dt, keep, time_limit + horizon + 1.0)
     } else {
         scene.world().tracked()
     };

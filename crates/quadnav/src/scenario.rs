@@ -523,7 +523,7 @@ impl Scenario {
         // an episode would give it (none for people who react to the drone).
         let shared = std::sync::Arc::new(world.static_view().map_err(invalid)?);
         let mut tracked = world.tracked();
-        let reacting: Vec<String> = people_specs(&file, file.seed)
+        let reacting: Vec<String> = people_specs(&file, file.seed, &crowd_walls(world.obstacles()))
             .map_err(invalid)?
             .into_iter()
             .filter(|p| p.reacts)
@@ -543,6 +543,26 @@ impl Scenario {
                 tracked.clone(),
             )
             .map_err(|e| invalid(CoreError::invalid("controller", e.to_string())))?;
+        }
+        let people = world
+            .obstacles()
+            .iter()
+            .filter(|o| matches!(o.motion, Motion::Driven { .. }))
+            .count();
+        if file.controller.prediction.model == quadnav_control::PredictionModel::Oracle
+            && people > 0
+        {
+            // The oracle keeps every person's future at the MPC's rate for the whole episode.
+            let samples =
+                people as f64 * (file.mission.time_limit + 2.0) * file.controller.mpc.rate_hz;
+            if samples > MAX_ORACLE_SAMPLES {
+                return Err(invalid(CoreError::invalid(
+                    "controller.prediction.model",
+                    format!(
+                        "`oracle` would keep {samples:.0} future positions ({people} people × mission.time_limit × rate_hz), more than {MAX_ORACLE_SAMPLES:.0}: shorten the time limit or use constant_velocity"
+                    ),
+                )));
+            }
         }
         let scn = Self {
             path: path.to_path_buf(),
@@ -672,7 +692,11 @@ fn build_world(file: &ScenarioFile, base: &Path) -> Result<(World, Aabb), CoreEr
     if let Some(rb) = &w.random_boxes {
         obstacles.extend(random_boxes(rb, &file.mission)?);
     }
-    for (i, p) in people_specs(file, file.seed)?.into_iter().enumerate() {
+    let walls = crowd_walls(&obstacles);
+    for (i, p) in people_specs(file, file.seed, &walls)?
+        .into_iter()
+        .enumerate()
+    {
         let key = format!("world.people[{i}]");
         if p.name.contains('/') {
             return Err(CoreError::invalid(
@@ -1404,6 +1428,10 @@ fn validate_against_mission(file: &ScenarioFile) -> Result<(), CoreError> {
     Ok(())
 }
 
+/// Most future positions the `oracle` prediction may keep for the people of one episode
+/// (24 bytes each).
+const MAX_ORACLE_SAMPLES: f64 = 5e6;
+
 /// Static obstacles reaching below this height (m) are walls to the people.
 const PEOPLE_WALL_TOP: f64 = 1.5;
 /// Stream of the episode seed the generated people's starts and door orders are drawn from.
@@ -1434,7 +1462,11 @@ fn crowd_walls(obstacles: &[Obstacle]) -> Vec<quadnav_sim::Wall2> {
 
 /// The scenario's people: the listed ones, then the generated ones with starts and door orders
 /// drawn from `seed`.
-fn people_specs(file: &ScenarioFile, seed: u64) -> Result<Vec<PersonToml>, CoreError> {
+fn people_specs(
+    file: &ScenarioFile,
+    seed: u64,
+    walls: &[quadnav_sim::Wall2],
+) -> Result<Vec<PersonToml>, CoreError> {
     let mut people = file.world.people.clone();
     let Some(g) = &file.world.crowd.generate else {
         return Ok(people);
@@ -1481,19 +1513,6 @@ fn people_specs(file: &ScenarioFile, seed: u64) -> Result<Vec<PersonToml>, CoreE
     in_range(&format!("{key}.speed_mean"), g.speed_mean, 0.1, 3.0, "m/s")?;
     in_range(&format!("{key}.speed_std"), g.speed_std, 0.0, 2.0, "m/s")?;
     in_range(&format!("{key}.keep_clear"), g.keep_clear, 0.0, 100.0, "m")?;
-    // The walls of the listed static obstacles (generated people only need these to start in
-    // the free space).
-    let mut statics = Vec::new();
-    for (i, o) in file.world.obstacles.iter().enumerate() {
-        if o.urdf.is_none() {
-            statics.extend(obstacle_parts(
-                o,
-                &format!("world.obstacles[{i}]"),
-                Path::new("."),
-            )?);
-        }
-    }
-    let walls = crowd_walls(&statics);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(CROWD_START_STREAM);
     let mission = [file.mission.start, file.mission.goal];
@@ -1548,7 +1567,8 @@ impl Scenario {
     /// The people of an episode drawn from `seed` (generated starts, walking noise), with the
     /// world index of each person's obstacle; `(None, [])` without people.
     pub fn crowd(&self, seed: u64) -> Result<(Option<quadnav_sim::Crowd>, Vec<usize>), CoreError> {
-        let specs = people_specs(&self.file, seed)?;
+        let walls = crowd_walls(self.world.obstacles());
+        let specs = people_specs(&self.file, seed, &walls)?;
         if specs.is_empty() {
             return Ok((None, Vec::new()));
         }
@@ -1564,7 +1584,6 @@ impl Scenario {
                 })?;
             indices.push(i);
         }
-        let walls = crowd_walls(self.world.obstacles());
         let b = self.world.bounds();
         let crowd = quadnav_sim::Crowd::new(
             specs

@@ -38,6 +38,10 @@ use quadnav_core::limits::{MAX_BODY_RATE, MAX_CLIENT_TIME, MAX_COORD, MAX_LINE_B
 
 use crate::scenario::Scenario;
 
+/// Longest stretch of the client's time the server's own people are walked through in one
+/// request, s.
+const MAX_SCENE_ADVANCE: f64 = 1.0;
+
 /// One request line.
 #[derive(Debug, Deserialize)]
 pub struct Request {
@@ -225,7 +229,14 @@ impl Server {
         let scene = Scene::new(scn.world.clone(), crowd, people)?;
         let tracked = if scn.file.controller.prediction.model == PredictionModel::Oracle {
             let horizon = scn.file.controller.mpc.horizon as f64 * scn.file.controller.mpc.dt();
-            scene.tracked_with_oracles(scn.file.sim.dt, scn.file.mission.time_limit + horizon)
+            let keep = (scn.file.controller.mpc.dt() / scn.file.sim.dt)
+                .round()
+                .max(1.0) as usize;
+            scene.tracked_with_oracles(
+                scn.file.sim.dt,
+                keep,
+                scn.file.mission.time_limit + horizon + 1.0,
+            )
         } else {
             scene.world().tracked()
         };
@@ -300,9 +311,13 @@ impl Server {
                 self.names.len()
             ));
         }
+        let mut seen = std::collections::BTreeSet::new();
         obstacles
             .iter()
             .map(|o| {
+                if !seen.insert(o.name.as_str()) {
+                    return Err(format!("`obstacles` lists `{}` twice", o.name));
+                }
                 let id = *self.names.get(&o.name).ok_or_else(|| {
                     let mut known: Vec<&str> = self.names.keys().map(String::as_str).collect();
                     known.sort_unstable();
@@ -430,10 +445,17 @@ impl Server {
         if !(r.pos.iter().chain(r.vel.iter()).all(|x| x.is_finite())) {
             return Err("the reference is not finite at this `t`".into());
         }
-        // The server's own scene follows the client's clock forward (never back).
+        // The server's own scene follows the client's clock forward (never back), by at most
+        // MAX_SCENE_ADVANCE per request: a jump in `t` does not stall the server.
         if !client_perception && req.t > self.scene_t {
+            let step = req.t - self.scene_t;
+            if step > MAX_SCENE_ADVANCE && self.scene.crowd().is_some() {
+                warnings.push(format!(
+                    "t jumped by {step} s: the people were walked {MAX_SCENE_ADVANCE} s only"
+                ));
+            }
             self.scene
-                .advance(req.t - self.scene_t, &state, self.drone_radius)
+                .advance(step.min(MAX_SCENE_ADVANCE), &state, self.drone_radius)
                 .map_err(|e| format!("scene: {e}"))?;
             self.scene_t = req.t;
         }

@@ -142,6 +142,14 @@ fn the_server_reports_its_people_and_takes_the_clients_instead() {
         .expect("reply")
         .obstacles
         .is_some());
+    let e = server
+        .handle(&request_with(
+            0.55,
+            &s,
+            r#""obstacles":[{"name":"student_1","pos":[1,0,0.9]},{"name":"student_1","pos":[2,0,0.9]}]"#,
+        ))
+        .expect_err("a name twice");
+    assert!(e.contains("twice"), "{e}");
     // The client's observations replace the simulation from then on...
     let r = server
         .handle(&request_with(

@@ -362,6 +362,7 @@ impl Mpc {
             self.lin[n] = last.fixed_rows::<3>(0).into_owned();
         }
         self.lin[0] = state.pos_world;
+        self.predictor.forget_stale(t);
         self.write_soft_rows(t);
         let guess = self.have_plan.then_some(self.guess.as_slice());
         let sol = self.solver.solve(&self.qp, guess)?;

@@ -9,8 +9,14 @@ use crate::config::{PredictionConfig, PredictionModel};
 use crate::error::ControlError;
 
 /// Longest look-ahead from an observation's stamp, s: beyond it a constant-velocity guess is
-/// held where it got to (an obstacle not seen for this long is not extrapolated further).
+/// held where it got to.
 const MAX_EXTRAPOLATION: f64 = 3.0;
+/// An observation older than this at the time of a step is forgotten, s: an obstacle not seen
+/// for so long (out of range, lost) is not avoided as a ghost.
+pub const STALE_AFTER: f64 = 1.0;
+/// An observation stamped this much (s) before the one held restarts the obstacle (the
+/// observer's clock went back); smaller steps back are out-of-order deliveries and ignored.
+const CLOCK_RESTART: f64 = 0.5;
 
 /// The obstacles a controller observes and what it last saw of each.
 #[derive(Clone, Debug)]
@@ -90,9 +96,18 @@ impl Predictor {
                 continue;
             }
             if let Some(slot) = self.last.get_mut(o.id) {
-                if slot.is_none_or(|s| s.stamp <= o.stamp) {
+                if slot.is_none_or(|s| s.stamp <= o.stamp || s.stamp - o.stamp > CLOCK_RESTART) {
                     *slot = Some(*o);
                 }
+            }
+        }
+    }
+
+    /// Forgets observations older than [`STALE_AFTER`] at time `now` (s).
+    pub fn forget_stale(&mut self, now: f64) {
+        for slot in &mut self.last {
+            if slot.is_some_and(|o| now - o.stamp > STALE_AFTER) {
+                *slot = None;
             }
         }
     }
@@ -164,6 +179,7 @@ mod tests {
             vel: Vector3::new(1.0, 0.0, 0.0),
             accel_rms: 2.0,
             pos_std: 0.01,
+            velocity_known: true,
         }
     }
 
@@ -203,11 +219,17 @@ mod tests {
     fn older_and_bad_observations_are_ignored() {
         let mut p = Predictor::new(&PredictionConfig::default(), vec![walker()]).expect("ok");
         p.observe(&[seen(1.0)]);
-        p.observe(&[seen(0.5)]);
+        p.observe(&[seen(0.7)]);
         let mut bad = seen(2.0);
         bad.pos.x = f64::NAN;
         p.observe(&[bad, Observation { id: 7, ..seen(3.0) }]);
         assert_eq!(p.last(0).expect("seen").stamp, 1.0);
+        // A clock that went back by more than half a second restarts the obstacle...
+        p.observe(&[seen(0.2)]);
+        assert_eq!(p.last(0).expect("seen").stamp, 0.2);
+        // ...and an observation a second old is forgotten.
+        p.forget_stale(1.3);
+        assert!(p.last(0).is_none());
     }
 
     #[test]
