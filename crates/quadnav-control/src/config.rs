@@ -511,7 +511,7 @@ fn positive(key: &str, v: f64) -> Result<(), ControlError> {
 
 /// Finite and within [lo, hi] (a plausible range, so that the message points at the key, not at
 /// the numerical trouble the value would cause later).
-fn range(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ControlError> {
+pub(crate) fn range(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ControlError> {
     finite(key, v)?;
     if (lo..=hi).contains(&v) {
         Ok(())

@@ -61,14 +61,7 @@ impl ReactiveConfig {
     /// Checks every value; errors name `<prefix>.<key>`.
     pub fn validate(&self, prefix: &str) -> Result<(), ControlError> {
         let check = |key: &str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(ControlError::invalid(
-                    format!("{prefix}.{key}"),
-                    format!("must be a number in [{lo}, {hi}], got {v}"),
-                ))
-            }
+            crate::config::range(&format!("{prefix}.{key}"), v, lo, hi, "")
         };
         check("time_horizon", self.time_horizon, 0.05, 20.0)?;
         check("look_ahead", self.look_ahead, 0.0, 5.0)?;

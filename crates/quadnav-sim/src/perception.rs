@@ -62,14 +62,7 @@ impl PerceptionConfig {
     /// Checks every value; errors name `perception.<key>`.
     pub fn validate(&self) -> Result<(), CoreError> {
         let check = |key: &str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(CoreError::invalid(
-                    format!("perception.{key}"),
-                    format!("must be a number in [{lo}, {hi}], got {v}"),
-                ))
-            }
+            quadnav_core::limits::in_range(&format!("perception.{key}"), v, lo, hi, "").map(|_| ())
         };
         check("rate_hz", self.rate_hz, 0.1, 10_000.0)?;
         check("noise_std", self.noise_std, 0.0, 10.0)?;

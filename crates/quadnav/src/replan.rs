@@ -69,14 +69,7 @@ impl ReplanConfig {
     /// Checks every value; errors name `replan.<key>`.
     pub fn validate(&self) -> Result<(), CoreError> {
         let check = |key: &str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(CoreError::invalid(
-                    format!("replan.{key}"),
-                    format!("must be a number in [{lo}, {hi}], got {v}"),
-                ))
-            }
+            quadnav_core::limits::in_range(&format!("replan.{key}"), v, lo, hi, "").map(|_| ())
         };
         check("look_ahead", self.look_ahead, 0.0, 60.0)?;
         check("stationary_speed", self.stationary_speed, 0.0, 10.0)?;

@@ -208,6 +208,59 @@ pub struct Assembled {
     pub prediction: PredictionModel,
 }
 
+/// The drone's software for `scene`: the controller `kind` built for the static world and the
+/// scene's tracked obstacles (with their futures for the `oracle` prediction, over
+/// `time_limit`), the scenario's perception and, for a `planned` reference, its replanner, all
+/// seeded from `seed`, flying `reference`. `run_episode` and `serve` build it alike.
+#[allow(clippy::too_many_arguments)]
+pub fn build_autonomy(
+    scn: &Scenario,
+    scene: &Scene,
+    static_world: Arc<World>,
+    reference: Arc<dyn Reference>,
+    kind: ControllerKind,
+    seed: u64,
+    planned: bool,
+    time_limit: f64,
+) -> Result<Autonomy, RunError> {
+    let cfg = &scn.file.controller;
+    let tracked = if cfg.prediction.model == PredictionModel::Oracle {
+        let dt = scn.file.sim.dt;
+        let horizon = cfg.mpc.horizon as f64 * cfg.mpc.dt();
+        let keep = (cfg.mpc.dt() / dt).round().max(1.0) as usize;
+        scene.tracked_with_oracles(dt, keep, time_limit + horizon + 1.0)
+    } else {
+        scene.world().tracked()
+    };
+    let controller = build_controller(
+        kind,
+        cfg,
+        &scn.vehicle,
+        static_world.clone(),
+        tracked.clone(),
+    )?;
+    let perception = Perception::new(&scn.file.perception, scene.world().tracked_indices(), seed)?;
+    let replanner: Option<Box<dyn quadnav_sim::episode::Replanner>> =
+        (planned && scn.file.replan.enabled).then(|| {
+            Box::new(crate::replan::PathReplanner::new(
+                &scn.file.replan,
+                &scn.file.planner,
+                scn.planning_bounds,
+                scn.vehicle.collision_radius,
+                Vector3::from(scn.file.mission.goal),
+                seed,
+            )) as Box<dyn quadnav_sim::episode::Replanner>
+        });
+    Ok(Autonomy::new(
+        controller,
+        perception,
+        static_world,
+        tracked,
+        reference,
+        replanner,
+    ))
+}
+
 /// Plans (for planned references) and assembles one episode: the scene (moving obstacles,
 /// people drawn from `opts.seed`), the autonomy (perception, replanner, controller built for
 /// the static world) and the plant. What `run_episode` flies; the library's way into the loop.
@@ -243,46 +296,17 @@ pub fn assemble(scn: &Scenario, opts: &RunOptions) -> Result<Assembled, RunError
     };
     let (crowd, people) = scn.crowd(opts.seed)?;
     let scene = Scene::new(world, crowd, people)?;
-    let dt = scn.file.sim.dt;
     let prediction = scn.file.controller.prediction.model;
-    let tracked = if prediction == PredictionModel::Oracle {
-        let horizon = scn.file.controller.mpc.horizon as f64 * scn.file.controller.mpc.dt();
-        let keep = (scn.file.controller.mpc.dt() / dt).round().max(1.0) as usize;
-        scene.tracked_with_oracles(dt, keep, time_limit + horizon + 1.0)
-    } else {
-        scene.world().tracked()
-    };
-    let controller = build_controller(
-        opts.controller,
-        &scn.file.controller,
-        vehicle,
-        static_world.clone(),
-        tracked.clone(),
-    )?;
-    let perception = Perception::new(
-        &scn.file.perception,
-        scene.world().tracked_indices(),
-        opts.seed,
-    )?;
-    let replanner: Option<Box<dyn quadnav_sim::episode::Replanner>> =
-        (plan.is_some() && scn.file.replan.enabled).then(|| {
-            Box::new(crate::replan::PathReplanner::new(
-                &scn.file.replan,
-                &scn.file.planner,
-                scn.planning_bounds,
-                vehicle.collision_radius,
-                Vector3::from(mission.goal),
-                opts.seed,
-            )) as Box<dyn quadnav_sim::episode::Replanner>
-        });
-    let autonomy = Autonomy::new(
-        controller,
-        perception,
+    let autonomy = build_autonomy(
+        scn,
+        &scene,
         static_world,
-        tracked,
         reference.clone(),
-        replanner,
-    );
+        opts.controller,
+        opts.seed,
+        plan.is_some(),
+        time_limit,
+    )?;
     let plant = Plant::new(
         vehicle.clone(),
         scene.world().gravity(),

@@ -28,10 +28,9 @@ use std::io::{BufRead, Write};
 use std::sync::Arc;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use quadnav_control::{build_controller, ControllerKind, PredictionModel};
+use quadnav_control::ControllerKind;
 use quadnav_core::{Command, RefPoint, Reference, State};
 use quadnav_sim::episode::{Autonomy, ClientObservation, Scene};
-use quadnav_sim::perception::Perception;
 use serde::{Deserialize, Serialize};
 
 use quadnav_core::limits::{MAX_BODY_RATE, MAX_CLIENT_TIME, MAX_COORD, MAX_LINE_BYTES, MAX_SPEED};
@@ -227,42 +226,19 @@ impl Server {
         };
         let (crowd, people) = scn.crowd(scn.file.seed)?;
         let scene = Scene::new(scn.world.clone(), crowd, people)?;
-        let tracked = if scn.file.controller.prediction.model == PredictionModel::Oracle {
-            let horizon = scn.file.controller.mpc.horizon as f64 * scn.file.controller.mpc.dt();
-            let keep = (scn.file.controller.mpc.dt() / scn.file.sim.dt)
-                .round()
-                .max(1.0) as usize;
-            scene.tracked_with_oracles(
-                scn.file.sim.dt,
-                keep,
-                scn.file.mission.time_limit + horizon + 1.0,
-            )
-        } else {
-            scene.world().tracked()
-        };
-        let controller = build_controller(
+        let autonomy = crate::runner::build_autonomy(
+            scn,
+            &scene,
+            static_world,
+            reference.clone(),
             kind,
-            &scn.file.controller,
-            &scn.vehicle,
-            static_world.clone(),
-            tracked.clone(),
-        )
-        .map_err(crate::runner::RunError::from)?;
+            scn.file.seed,
+            planned,
+            scn.file.mission.time_limit,
+        )?;
         let tracked_world = scene.world().tracked_indices();
-        let perception =
-            Perception::new(&scn.file.perception, tracked_world.clone(), scn.file.seed)?;
-        let replanner: Option<Box<dyn quadnav_sim::episode::Replanner>> =
-            (planned && scn.file.replan.enabled).then(|| {
-                Box::new(crate::replan::PathReplanner::new(
-                    &scn.file.replan,
-                    &scn.file.planner,
-                    scn.planning_bounds,
-                    scn.vehicle.collision_radius,
-                    Vector3::from(scn.file.mission.goal),
-                    scn.file.seed,
-                )) as Box<dyn quadnav_sim::episode::Replanner>
-            });
-        let names = tracked
+        let names = autonomy
+            .tracked()
             .iter()
             .enumerate()
             .map(|(j, t)| (t.silhouette.name.clone(), j))
@@ -270,18 +246,10 @@ impl Server {
         let _ = writeln!(
             log,
             "quadnav serve: {} on `{}` ({} observed obstacles, {} prediction), reading JSON Lines on stdin",
-            controller.name(),
+            autonomy.controller().name(),
             scn.file.name,
-            tracked.len(),
+            tracked_world.len(),
             scn.file.controller.prediction.model.as_str()
-        );
-        let autonomy = Autonomy::new(
-            controller,
-            perception,
-            static_world,
-            tracked,
-            reference.clone(),
-            replanner,
         );
         Ok(Self {
             autonomy,
