@@ -174,6 +174,23 @@ impl Scene {
         self.people.iter().position(|&(j, _)| j == i)
     }
 
+    /// The true velocity of obstacle `i` at `t`, m/s: the walking model's for a person, a
+    /// central difference (±1 ms) of the motion law otherwise (0 for fixed obstacles); `None`
+    /// for a driven obstacle the scene does not move.
+    pub fn velocity(&self, i: usize, t: f64) -> Option<Vector3<f64>> {
+        match &self.world.obstacles().get(i)?.motion {
+            quadnav_core::Motion::Fixed { .. } => Some(Vector3::zeros()),
+            quadnav_core::Motion::Driven { .. } => {
+                let v = self.crowd.as_ref()?.velocity(self.person_of(i)?);
+                Some(Vector3::new(v.x, v.y, 0.0))
+            }
+            m => {
+                let h = 1e-3;
+                Some((m.position(t + h) - m.position(t - h)) / (2.0 * h))
+            }
+        }
+    }
+
     /// Advances the people by `dt` (s), reacting ones seeing the drone `state` with collision
     /// radius `radius` (m).
     pub fn advance(&mut self, dt: f64, state: &State, radius: f64) -> Result<(), CoreError> {
@@ -516,6 +533,59 @@ pub struct EpisodeRules {
     pub zone_radius: f64,
 }
 
+impl EpisodeRules {
+    /// True when `state` is within the goal's tolerance and slower than its speed.
+    pub fn reached_goal(&self, state: &State) -> bool {
+        self.goal.as_ref().is_some_and(|g| {
+            (state.pos_world - g.pos).norm() < g.tolerance && state.vel_world.norm() < g.speed
+        })
+    }
+
+    /// The collision outcome, if the drone in `after` touches `world` at `t` (ground contacts
+    /// inside a take-off zone do not count), with who was at fault.
+    pub fn contact(
+        &self,
+        world: &World,
+        t: f64,
+        after: &State,
+        vehicle: &Vehicle,
+    ) -> Result<Option<Outcome>, CoreError> {
+        // Ground contacts near start and goal are take-off and landing, not collisions.
+        let in_zone = self
+            .zones
+            .iter()
+            .any(|p| (after.pos_world.xy() - p.xy()).norm() < self.zone_radius);
+        let hit = if in_zone {
+            world.contact_obstacles(t, after, vehicle)?
+        } else {
+            world.contact(t, after, vehicle)?
+        };
+        Ok(hit.map(|id| {
+            let at_fault = match id {
+                // A fixed obstacle (one that appeared too) cannot run into anything.
+                quadnav_core::ObstacleId::Index(i) if !world.obstacles()[i].motion.is_fixed() => {
+                    let d = world.obstacle_position(i, t) - after.pos_world;
+                    let v = after.vel_world;
+                    let d_xy = Vector3::new(d.x, d.y, 0.0);
+                    let towards = d_xy.norm() > 1e-9 && v.dot(&d_xy) > 0.0;
+                    v.norm() >= STATIONARY_SPEED && towards
+                }
+                _ => true,
+            };
+            Outcome::Collision {
+                obstacle: world.name(id).to_string(),
+                t,
+                at_fault,
+            }
+        }))
+    }
+
+    /// The divergence outcome, if `state` is not finite or outside `bounds` at `t`.
+    pub fn diverged(state: &State, bounds: &quadnav_core::Aabb, t: f64) -> Option<Outcome> {
+        diverged(state, bounds, t)
+    }
+}
+
 /// What observers see after the controller has acted at one plant step.
 pub struct Tick<'a> {
     /// Plant step index.
@@ -624,12 +694,8 @@ impl Episode {
             for o in observers.iter_mut() {
                 o.on_tick(&tick)?;
             }
-            if let Some(g) = &self.rules.goal {
-                if (state.pos_world - g.pos).norm() < g.tolerance
-                    && state.vel_world.norm() < g.speed
-                {
-                    return Ok((Outcome::ReachedGoal { t }, t));
-                }
+            if self.rules.reached_goal(&state) {
+                return Ok((Outcome::ReachedGoal { t }, t));
             }
             if step == n_steps {
                 break;
@@ -638,40 +704,11 @@ impl Episode {
             let after = self.plant.state();
             self.scene.advance(dt, &state, radius)?;
             let t_next = t + dt;
-            let world = self.scene.world();
-            // Ground contacts near start and goal are take-off and landing, not collisions.
-            let in_zone = self
+            if let Some(o) = self
                 .rules
-                .zones
-                .iter()
-                .any(|p| (after.pos_world.xy() - p.xy()).norm() < self.rules.zone_radius);
-            let hit = if in_zone {
-                world.contact_obstacles(t_next, &after, &vehicle)?
-            } else {
-                world.contact(t_next, &after, &vehicle)?
-            };
-            if let Some(id) = hit {
-                let at_fault = match id {
-                    // A fixed obstacle (one that appeared too) cannot run into anything.
-                    quadnav_core::ObstacleId::Index(i)
-                        if !world.obstacles()[i].motion.is_fixed() =>
-                    {
-                        let d = world.obstacle_position(i, t_next) - after.pos_world;
-                        let v = after.vel_world;
-                        let d_xy = Vector3::new(d.x, d.y, 0.0);
-                        let towards = d_xy.norm() > 1e-9 && v.dot(&d_xy) > 0.0;
-                        v.norm() >= STATIONARY_SPEED && towards
-                    }
-                    _ => true,
-                };
-                return Ok((
-                    Outcome::Collision {
-                        obstacle: world.name(id).to_string(),
-                        t: t_next,
-                        at_fault,
-                    },
-                    t_next,
-                ));
+                .contact(self.scene.world(), t_next, &after, &vehicle)?
+            {
+                return Ok((o, t_next));
             }
         }
         let end = if self.rules.goal.is_some() {

@@ -5,6 +5,7 @@
 #![doc = include_str!("../../../README.md")]
 
 pub mod cli;
+pub mod env;
 pub mod metrics;
 pub mod plot;
 pub mod replan;

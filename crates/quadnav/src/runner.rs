@@ -88,7 +88,10 @@ pub fn episode_seed(base: u64, i: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-fn world_with_phases(world: &World, seed: u64) -> Result<World, quadnav_core::CoreError> {
+pub(crate) fn world_with_phases(
+    world: &World,
+    seed: u64,
+) -> Result<World, quadnav_core::CoreError> {
     use quadnav_core::Motion;
     use rand::Rng;
     // Stream 1 of the episode seed: independent of the planner's stream 0.

@@ -42,7 +42,7 @@ use crate::scenario::Scenario;
 const MAX_SCENE_ADVANCE: f64 = 1.0;
 
 /// One request line.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize)]
 pub struct Request {
     /// Client time, s.
     pub t: f64,
@@ -318,17 +318,7 @@ impl Server {
             .map(|&i| {
                 let o = &world.obstacles()[i];
                 let pos = world.obstacle_position(i, t);
-                let vel = match &o.motion {
-                    quadnav_core::Motion::Driven { .. } => self.scene.crowd().and_then(|c| {
-                        let k = self.scene.person_of(i)?;
-                        let v = c.velocity(k);
-                        Some([v.x, v.y, 0.0])
-                    }),
-                    m => {
-                        let h = 1e-3;
-                        Some(((m.position(t + h) - m.position(t - h)) / (2.0 * h)).into())
-                    }
-                };
+                let vel = self.scene.velocity(i, t).map(Into::into);
                 ObstacleJson {
                     name: o.name.clone(),
                     pos: pos.into(),
@@ -341,6 +331,13 @@ impl Server {
     /// Handles one request line. A rejected request leaves the session as it was.
     pub fn handle(&mut self, line: &str) -> LineResult {
         let req: Request = serde_json::from_str(line).map_err(|e| format!("bad request: {e}"))?;
+        self.request(&req)
+    }
+
+    /// Handles one request already parsed (the Python package's in-process controller calls
+    /// this): the same checks, semantics and reply as a line. A rejected request leaves the
+    /// session as it was.
+    pub fn request(&mut self, req: &Request) -> LineResult {
         bounded("t", &[req.t], MAX_CLIENT_TIME, "s")?;
         bounded("pos", &req.pos, MAX_COORD, "m")?;
         bounded("vel", &req.vel, MAX_SPEED, "m/s")?;
