@@ -648,7 +648,7 @@ impl NavEnv {
             return Err(EnvError::Ended(o.label().to_string()));
         }
         let a: [f64; 4] = match action {
-            [a0, a1, a2, a3] => [*a0, *a1, *a2, *a3].map(|x| f64::from(x)),
+            [a0, a1, a2, a3] => [*a0, *a1, *a2, *a3].map(f64::from),
             _ => {
                 return Err(EnvError::Action(format!(
                     "expected 4 numbers, got {}",
@@ -746,7 +746,7 @@ impl NavEnv {
         let terminated = outcome.is_some();
         let truncated = !terminated && self.t >= self.time_limit - 1e-9;
         let outcome = outcome.or_else(|| {
-            truncated.then(|| match self.rules.goal {
+            truncated.then_some(match self.rules.goal {
                 Some(_) => Outcome::TimeLimit { t: self.t },
                 None => Outcome::Completed { t: self.t },
             })
