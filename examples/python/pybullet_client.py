@@ -73,15 +73,10 @@ def build_drone(v, start):
     return drone
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("scenario")
-    ap.add_argument("--controller", default="mpc")
-    ap.add_argument("--quadnav", default="target/release/quadnav", help="path of the quadnav binary")
-    args = ap.parse_args()
-
-    world = json.loads(subprocess.run([args.quadnav, "world", args.scenario, "--json"], check=True,
-                                      capture_output=True, text=True).stdout)
+def fly(world, ask, how):
+    """Flies the drone of `world` (`quadnav world --json`) in PyBullet for its mission, asking
+    `ask(request) -> reply` (serve's JSON objects as dicts) for the rotor speeds every 240 Hz step;
+    prints quadnav run's metrics and returns them."""
     v, mission, ref = world["vehicle"], world["mission"], world["reference"]
     figure8 = ref["type"] == "figure8"
     start = [ref["center"][0], ref["center"][1], ref["height"]] if figure8 else mission["start"]
@@ -97,8 +92,6 @@ def main():
     rotors = [(sx * v["rotor_xy"], sy * v["rotor_xy"]) for sx, sy in [(1, -1), (-1, -1), (-1, 1), (1, 1)]]
     yaw_sign = [-1, 1, -1, 1]  # SPEC §3: tau_z = km (-rpm0^2 + rpm1^2 - rpm2^2 + rpm3^2)
 
-    server = subprocess.Popen([args.quadnav, "serve", args.scenario, "--controller", args.controller],
-                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
     err2, effort, smooth, prev_cmd, n_ctrl, e_max = 0.0, 0.0, 0.0, None, 0, 0.0
     solves, rtts, collisions, min_clear, outcome = [], [], [], math.inf, "time limit"
     step, t = 0, 0.0
@@ -107,14 +100,13 @@ def main():
         vel, ang = p.getBaseVelocity(drone)
         req = {"t": t, "pos": pos, "quat": orn, "vel": vel, "ang_vel": ang}
         t0 = time.perf_counter()
-        server.stdin.write(json.dumps(req) + "\n")
-        reply = json.loads(server.stdout.readline())
+        reply = ask(req)
         rtts.append(time.perf_counter() - t0)
         if "error" in reply:
-            sys.exit(f"server: {reply['error']}")
+            sys.exit(f"quadnav: {reply['error']}")
         if reply["status"] != "attitude":
             solves.append(reply["solve_us"])
-        rtts[-1] -= reply["solve_us"] * 1e-6  # protocol overhead only
+        rtts[-1] -= reply["solve_us"] * 1e-6  # overhead only
         if step % CTRL_EVERY == 0 and window[0] - 1e-9 <= t <= window[1] + 1e-9:
             e = math.dist(reply["ref_pos"], pos)
             err2, e_max, n_ctrl = err2 + e * e, max(e_max, e), n_ctrl + 1
@@ -151,16 +143,16 @@ def main():
             collisions.append((t, hit[0]))
             outcome = f"collision with `{hit[0]}` at t = {t:.2f} s"
             break
-    server.stdin.close()
-    server.wait()
+    p.disconnect()
     if figure8 and not collisions:
         outcome = f"completed at t = {min(t, t_end):.2f} s"
     solves.sort()
     rtts.sort()
     mse = err2 / max(n_ctrl, 1)
-    print(f"scenario   {world['scenario']} in PyBullet {p.getAPIVersion()} via quadnav serve --controller {args.controller}")
+    rmse = math.sqrt(mse)
+    print(f"scenario   {world['scenario']} in PyBullet {p.getAPIVersion()} via {how}")
     print(f"outcome    {outcome}")
-    print(f"tracking RMSE          {math.sqrt(mse):12.4f} m   (MSE {mse:.5f} m², max {e_max:.3f} m)")
+    print(f"tracking RMSE          {rmse:12.4f} m   (MSE {mse:.3g} m², max {e_max:.3f} m)")
     print(f"control effort         {effort:12.3e} RPM²")
     print(f"smoothness roll/pitch  {smooth / (2 * max(n_ctrl - 1, 1)):12.5f} rad")
     if solves:
@@ -168,8 +160,31 @@ def main():
               f"p99 {solves[int(0.99 * (len(solves) - 1))] / 1e3:.3f}  max {solves[-1] / 1e3:.3f}  ({len(solves)} calls)")
     print(f"collisions             {len(collisions):12d}")
     print(f"min clearance          {min_clear:12.3f} m")
-    print(f"round trip overhead    median {rtts[len(rtts) // 2] * 1e6:.1f} µs, p99 {rtts[int(0.99 * (len(rtts) - 1))] * 1e6:.1f} µs per request "
-          f"(JSON Lines over pipes, solve time excluded; {len(rtts)} requests)")
+    print(f"call overhead          median {rtts[len(rtts) // 2] * 1e6:.1f} µs, p99 {rtts[int(0.99 * (len(rtts) - 1))] * 1e6:.1f} µs per request "
+          f"(solve time excluded; {len(rtts)} requests)")
+    return {"outcome": outcome, "rmse_m": rmse, "collisions": len(collisions), "min_clearance_m": min_clear,
+            "overhead_median_us": rtts[len(rtts) // 2] * 1e6}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scenario")
+    ap.add_argument("--controller", default="mpc")
+    ap.add_argument("--quadnav", default="target/release/quadnav", help="path of the quadnav binary")
+    args = ap.parse_args()
+
+    world = json.loads(subprocess.run([args.quadnav, "world", args.scenario, "--json"], check=True,
+                                      capture_output=True, text=True).stdout)
+    server = subprocess.Popen([args.quadnav, "serve", args.scenario, "--controller", args.controller],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+
+    def ask(req):
+        server.stdin.write(json.dumps(req) + "\n")
+        return json.loads(server.stdout.readline())
+
+    fly(world, ask, f"quadnav serve --controller {args.controller} (JSON Lines over pipes)")
+    server.stdin.close()
+    server.wait()
 
 
 if __name__ == "__main__":

@@ -930,6 +930,23 @@ pub fn sweep_rows(
     Ok((rows, labels))
 }
 
+/// The summary of each combination of a sweep's rows (as `sweep_rows` returns them: in
+/// combination order, `seeds` per combination).
+pub fn sweep_summaries(rows: &[SweepRow], labels: &[ComboLabel], seeds: u64) -> Vec<SweepSummary> {
+    labels
+        .iter()
+        .enumerate()
+        .map(|(c, (label, x))| {
+            let rs: Vec<&SweepRow> = rows
+                .iter()
+                .skip(c * seeds as usize)
+                .take(seeds as usize)
+                .collect();
+            summarise(label, *x, &rs)
+        })
+        .collect()
+}
+
 /// `quadnav sweep`.
 #[allow(clippy::too_many_arguments)]
 pub fn sweep_command(
@@ -1009,19 +1026,7 @@ pub fn sweep_command(
         );
     }
     std::fs::write(dir.join("episodes.csv"), csv).context("writing episodes.csv")?;
-    let summaries: Vec<SweepSummary> = labels
-        .iter()
-        .enumerate()
-        .map(|(c, (label, x))| {
-            // Rows come in combination order, `seeds` per combination.
-            let rs: Vec<&SweepRow> = rows
-                .iter()
-                .skip(c * seeds as usize)
-                .take(seeds as usize)
-                .collect();
-            summarise(label, *x, &rs)
-        })
-        .collect();
+    let summaries = sweep_summaries(&rows, &labels, seeds);
     write_json(
         &dir.join("summary.json"),
         &serde_json::json!({

@@ -379,9 +379,10 @@ pub struct NavEnv {
     /// Plant steps since the reset (t = steps · dt, as in `Episode::run`).
     steps: u64,
     goal_distance: f64,
+    tracking_error: f64,
     ended: Option<Outcome>,
     last_terms: RewardTerms,
-    near: Vec<(f64, usize)>,
+    near: Vec<(f64, usize, Vector3<f64>)>,
 }
 
 /// The scenario's world with the moving obstacles' phases and the fixed obstacles' jitter of
@@ -483,6 +484,7 @@ impl NavEnv {
             t: 0.0,
             steps: 0,
             goal_distance: 0.0,
+            tracking_error: 0.0,
             ended: None,
             last_terms: RewardTerms::default(),
             near: Vec::new(),
@@ -554,7 +556,7 @@ impl NavEnv {
 
     /// Tracking error |p − r(t)| now, m.
     pub fn tracking_error(&self) -> f64 {
-        (self.plant.state().pos_world - self.reference.sample(self.t).pos).norm()
+        self.tracking_error
     }
 
     /// Starts an episode: seed `Some(s)` (and `episode_seed(s, k)` for the k-th reset without
@@ -630,7 +632,9 @@ impl NavEnv {
         self.steps = 0;
         self.ended = None;
         self.last_terms = RewardTerms::default();
-        self.goal_distance = self.distance_to_goal(&self.plant.state());
+        let s0 = self.plant.state();
+        self.goal_distance = self.distance_to_goal(&s0);
+        self.tracking_error = (s0.pos_world - self.reference.sample(0.0).pos).norm();
         self.observe(obs)
     }
 
@@ -660,7 +664,8 @@ impl NavEnv {
             return Err(EnvError::Action(format!("not finite: {a:?}")));
         }
         let a = a.map(|x| x.clamp(-1.0, 1.0));
-        let vehicle = self.scn.vehicle.clone();
+        let scn = self.scn.clone();
+        let vehicle = &scn.vehicle;
         let radius = vehicle.collision_radius;
         let bounds = self.scene.world().bounds();
         let start = self.plant.state();
@@ -701,7 +706,7 @@ impl NavEnv {
             let after = self.plant.state();
             if let Some(o) = self
                 .rules
-                .contact(self.scene.world(), self.t, &after, &vehicle)?
+                .contact(self.scene.world(), self.t, &after, vehicle)?
             {
                 outcome = Some(o);
                 break;
@@ -724,9 +729,10 @@ impl NavEnv {
             Some(Outcome::Collision { .. } | Outcome::Diverged { .. })
         );
         let reached = matches!(outcome, Some(Outcome::ReachedGoal { .. }));
+        self.tracking_error = (state.pos_world - self.reference.sample(self.t).pos).norm();
         let terms = RewardTerms {
             progress: w.progress * (self.goal_distance - distance),
-            tracking: -w.tracking * (state.pos_world - self.reference.sample(self.t).pos).norm(),
+            tracking: -w.tracking * self.tracking_error,
             collision: if crashed { w.collision } else { 0.0 },
             goal: if reached { w.goal } else { 0.0 },
             effort: -w.effort * a.iter().map(|x| x * x).sum::<f64>(),
@@ -867,9 +873,11 @@ impl NavEnv {
         self.near.clear();
         let near = &mut self.near;
         world.any_obstacle_near(t, &region, |i| {
-            let d = world.point_distance(i, t, &p);
+            let pr = world.project_point(i, t, &p);
+            let off = pr.point - p;
+            let d = if pr.inside { -off.norm() } else { off.norm() };
             if d <= range {
-                near.push((d, i));
+                near.push((d, i, off));
             }
             false
         });
@@ -879,8 +887,7 @@ impl NavEnv {
             let slot = &mut obs[ObsLayout::OBSTACLES + ObsLayout::PER_OBSTACLE * j..]
                 [..ObsLayout::PER_OBSTACLE];
             match near.get(j) {
-                Some(&(d, i)) => {
-                    let point = world.project_point(i, t, &p).point - p;
+                Some(&(d, i, point)) => {
                     let v = self.scene.velocity(i, t).unwrap_or_else(Vector3::zeros);
                     let vals = [point.x, point.y, point.z, v.x, v.y, v.z, d];
                     for (o, x) in slot.iter_mut().zip(vals) {
@@ -965,13 +972,27 @@ impl VecNavEnv {
     /// Resets every environment: environment i with `seed + i` (or each with its own next seed
     /// for `None`); `obs` holds N × obs_dim numbers, row-major.
     pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        let seeds: Vec<Option<u64>> = (0..self.envs.len())
+            .map(|i| seed.map(|s| s.wrapping_add(i as u64)))
+            .collect();
+        self.reset_each(&seeds, obs)
+    }
+
+    /// Resets environment i with `seeds[i]` (`None`: its own next seed).
+    pub fn reset_each(&mut self, seeds: &[Option<u64>], obs: &mut [f32]) -> Result<(), EnvError> {
         let d = self.check(obs.len(), None)?;
+        if seeds.len() != self.envs.len() {
+            return Err(config(
+                "seed",
+                format!("{} seeds for {} environments", seeds.len(), self.envs.len()),
+            ));
+        }
         self.needs_reset.fill(false);
         self.envs
             .par_iter_mut()
             .zip(obs.par_chunks_mut(d))
-            .enumerate()
-            .map(|(i, (env, o))| env.reset(seed.map(|s| s.wrapping_add(i as u64)), o))
+            .zip(seeds.par_iter())
+            .map(|((env, o), s)| env.reset(*s, o))
             .collect::<Result<Vec<()>, EnvError>>()?;
         Ok(())
     }
