@@ -491,6 +491,8 @@ impl NavEnv {
         };
         let mut obs = vec![0.0; env.obs_dim()];
         env.reset(None, &mut obs)?;
+        // The caller's first reset without a seed is episode 0 again.
+        env.episodes = 0;
         Ok(env)
     }
 
