@@ -375,6 +375,73 @@ fn sweep_json(
     .map_err(|e| msg(e.to_string()))
 }
 
+/// Runs shard `index` of `count` of a sweep (as `quadnav sweep … --shard index/count`) and
+/// returns its files' texts: (`manifest.json`, `rows.csv`, `episodes.csv`). The manifest names
+/// this extension module as the binary.
+#[pyfunction]
+#[pyo3(signature = (path, seeds, index, count, vary=Vec::new(), controller="mpc", threads=None))]
+#[allow(clippy::too_many_arguments)]
+fn sweep_shard(
+    py: Python<'_>,
+    path: PathBuf,
+    seeds: u64,
+    index: usize,
+    count: usize,
+    vary: Vec<String>,
+    controller: &str,
+    threads: Option<usize>,
+) -> PyResult<(String, String, String)> {
+    let kind = controller_kind(controller)?;
+    let vary: Vec<quadnav::cli::Vary> = vary
+        .iter()
+        .map(|v| quadnav::cli::parse_vary(v))
+        .collect::<anyhow::Result<_>>()
+        .map_err(err)?;
+    let shard = quadnav::shard::Shard::parse(&format!("{index}/{count}")).map_err(err)?;
+    let module: PathBuf = py
+        .import("quadnav._quadnav")?
+        .getattr("__file__")?
+        .extract()?;
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        if t == 0 || t > 256 {
+            return Err(msg(format!("threads must be in 1..=256, got {t}")));
+        }
+        builder = builder.num_threads(t);
+    }
+    let pool = builder.build().map_err(|e| msg(e.to_string()))?;
+    let clock = std::time::Instant::now();
+    let (rows, labels) = py
+        .allow_threads(|| {
+            pool.install(|| quadnav::cli::sweep_shard_rows(&path, seeds, &vary, kind, shard, None))
+        })
+        .map_err(err)?;
+    let wall = clock.elapsed().as_secs_f64();
+    let manifest =
+        quadnav::cli::shard_manifest(&path, seeds, &vary, kind, shard, &labels, &module, wall)
+            .map_err(err)?;
+    let mut exact = format!("{}\n", quadnav::shard::COLUMNS);
+    let mut rounded = exact.clone();
+    for r in &rows {
+        exact.push_str(&quadnav::shard::csv_line(r, true));
+        exact.push('\n');
+        rounded.push_str(&quadnav::shard::csv_line(r, false));
+        rounded.push('\n');
+    }
+    let manifest = serde_json::to_string_pretty(&manifest).map_err(|e| msg(e.to_string()))? + "\n";
+    Ok((manifest, exact, rounded))
+}
+
+/// Merges shard folders into `out` (as `quadnav sweep-merge`, without printing) and returns
+/// `summary.json`'s text.
+#[pyfunction]
+#[pyo3(signature = (dirs, out, force=false))]
+fn sweep_merge(py: Python<'_>, dirs: Vec<PathBuf>, out: PathBuf, force: bool) -> PyResult<String> {
+    py.allow_threads(|| quadnav::cli::merge_command(&dirs, &out, force, true))
+        .map_err(err)?;
+    std::fs::read_to_string(out.join("summary.json")).map_err(|e| msg(e.to_string()))
+}
+
 /// quadnav's planner and controller for another simulator, in-process: the session of
 /// `quadnav serve` without the pipe (same checks, semantics and reply fields).
 #[pyclass(module = "quadnav._quadnav", name = "Controller")]
@@ -809,6 +876,8 @@ fn _quadnav(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_json, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_merge, m)?)?;
     m.add_function(wrap_pyfunction!(built_scenarios_dir, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add("OBS_LAYOUT", obs_layout(m.py())?)?;

@@ -732,79 +732,147 @@ fn row_of(
 }
 
 fn summarise(params: &str, x: Option<f64>, rows: &[&SweepRow]) -> SweepSummary {
-    let n = rows.len();
-    let ok: Vec<&&SweepRow> = rows
-        .iter()
-        .filter(|r| r.outcome == "reached goal" || r.outcome == "completed")
-        .collect();
-    let mut rmse: Vec<f64> = ok
-        .iter()
-        .map(|r| r.rmse_m)
-        .filter(|v| v.is_finite())
-        .collect();
-    rmse.sort_by(f64::total_cmp);
-    let mut med: Vec<f64> = rows
-        .iter()
-        .map(|r| r.solve_median_ms)
-        .filter(|v| v.is_finite())
-        .collect();
-    med.sort_by(f64::total_cmp);
-    SweepSummary {
-        params: params.to_string(),
-        x,
-        episodes: n,
-        successes: ok.len(),
-        success_rate: if n == 0 {
-            0.0
-        } else {
-            ok.len() as f64 / n as f64
-        },
-        success_ci95: wilson95(ok.len(), n),
-        collision_episodes: rows.iter().filter(|r| r.collisions > 0).count(),
-        errors: rows.iter().filter(|r| r.outcome == "error").count(),
-        rmse_median_m: percentile(&rmse, 50.0),
-        rmse_p95_m: percentile(&rmse, 95.0),
-        solve_median_ms: percentile(&med, 50.0),
-        solve_p99_max_ms: rows
-            .iter()
-            .map(|r| r.solve_p99_ms)
-            .filter(|v| v.is_finite())
-            .fold(0.0, f64::max),
-        min_clearance_m: rows
-            .iter()
-            .map(|r| r.min_clearance_m)
-            .filter(|v| v.is_finite())
-            .fold(f64::INFINITY, f64::min),
-        fallbacks: rows.iter().map(|r| r.fallbacks).sum(),
-        almost_solved: rows.iter().map(|r| r.almost_solved).sum(),
-        iterations_max: rows.iter().map(|r| r.iterations_max).max().unwrap_or(0),
-        collisions_at_fault: rows.iter().filter(|r| r.collision_fault == "drone").count(),
-        collisions_passive: rows
-            .iter()
-            .filter(|r| r.collision_fault == "passive")
-            .count(),
-        people_clearance_m: rows
-            .iter()
-            .map(|r| r.people_clearance_m)
-            .filter(|v| v.is_finite())
-            .fold(f64::INFINITY, f64::min),
-        intrusion_median_s: {
-            let mut v: Vec<f64> = rows.iter().map(|r| r.intrusion_s).collect();
+    let mut acc = SummaryAcc::new(params, x);
+    for r in rows {
+        acc.push(r);
+    }
+    acc.finish()
+}
+
+/// A combination's [`SweepSummary`], accumulated row by row: what a merge of shards streams
+/// through, keeping only the columns whose exact quantiles the summary needs (32 bytes a row).
+#[derive(Debug, Clone)]
+pub struct SummaryAcc {
+    params: String,
+    x: Option<f64>,
+    n: usize,
+    ok: usize,
+    rmse: Vec<f64>,
+    solve_median: Vec<f64>,
+    intrusion: Vec<f64>,
+    time_ratio: Vec<f64>,
+    collision_episodes: usize,
+    errors: usize,
+    solve_p99_max: f64,
+    min_clearance: f64,
+    fallbacks: usize,
+    almost_solved: usize,
+    iterations_max: u32,
+    at_fault: usize,
+    passive: usize,
+    people_clearance: f64,
+    replans: usize,
+    replans_min: Option<usize>,
+    reactive: usize,
+}
+
+impl SummaryAcc {
+    /// An empty summary of combination `params` (first varied value `x`).
+    pub fn new(params: &str, x: Option<f64>) -> Self {
+        Self {
+            params: params.to_string(),
+            x,
+            n: 0,
+            ok: 0,
+            rmse: Vec::new(),
+            solve_median: Vec::new(),
+            intrusion: Vec::new(),
+            time_ratio: Vec::new(),
+            collision_episodes: 0,
+            errors: 0,
+            solve_p99_max: 0.0,
+            min_clearance: f64::INFINITY,
+            fallbacks: 0,
+            almost_solved: 0,
+            iterations_max: 0,
+            at_fault: 0,
+            passive: 0,
+            people_clearance: f64::INFINITY,
+            replans: 0,
+            replans_min: None,
+            reactive: 0,
+        }
+    }
+
+    /// Adds one episode.
+    pub fn push(&mut self, r: &SweepRow) {
+        self.n += 1;
+        let ok = r.outcome == "reached goal" || r.outcome == "completed";
+        if ok {
+            self.ok += 1;
+            if r.rmse_m.is_finite() {
+                self.rmse.push(r.rmse_m);
+            }
+            if r.time_ratio.is_finite() {
+                self.time_ratio.push(r.time_ratio);
+            }
+        }
+        if r.solve_median_ms.is_finite() {
+            self.solve_median.push(r.solve_median_ms);
+        }
+        if r.solve_p99_ms.is_finite() {
+            self.solve_p99_max = self.solve_p99_max.max(r.solve_p99_ms);
+        }
+        if r.min_clearance_m.is_finite() {
+            self.min_clearance = self.min_clearance.min(r.min_clearance_m);
+        }
+        if r.people_clearance_m.is_finite() {
+            self.people_clearance = self.people_clearance.min(r.people_clearance_m);
+        }
+        self.intrusion.push(r.intrusion_s);
+        self.collision_episodes += usize::from(r.collisions > 0);
+        self.errors += usize::from(r.outcome == "error");
+        self.fallbacks += r.fallbacks;
+        self.almost_solved += r.almost_solved;
+        self.iterations_max = self.iterations_max.max(r.iterations_max);
+        self.at_fault += usize::from(r.collision_fault == "drone");
+        self.passive += usize::from(r.collision_fault == "passive");
+        self.replans += r.replans;
+        self.replans_min = Some(self.replans_min.map_or(r.replans, |m| m.min(r.replans)));
+        self.reactive += r.reactive_activations;
+    }
+
+    /// The summary (exact quantiles of the kept columns).
+    pub fn finish(mut self) -> SweepSummary {
+        let n = self.n;
+        for v in [
+            &mut self.rmse,
+            &mut self.solve_median,
+            &mut self.intrusion,
+            &mut self.time_ratio,
+        ] {
             v.sort_by(f64::total_cmp);
-            percentile(&v, 50.0)
-        },
-        replans: rows.iter().map(|r| r.replans).sum(),
-        replans_min: rows.iter().map(|r| r.replans).min().unwrap_or(0),
-        reactive_activations: rows.iter().map(|r| r.reactive_activations).sum(),
-        time_ratio_median: {
-            let mut v: Vec<f64> = ok
-                .iter()
-                .map(|r| r.time_ratio)
-                .filter(|v| v.is_finite())
-                .collect();
-            v.sort_by(f64::total_cmp);
-            percentile(&v, 50.0)
-        },
+        }
+        SweepSummary {
+            params: self.params,
+            x: self.x,
+            episodes: n,
+            successes: self.ok,
+            success_rate: if n == 0 {
+                0.0
+            } else {
+                self.ok as f64 / n as f64
+            },
+            success_ci95: wilson95(self.ok, n),
+            collision_episodes: self.collision_episodes,
+            errors: self.errors,
+            rmse_median_m: percentile(&self.rmse, 50.0),
+            rmse_p95_m: percentile(&self.rmse, 95.0),
+            solve_median_ms: percentile(&self.solve_median, 50.0),
+            solve_p99_max_ms: self.solve_p99_max,
+            min_clearance_m: self.min_clearance,
+            fallbacks: self.fallbacks,
+            almost_solved: self.almost_solved,
+            iterations_max: self.iterations_max,
+            collisions_at_fault: self.at_fault,
+            collisions_passive: self.passive,
+            people_clearance_m: self.people_clearance,
+            intrusion_median_s: percentile(&self.intrusion, 50.0),
+            replans: self.replans,
+            replans_min: self.replans_min.unwrap_or(0),
+            reactive_activations: self.reactive,
+            time_ratio_median: percentile(&self.time_ratio, 50.0),
+        }
     }
 }
 
@@ -820,6 +888,26 @@ pub fn sweep_rows(
     seeds: u64,
     vary: &[Vary],
     controller: ControllerKind,
+    progress: Option<&indicatif::ProgressBar>,
+) -> Result<(Vec<SweepRow>, Vec<ComboLabel>)> {
+    sweep_shard_rows(
+        path,
+        seeds,
+        vary,
+        controller,
+        crate::shard::Shard::ALL,
+        progress,
+    )
+}
+
+/// Runs the episodes of shard `shard` of a sweep (ids fixed by the definition, not by the shard
+/// count) and returns their rows in id order, with every combination's label.
+pub fn sweep_shard_rows(
+    path: &Path,
+    seeds: u64,
+    vary: &[Vary],
+    controller: ControllerKind,
+    shard: crate::shard::Shard,
     progress: Option<&indicatif::ProgressBar>,
 ) -> Result<(Vec<SweepRow>, Vec<ComboLabel>)> {
     if seeds == 0 {
@@ -882,8 +970,10 @@ pub fn sweep_rows(
         }
         labels.push((label, x));
     }
-    let jobs: Vec<(usize, u64)> = (0..scenarios.len())
-        .flat_map(|c| (0..seeds).map(move |i| (c, i)))
+    let all = scenarios.len() * seeds as usize;
+    let jobs: Vec<(usize, u64)> = shard
+        .range(all)
+        .map(|id| (id / seeds as usize, (id % seeds as usize) as u64))
         .collect();
     if let Some(pb) = progress {
         pb.set_length(jobs.len() as u64);
@@ -947,104 +1037,87 @@ pub fn sweep_summaries(rows: &[SweepRow], labels: &[ComboLabel], seeds: u64) -> 
         .collect()
 }
 
-/// `quadnav sweep`.
+/// The manifest of a shard of the sweep of `path` (`binary`: the program running it).
 #[allow(clippy::too_many_arguments)]
-pub fn sweep_command(
+pub fn shard_manifest(
     path: &Path,
     seeds: u64,
-    vary: &[String],
+    vary: &[Vary],
     controller: ControllerKind,
-    threads: Option<usize>,
-    out: &Path,
-    force: bool,
+    shard: crate::shard::Shard,
+    labels: &[ComboLabel],
+    binary: &Path,
+    wall_time_s: f64,
+) -> Result<crate::shard::Manifest> {
+    let table = Scenario::read_table(path)?;
+    let total = labels.len() * seeds as usize;
+    let r = shard.range(total);
+    Ok(crate::shard::Manifest {
+        format: crate::shard::FORMAT,
+        quadnav_version: env!("CARGO_PKG_VERSION").to_string(),
+        binary: binary.display().to_string(),
+        binary_sha256: crate::shard::file_sha256(binary)?,
+        target: crate::shard::Target::here(),
+        definition_sha256: crate::shard::definition_sha256(
+            &table,
+            seeds,
+            vary,
+            controller.as_str(),
+        )?,
+        scenario: path.display().to_string(),
+        scenario_sha256: crate::shard::file_sha256(path)?,
+        controller: controller.as_str().to_string(),
+        seeds,
+        vary: vary
+            .iter()
+            .map(|v| {
+                (
+                    v.key.clone(),
+                    v.values.iter().map(|x| x.to_string()).collect(),
+                )
+            })
+            .collect(),
+        combinations: labels.to_vec(),
+        shard,
+        episodes: (r.start, r.end),
+        total_episodes: total,
+        wall_time_s,
+    })
+}
+
+/// Writes `summary.json` (and `sweep.png` when a key was varied) and prints the summary table.
+#[allow(clippy::too_many_arguments)]
+fn write_summary(
+    dir: &Path,
+    scenario: &str,
+    controller: &str,
+    seeds: u64,
+    wall: f64,
+    summaries: &[SweepSummary],
+    first_key: Option<&str>,
     quiet: bool,
 ) -> Result<()> {
-    let vary: Vec<Vary> = vary.iter().map(|v| parse_vary(v)).collect::<Result<_>>()?;
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        // Each worker holds one episode (up to a few hundred MB for the largest accepted grid),
-        // so more workers than a few per core only adds memory.
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let max = MAX_THREADS.min(4 * cores);
-        if t == 0 || t > max {
-            return Err(usage(format!(
-                "--threads must be in 1..={max} (4 per core on this machine), got {t}"
-            )));
-        }
-        builder = builder.num_threads(t);
-    }
-    let pool = builder.build().context("starting the worker threads")?;
-    let pb = if quiet {
-        None
-    } else {
-        let pb = indicatif::ProgressBar::new(0);
-        pb.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} episodes ({per_sec}, eta {eta})")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        Some(pb)
-    };
-    let clock = std::time::Instant::now();
-    let (rows, labels) =
-        pool.install(|| sweep_rows(path, seeds, &vary, controller, pb.as_ref()))?;
-    if let Some(pb) = &pb {
-        pb.finish_and_clear();
-    }
-    let wall = clock.elapsed().as_secs_f64();
-    let dir = prepare_dir(out, force)?;
-    let mut csv = String::from("combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms,collision_with,collision_fault,people_clearance_m,intrusion_s,replans,reactive_activations,time_ratio\n");
-    for r in &rows {
-        let _ = writeln!(
-            csv,
-            "{},\"{}\",{},{},{},\"{}\",{:.5},{},{:.4},{:.3},{:.4},{:.4},{:.4},{},{},{},{},{:.3},{:.3},{},{},{:.4},{:.3},{},{},{:.4}",
-            r.combo,
-            r.params,
-            r.episode,
-            r.seed,
-            r.outcome,
-            r.error.replace('"', "'"),
-            r.rmse_m,
-            r.collisions,
-            r.min_clearance_m,
-            r.time_to_goal_s,
-            r.solve_median_ms,
-            r.solve_p99_ms,
-            r.solve_max_ms,
-            r.fallbacks,
-            r.almost_solved,
-            r.iterations_p99,
-            r.iterations_max,
-            r.path_length_m,
-            r.plan_ms,
-            r.collision_with,
-            r.collision_fault,
-            r.people_clearance_m,
-            r.intrusion_s,
-            r.replans,
-            r.reactive_activations,
-            r.time_ratio
-        );
-    }
-    std::fs::write(dir.join("episodes.csv"), csv).context("writing episodes.csv")?;
-    let summaries = sweep_summaries(&rows, &labels, seeds);
     write_json(
         &dir.join("summary.json"),
         &serde_json::json!({
-            "scenario": path.display().to_string(),
-            "controller": controller.as_str(),
+            "scenario": scenario,
+            "controller": controller,
             "episodes_per_combination": seeds,
             "wall_time_s": wall,
             "combinations": summaries,
         }),
     )?;
-    if !vary.is_empty() {
-        crate::plot::sweep(&summaries, &vary[0].key, &dir.join("sweep.png"))
+    if let Some(key) = first_key {
+        crate::plot::sweep(summaries, key, &dir.join("sweep.png"))
             .map_err(anyhow::Error::msg)
             .context("drawing sweep.png")?;
     }
+    if quiet {
+        return Ok(());
+    }
     sayln!("| params | episodes | success | 95% CI | collision eps (drone at fault / passive) | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] | people clearance [m] | personal space median [s] | replans (min per ep) | reactive activations | time ratio median | fallbacks | almost solved | max iterations |");
     sayln!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for s in &summaries {
+    for s in summaries {
         sayln!(
             "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} ({} / {}) | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {} ({}) | {} | {:.3} | {} | {} | {} |",
             if s.params.is_empty() {
@@ -1076,9 +1149,125 @@ pub fn sweep_command(
             s.iterations_max
         );
     }
+    Ok(())
+}
+
+/// `quadnav sweep` (`shard`: only that shard's episodes, for `quadnav sweep-merge`).
+#[allow(clippy::too_many_arguments)]
+pub fn sweep_command(
+    path: &Path,
+    seeds: u64,
+    vary: &[String],
+    controller: ControllerKind,
+    threads: Option<usize>,
+    shard: Option<&str>,
+    out: &Path,
+    force: bool,
+    quiet: bool,
+) -> Result<()> {
+    let vary: Vec<Vary> = vary.iter().map(|v| parse_vary(v)).collect::<Result<_>>()?;
+    let shard = match shard {
+        Some(s) => crate::shard::Shard::parse(s)?,
+        None => crate::shard::Shard::ALL,
+    };
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        // Each worker holds one episode (up to a few hundred MB for the largest accepted grid),
+        // so more workers than a few per core only adds memory.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let max = MAX_THREADS.min(4 * cores);
+        if t == 0 || t > max {
+            return Err(usage(format!(
+                "--threads must be in 1..={max} (4 per core on this machine), got {t}"
+            )));
+        }
+        builder = builder.num_threads(t);
+    }
+    let pool = builder.build().context("starting the worker threads")?;
+    let pb = if quiet {
+        None
+    } else {
+        let pb = indicatif::ProgressBar::new(0);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} episodes ({per_sec}, eta {eta})")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Some(pb)
+    };
+    let clock = std::time::Instant::now();
+    let (rows, labels) =
+        pool.install(|| sweep_shard_rows(path, seeds, &vary, controller, shard, pb.as_ref()))?;
+    if let Some(pb) = &pb {
+        pb.finish_and_clear();
+    }
+    let wall = clock.elapsed().as_secs_f64();
+    let dir = prepare_dir(out, force)?;
+    let exe = std::env::current_exe().context("finding the quadnav binary")?;
+    let manifest = shard_manifest(path, seeds, &vary, controller, shard, &labels, &exe, wall)?;
+    crate::shard::write_shard(&dir, &rows, &manifest)?;
+    if shard != crate::shard::Shard::ALL {
+        sayln!(
+            "shard {}/{}: episodes {}..{} of {} in {wall:.1} s; folder {} (merge with `quadnav sweep-merge`)",
+            shard.index,
+            shard.count,
+            manifest.episodes.0,
+            manifest.episodes.1,
+            manifest.total_episodes,
+            dir.display()
+        );
+        return Ok(());
+    }
+    let summaries = sweep_summaries(&rows, &labels, seeds);
+    write_summary(
+        &dir,
+        &path.display().to_string(),
+        controller.as_str(),
+        seeds,
+        wall,
+        &summaries,
+        vary.first().map(|v| v.key.as_str()),
+        false,
+    )?;
     sayln!(
         "{} episodes in {wall:.1} s; folder {}",
         rows.len(),
+        dir.display()
+    );
+    Ok(())
+}
+
+/// `quadnav sweep-merge`: the shards of one sweep merged into the folder a single `quadnav
+/// sweep` writes.
+pub fn merge_command(dirs: &[PathBuf], out: &Path, force: bool, quiet: bool) -> Result<()> {
+    let dir = prepare_dir(out, force)?;
+    let merged = crate::shard::merge(dirs, &dir)?;
+    let first = &merged.manifests[0];
+    let wall: f64 = merged.manifests.iter().map(|m| m.wall_time_s).sum();
+    write_summary(
+        &dir,
+        &first.scenario,
+        &first.controller,
+        first.seeds,
+        wall,
+        &merged.summaries,
+        first.vary.first().map(|v| v.0.as_str()),
+        quiet,
+    )?;
+    let manifest = crate::shard::Manifest {
+        shard: crate::shard::Shard::ALL,
+        episodes: (0, first.total_episodes),
+        wall_time_s: wall,
+        ..first.clone()
+    };
+    let text = serde_json::to_string_pretty(&manifest).context("encoding manifest.json")?;
+    std::fs::write(dir.join("manifest.json"), text + "\n").context("writing manifest.json")?;
+    if quiet {
+        return Ok(());
+    }
+    sayln!(
+        "{} episodes from {} shards merged; folder {}",
+        merged.rows,
+        merged.manifests.len(),
         dir.display()
     );
     Ok(())

@@ -13,6 +13,7 @@ pub mod report;
 pub mod runner;
 pub mod scenario;
 pub mod serve;
+pub mod shard;
 
 pub use metrics::{Metrics, Sample};
 pub use runner::{assemble, episode_seed, run_episode, Assembled, Episode, Outcome, RunOptions};

@@ -110,6 +110,11 @@ enum Command {
         /// Worker threads (default: all cores). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// Run only shard I of K (`I/K`, 0-based): a contiguous block of the sweep's episodes,
+        /// written with a manifest for `quadnav sweep-merge`. Episode ids, seeds and parameters
+        /// do not depend on K.
+        #[arg(long)]
+        shard: Option<String>,
         /// Output folder (default runs/<scenario>-sweep).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -119,6 +124,20 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Merge the shard folders of one sweep (`quadnav sweep … --shard I/K`) into the folder a
+    /// single `quadnav sweep` writes; refuses shards of other definitions or binaries, and
+    /// missing or repeated episodes.
+    SweepMerge {
+        /// The shard folders.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Overwrite an existing output folder.
+        #[arg(long)]
+        force: bool,
     },
     /// Serve the planner and controller to another simulator over JSON Lines (stdin/stdout).
     Serve {
@@ -214,14 +233,26 @@ fn dispatch(cli: Cli) -> Result<()> {
             vary,
             controller,
             threads,
+            shard,
             out,
             force,
             quiet,
         } => {
             let out = out.unwrap_or_else(|| default_out(&scenario, "sweep"));
             cli::sweep_command(
-                &scenario, seeds, &vary, controller, threads, &out, force, quiet,
+                &scenario,
+                seeds,
+                &vary,
+                controller,
+                threads,
+                shard.as_deref(),
+                &out,
+                force,
+                quiet,
             )
+        }
+        Command::SweepMerge { shards, out, force } => {
+            cli::merge_command(&shards, &out, force, false)
         }
         Command::Serve {
             scenario,

@@ -1,0 +1,497 @@
+//! Sharded sweeps that merge exactly (`quadnav sweep … --shard I/K`, `quadnav sweep-merge`).
+//!
+//! A sweep's definition — the scenario file's table, the seeds per combination, the `--vary`
+//! values and the controller — fixes every episode: its id (combination × seeds + episode), its
+//! seed and its parameters. Shard I of K runs the contiguous id range [I·N/K, (I+1)·N/K) of the N
+//! episodes and writes the rows at full precision (`rows.csv`, every float in Rust's shortest
+//! round-trip form) with a [`Manifest`]: the definition's hash, the shard, the quadnav version,
+//! the hash of the binary that ran it, the target and the scenario file's hash. The manifest is
+//! written last, so a killed shard has none and the merge names it.
+//!
+//! The merge checks that the manifests agree (definition, binary, version, shard count), that
+//! every shard is there once and that the ids run without gap or repeat, then streams the rows in
+//! id order into `episodes.csv` and the per-combination summaries (exact quantiles: only the
+//! columns they need are kept, 32 bytes per row), so `summary.json` and `sweep.png` equal a
+//! single machine's, timing fields aside.
+
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::cli::{ComboLabel, SummaryAcc, SweepRow, SweepSummary, Vary};
+
+/// Refuses the input (exit code 2, as bad scenario input).
+macro_rules! bail {
+    ($($t:tt)*) => {
+        return Err(crate::cli::UsageError(format!($($t)*)).into())
+    };
+}
+
+/// Version of the shard files' format.
+pub const FORMAT: u32 = 1;
+
+/// Shard `index` of `count`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// 0-based index.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole sweep.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Parses `I/K` (0 ≤ I < K ≤ 10⁶).
+    pub fn parse(text: &str) -> Result<Shard> {
+        let bad = || {
+            crate::cli::UsageError(format!(
+                "--shard `{text}`: expected I/K with 0 <= I < K <= 1000000 (e.g. 3/8)"
+            ))
+        };
+        let (i, k) = text.split_once('/').ok_or_else(bad)?;
+        let index: usize = i.trim().parse().map_err(|_| bad())?;
+        let count: usize = k.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count || count > 1_000_000 {
+            return Err(bad().into());
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// The episode ids of this shard among `total`.
+    pub fn range(&self, total: usize) -> std::ops::Range<usize> {
+        let at = |i: usize| ((i as u128 * total as u128) / self.count as u128) as usize;
+        at(self.index)..at(self.index + 1)
+    }
+}
+
+/// The machine a shard ran on, as far as it can change floating-point results.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Target {
+    /// `std::env::consts::ARCH`.
+    pub arch: String,
+    /// `std::env::consts::OS`.
+    pub os: String,
+    /// CPU features the binary was compiled to use (they decide the instructions, hence the
+    /// rounding, of every float operation).
+    pub target_features: Vec<String>,
+    /// CPU features of the machine it ran on (informative).
+    pub cpu_features: Vec<String>,
+}
+
+impl Target {
+    /// This machine and binary.
+    pub fn here() -> Self {
+        let mut compiled = Vec::new();
+        let mut cpu = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            macro_rules! feature {
+                ($($f:tt),*) => {$(
+                    if cfg!(target_feature = $f) {
+                        compiled.push($f.to_string());
+                    }
+                    if std::arch::is_x86_feature_detected!($f) {
+                        cpu.push($f.to_string());
+                    }
+                )*};
+            }
+            feature!("sse2", "sse4.1", "sse4.2", "avx", "avx2", "fma", "avx512f");
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = &mut cpu;
+            if cfg!(target_feature = "neon") {
+                compiled.push("neon".to_string());
+            }
+        }
+        Self {
+            arch: std::env::consts::ARCH.to_string(),
+            os: std::env::consts::OS.to_string(),
+            target_features: compiled,
+            cpu_features: cpu,
+        }
+    }
+}
+
+/// What a shard folder holds besides its rows (`manifest.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// [`FORMAT`].
+    pub format: u32,
+    /// quadnav's version.
+    pub quadnav_version: String,
+    /// The program that ran the shard (the `quadnav` binary, or the Python extension module).
+    pub binary: String,
+    /// SHA-256 of that file.
+    pub binary_sha256: String,
+    /// The machine.
+    pub target: Target,
+    /// SHA-256 of the sweep definition (scenario table, seeds, vary, controller).
+    pub definition_sha256: String,
+    /// The scenario file as given.
+    pub scenario: String,
+    /// SHA-256 of the scenario file's bytes.
+    pub scenario_sha256: String,
+    /// Controller.
+    pub controller: String,
+    /// Episodes per combination.
+    pub seeds: u64,
+    /// The varied keys and their values (TOML text).
+    pub vary: Vec<(String, Vec<String>)>,
+    /// Label and first varied value of every combination.
+    pub combinations: Vec<ComboLabel>,
+    /// This shard.
+    pub shard: Shard,
+    /// Its episode ids, [start, end).
+    pub episodes: (usize, usize),
+    /// Episodes of the whole sweep.
+    pub total_episodes: usize,
+    /// Wall time of the shard, s.
+    pub wall_time_s: f64,
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// SHA-256 of a file, hex.
+pub fn file_sha256(path: &Path) -> Result<String> {
+    let mut f = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut h = Sha256::new();
+    std::io::copy(&mut f, &mut h).with_context(|| format!("reading {}", path.display()))?;
+    Ok(hex(&h.finalize()))
+}
+
+/// SHA-256 of the sweep definition.
+pub fn definition_sha256(
+    table: &toml::Table,
+    seeds: u64,
+    vary: &[Vary],
+    controller: &str,
+) -> Result<String> {
+    let def = serde_json::json!({
+        "scenario": table,
+        "seeds": seeds,
+        "vary": vary.iter().map(|v| (v.key.clone(), v.values.iter().map(|x| x.to_string()).collect::<Vec<_>>())).collect::<Vec<_>>(),
+        "controller": controller,
+    });
+    let text = serde_json::to_string(&def).context("hashing the sweep definition")?;
+    Ok(hex(&Sha256::digest(text.as_bytes())))
+}
+
+/// Quotes a CSV field (RFC 4180: inner quotes doubled).
+pub fn csv_quote(s: &str) -> String {
+    format!("\"{}\"", s.replace('"', "\"\""))
+}
+
+/// Splits one CSV line into fields (RFC 4180 quoting; no line breaks inside fields).
+fn csv_fields(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (quoted, c) {
+            (true, '"') if chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            (true, '"') => quoted = false,
+            (false, '"') => quoted = true,
+            (false, ',') => out.push(std::mem::take(&mut cur)),
+            (_, c) => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
+}
+
+/// Columns of `episodes.csv` and `rows.csv`.
+pub const COLUMNS: &str = "combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms,collision_with,collision_fault,people_clearance_m,intrusion_s,replans,reactive_activations,time_ratio";
+
+/// One row: `exact` writes every float in its shortest round-trip form (`rows.csv`), otherwise
+/// with `episodes.csv`'s fixed decimals.
+pub fn csv_line(r: &SweepRow, exact: bool) -> String {
+    let f = |v: f64, digits: usize| {
+        if exact {
+            format!("{v}")
+        } else {
+            format!("{v:.digits$}")
+        }
+    };
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        r.combo,
+        csv_quote(&r.params),
+        r.episode,
+        r.seed,
+        r.outcome,
+        csv_quote(&r.error),
+        f(r.rmse_m, 5),
+        r.collisions,
+        f(r.min_clearance_m, 4),
+        f(r.time_to_goal_s, 3),
+        f(r.solve_median_ms, 4),
+        f(r.solve_p99_ms, 4),
+        f(r.solve_max_ms, 4),
+        r.fallbacks,
+        r.almost_solved,
+        r.iterations_p99,
+        r.iterations_max,
+        f(r.path_length_m, 3),
+        f(r.plan_ms, 3),
+        r.collision_with,
+        r.collision_fault,
+        f(r.people_clearance_m, 4),
+        f(r.intrusion_s, 3),
+        r.replans,
+        r.reactive_activations,
+        f(r.time_ratio, 4)
+    )
+}
+
+/// Parses one line of `rows.csv`.
+pub fn parse_row(line: &str) -> Result<SweepRow> {
+    let v = csv_fields(line);
+    if v.len() != 26 {
+        bail!("expected 26 fields, got {}", v.len());
+    }
+    fn num<T: std::str::FromStr>(v: &[String], i: usize, name: &str) -> Result<T> {
+        v[i].parse()
+            .map_err(|_| anyhow::anyhow!("`{name}`: `{}` is not a number", v[i]))
+    }
+    Ok(SweepRow {
+        combo: num(&v, 0, "combo")?,
+        params: v[1].clone(),
+        episode: num(&v, 2, "episode")?,
+        seed: num(&v, 3, "seed")?,
+        outcome: v[4].clone(),
+        error: v[5].clone(),
+        rmse_m: num(&v, 6, "rmse_m")?,
+        collisions: num(&v, 7, "collisions")?,
+        min_clearance_m: num(&v, 8, "min_clearance_m")?,
+        time_to_goal_s: num(&v, 9, "time_to_goal_s")?,
+        solve_median_ms: num(&v, 10, "solve_median_ms")?,
+        solve_p99_ms: num(&v, 11, "solve_p99_ms")?,
+        solve_max_ms: num(&v, 12, "solve_max_ms")?,
+        fallbacks: num(&v, 13, "fallbacks")?,
+        almost_solved: num(&v, 14, "almost_solved")?,
+        iterations_p99: num(&v, 15, "iterations_p99")?,
+        iterations_max: num(&v, 16, "iterations_max")?,
+        path_length_m: num(&v, 17, "path_length_m")?,
+        plan_ms: num(&v, 18, "plan_ms")?,
+        collision_with: v[19].clone(),
+        collision_fault: v[20].clone(),
+        people_clearance_m: num(&v, 21, "people_clearance_m")?,
+        intrusion_s: num(&v, 22, "intrusion_s")?,
+        replans: num(&v, 23, "replans")?,
+        reactive_activations: num(&v, 24, "reactive_activations")?,
+        time_ratio: num(&v, 25, "time_ratio")?,
+    })
+}
+
+/// Writes a shard folder's `rows.csv` and `episodes.csv`, then its `manifest.json` (last).
+pub fn write_shard(dir: &Path, rows: &[SweepRow], manifest: &Manifest) -> Result<()> {
+    let mut exact = String::with_capacity(rows.len() * 200);
+    let mut rounded = String::with_capacity(rows.len() * 160);
+    for out in [&mut exact, &mut rounded] {
+        out.push_str(COLUMNS);
+        out.push('\n');
+    }
+    for r in rows {
+        exact.push_str(&csv_line(r, true));
+        exact.push('\n');
+        rounded.push_str(&csv_line(r, false));
+        rounded.push('\n');
+    }
+    std::fs::write(dir.join("rows.csv"), exact).context("writing rows.csv")?;
+    std::fs::write(dir.join("episodes.csv"), rounded).context("writing episodes.csv")?;
+    let text = serde_json::to_string_pretty(manifest).context("encoding manifest.json")?;
+    std::fs::write(dir.join("manifest.json"), text + "\n").context("writing manifest.json")
+}
+
+/// Reads a shard folder's manifest.
+pub fn read_manifest(dir: &Path) -> Result<Manifest> {
+    let path = dir.join("manifest.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        bail!(
+            "{}: no manifest.json (the shard did not finish: run it again)",
+            dir.display()
+        );
+    };
+    let m: Manifest = match serde_json::from_str(&text) {
+        Ok(m) => m,
+        Err(e) => bail!("{}: not a quadnav shard manifest: {e}", path.display()),
+    };
+    if m.format != FORMAT {
+        bail!(
+            "{}: shard format {} (this quadnav reads {FORMAT})",
+            path.display(),
+            m.format
+        );
+    }
+    Ok(m)
+}
+
+/// What a merge produced.
+pub struct Merged {
+    /// The manifests, in shard order.
+    pub manifests: Vec<Manifest>,
+    /// Per-combination summaries.
+    pub summaries: Vec<SweepSummary>,
+    /// Rows merged.
+    pub rows: usize,
+}
+
+/// Merges shard folders `dirs` into `out` (`episodes.csv`, `rows.csv`, `summary.json`,
+/// `sweep.png` when something was varied): checks the manifests agree and the episodes are
+/// complete, streams the rows in id order.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
+    if dirs.is_empty() {
+        return Err(crate::cli::UsageError("sweep-merge: give the shard folders".into()).into());
+    }
+    let mut manifests: Vec<(Manifest, &PathBuf)> = dirs
+        .iter()
+        .map(|d| Ok((read_manifest(d)?, d)))
+        .collect::<Result<_>>()?;
+    manifests.sort_by_key(|(m, _)| m.shard.index);
+    let (first, first_dir) = &manifests[0];
+    for (m, d) in &manifests[1..] {
+        let differs = |what: &str, a: &str, b: &str| -> Result<()> {
+            if a != b {
+                bail!(
+                    "{} and {}: different {what} ({a} vs {b}); shards of one sweep must come from the same definition and binary",
+                    first_dir.display(),
+                    d.display()
+                );
+            }
+            Ok(())
+        };
+        differs(
+            "sweep definitions",
+            &first.definition_sha256,
+            &m.definition_sha256,
+        )?;
+        differs(
+            "quadnav versions",
+            &first.quadnav_version,
+            &m.quadnav_version,
+        )?;
+        differs("binaries", &first.binary_sha256, &m.binary_sha256)?;
+        differs(
+            "shard counts",
+            &first.shard.count.to_string(),
+            &m.shard.count.to_string(),
+        )?;
+    }
+    let k = first.shard.count;
+    let mut seen = vec![None::<&PathBuf>; k];
+    for (m, d) in &manifests {
+        if let Some(other) = seen[m.shard.index] {
+            bail!(
+                "shard {}/{k} given twice ({} and {})",
+                m.shard.index,
+                other.display(),
+                d.display()
+            );
+        }
+        seen[m.shard.index] = Some(d);
+    }
+    let missing: Vec<String> = seen
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| d.is_none())
+        .map(|(i, _)| format!("{i}/{k}"))
+        .collect();
+    if !missing.is_empty() {
+        bail!(
+            "shard(s) {} missing: run `quadnav sweep … --shard I/{k}` for each and merge again",
+            missing.join(", ")
+        );
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut episodes = std::io::BufWriter::new(
+        std::fs::File::create(out.join("episodes.csv")).context("writing episodes.csv")?,
+    );
+    let mut exact = std::io::BufWriter::new(
+        std::fs::File::create(out.join("rows.csv")).context("writing rows.csv")?,
+    );
+    writeln!(episodes, "{COLUMNS}")?;
+    writeln!(exact, "{COLUMNS}")?;
+    let mut accs: Vec<SummaryAcc> = first
+        .combinations
+        .iter()
+        .map(|(label, x)| SummaryAcc::new(label, *x))
+        .collect();
+    let seeds = first.seeds as usize;
+    let mut next = 0usize;
+    for (m, d) in &manifests {
+        if m.episodes.0 != next
+            || m.episodes
+                != (
+                    m.shard.range(m.total_episodes).start,
+                    m.shard.range(m.total_episodes).end,
+                )
+        {
+            bail!(
+                "{}: shard {}/{k} holds episodes {}..{}, expected from {next}",
+                d.display(),
+                m.shard.index,
+                m.episodes.0,
+                m.episodes.1
+            );
+        }
+        let path = d.join("rows.csv");
+        let f =
+            std::fs::File::open(&path).with_context(|| format!("reading {}", path.display()))?;
+        let mut lines = std::io::BufReader::new(f).lines();
+        match lines.next() {
+            Some(Ok(h)) if h == COLUMNS => {}
+            _ => bail!("{}: not a quadnav rows.csv", path.display()),
+        }
+        for (n, line) in lines.enumerate() {
+            let line = line.with_context(|| format!("reading {}", path.display()))?;
+            let r =
+                parse_row(&line).with_context(|| format!("{} line {}", path.display(), n + 2))?;
+            let id = r.combo * seeds + r.episode as usize;
+            if id != next || r.combo >= accs.len() {
+                bail!(
+                    "{} line {}: episode {id} where {next} was expected (a row is missing or repeated)",
+                    path.display(),
+                    n + 2
+                );
+            }
+            accs[r.combo].push(&r);
+            writeln!(episodes, "{}", csv_line(&r, false))?;
+            writeln!(exact, "{}", csv_line(&r, true))?;
+            next += 1;
+        }
+        if next != m.episodes.1 {
+            bail!(
+                "{}: shard {}/{k} ends at episode {next}, its manifest says {}",
+                d.display(),
+                m.shard.index,
+                m.episodes.1
+            );
+        }
+    }
+    if next != first.total_episodes {
+        bail!(
+            "the shards hold {next} of {} episodes",
+            first.total_episodes
+        );
+    }
+    episodes.flush().context("writing episodes.csv")?;
+    exact.flush().context("writing rows.csv")?;
+    let summaries: Vec<SweepSummary> = accs.into_iter().map(SummaryAcc::finish).collect();
+    Ok(Merged {
+        manifests: manifests.into_iter().map(|(m, _)| m).collect(),
+        summaries,
+        rows: next,
+    })
+}
