@@ -58,6 +58,18 @@ def run_episode(
 def sweep_json(
     path: _Path, seeds: int, vary: Sequence[str] = ..., controller: str = "mpc", threads: Optional[int] = None
 ) -> str: ...
+def sweep_shard(
+    path: _Path,
+    seeds: int,
+    index: int,
+    count: int,
+    vary: Sequence[str] = ...,
+    controller: str = "mpc",
+    threads: Optional[int] = None,
+) -> Tuple[str, str, str]:
+    """Shard `index` of `count`: the texts of its manifest.json, rows.csv and episodes.csv."""
+def sweep_merge(dirs: Sequence[_Path], out: _Path, force: bool = False) -> str:
+    """Merges shard folders into `out`; returns summary.json's text."""
 def built_scenarios_dir() -> str: ...
 def version() -> str: ...
 

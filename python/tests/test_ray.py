@@ -45,4 +45,4 @@ def test_a_ray_sweep_merges_into_the_single_machine_sweep(cli, tmp_path):
     assert [c["episodes"] for c in res["combinations"]] == [3, 3]
     manifests = [json.loads(p.read_text()) for p in sorted((tmp_path / "ray" / "shards").glob("*/manifest.json"))]
     assert [m["shard"]["index"] for m in manifests] == [0, 1, 2]
-    assert len({m["binary_sha256"] for m in manifests}) == 1
+    assert len({m["binary_blake3"] for m in manifests}) == 1

@@ -1056,16 +1056,16 @@ pub fn shard_manifest(
         format: crate::shard::FORMAT,
         quadnav_version: env!("CARGO_PKG_VERSION").to_string(),
         binary: binary.display().to_string(),
-        binary_sha256: crate::shard::file_sha256(binary)?,
+        binary_blake3: crate::shard::file_blake3(binary)?,
         target: crate::shard::Target::here(),
-        definition_sha256: crate::shard::definition_sha256(
+        definition_blake3: crate::shard::definition_blake3(
             &table,
             seeds,
             vary,
             controller.as_str(),
         )?,
         scenario: path.display().to_string(),
-        scenario_sha256: crate::shard::file_sha256(path)?,
+        scenario_blake3: crate::shard::file_blake3(path)?,
         controller: controller.as_str().to_string(),
         seeds,
         vary: vary
