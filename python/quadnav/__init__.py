@@ -120,10 +120,15 @@ def sweep(
     ``vary`` values (``{"controller.prediction.model": ["oracle", "constant_velocity"]}`` or
     ``["KEY=V1,V2"]``), on ``threads`` threads. Returns ``rows`` (one dict per episode, the
     columns of ``episodes.csv``) and ``combinations`` (``summary.json``'s)."""
-    if vary is None:
-        items: List[str] = []
-    elif isinstance(vary, Mapping):
-        items = [f"{k}={','.join(json.dumps(v) for v in vals)}" for k, vals in vary.items()]
-    else:
-        items = list(vary)
+    items = _vary_items(vary)
     return json.loads(_quadnav.sweep_json(scenario_path(scenario), seeds, items, controller, threads))
+
+
+def _vary_items(vary: Union[None, Mapping[str, Sequence[Any]], Sequence[str]]) -> List[str]:
+    """``--vary`` strings from a dict of values (each written as JSON, which TOML reads alike) or
+    a list of ``KEY=V1,V2`` strings."""
+    if vary is None:
+        return []
+    if isinstance(vary, Mapping):
+        return [f"{k}={','.join(json.dumps(v) for v in vals)}" for k, vals in vary.items()]
+    return list(vary)

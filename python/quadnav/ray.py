@@ -17,20 +17,12 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
+from typing import Any, Dict, Mapping, Optional, Sequence, Union
 
-from . import _quadnav, scenario_path
+from . import _quadnav, _vary_items, scenario_path
 from ._quadnav import QuadnavError
 
 __all__ = ["sweep"]
-
-
-def _vary_items(vary: Union[None, Mapping[str, Sequence[Any]], Sequence[str]]) -> List[str]:
-    if vary is None:
-        return []
-    if isinstance(vary, Mapping):
-        return [f"{k}={','.join(json.dumps(v) for v in vals)}" for k, vals in vary.items()]
-    return list(vary)
 
 
 def sweep(

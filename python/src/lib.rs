@@ -343,19 +343,8 @@ fn sweep_json(
     threads: Option<usize>,
 ) -> PyResult<String> {
     let kind = controller_kind(controller)?;
-    let vary: Vec<quadnav::cli::Vary> = vary
-        .iter()
-        .map(|v| quadnav::cli::parse_vary(v))
-        .collect::<anyhow::Result<_>>()
-        .map_err(err)?;
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        if t == 0 || t > 256 {
-            return Err(msg(format!("threads must be in 1..=256, got {t}")));
-        }
-        builder = builder.num_threads(t);
-    }
-    let pool = builder.build().map_err(|e| msg(e.to_string()))?;
+    let vary = quadnav::cli::parse_varies(&vary).map_err(err)?;
+    let pool = quadnav::cli::sweep_pool(threads).map_err(err)?;
     let clock = std::time::Instant::now();
     let (rows, labels) = py
         .allow_threads(|| {
@@ -392,24 +381,13 @@ fn sweep_shard(
     threads: Option<usize>,
 ) -> PyResult<(String, String, String)> {
     let kind = controller_kind(controller)?;
-    let vary: Vec<quadnav::cli::Vary> = vary
-        .iter()
-        .map(|v| quadnav::cli::parse_vary(v))
-        .collect::<anyhow::Result<_>>()
-        .map_err(err)?;
+    let vary = quadnav::cli::parse_varies(&vary).map_err(err)?;
     let shard = quadnav::shard::Shard::parse(&format!("{index}/{count}")).map_err(err)?;
     let module: PathBuf = py
         .import("quadnav._quadnav")?
         .getattr("__file__")?
         .extract()?;
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        if t == 0 || t > 256 {
-            return Err(msg(format!("threads must be in 1..=256, got {t}")));
-        }
-        builder = builder.num_threads(t);
-    }
-    let pool = builder.build().map_err(|e| msg(e.to_string()))?;
+    let pool = quadnav::cli::sweep_pool(threads).map_err(err)?;
     let clock = std::time::Instant::now();
     let (rows, labels) = py
         .allow_threads(|| {
@@ -420,16 +398,7 @@ fn sweep_shard(
     let manifest =
         quadnav::cli::shard_manifest(&path, seeds, &vary, kind, shard, &labels, &module, wall)
             .map_err(err)?;
-    let mut exact = format!("{}\n", quadnav::shard::COLUMNS);
-    let mut rounded = exact.clone();
-    for r in &rows {
-        exact.push_str(&quadnav::shard::csv_line(r, true));
-        exact.push('\n');
-        rounded.push_str(&quadnav::shard::csv_line(r, false));
-        rounded.push('\n');
-    }
-    let manifest = serde_json::to_string_pretty(&manifest).map_err(|e| msg(e.to_string()))? + "\n";
-    Ok((manifest, exact, rounded))
+    quadnav::shard::shard_texts(&rows, &manifest).map_err(err)
 }
 
 /// Merges shard folders into `out` (as `quadnav sweep-merge`, without printing) and returns
@@ -448,7 +417,7 @@ fn sweep_merge(py: Python<'_>, dirs: Vec<PathBuf>, out: PathBuf, force: bool) ->
 struct PyController {
     server: Mutex<Server>,
     last: Mutex<Option<Reply>>,
-    log: Mutex<Vec<u8>>,
+    log: String,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -505,7 +474,7 @@ impl PyController {
         Ok(Self {
             server: Mutex::new(server),
             last: Mutex::new(None),
-            log: Mutex::new(log),
+            log: String::from_utf8_lossy(&log).into_owned(),
         })
     }
 
@@ -586,7 +555,7 @@ impl PyController {
     /// What the set-up logged (the planned path, the controller).
     #[getter]
     fn log(&self) -> String {
-        String::from_utf8_lossy(&lock(&self.log)).into_owned()
+        self.log.clone()
     }
 }
 

@@ -47,8 +47,10 @@ def test_run_episode_equals_quadnav_run(cli, tmp_path):
     traj = ep["trajectory"]
     n = len(traj["t"])
     assert traj["pos"].shape == (n, 3) and traj["rpm"].shape == (n, 4)
-    # The arrays are handed over, not copied: they own their data or view one buffer.
-    assert traj["pos"].base is not None or traj["pos"].flags["OWNDATA"]
+    # Handed over, not copied: NumPy does not own the memory, Rust's buffer (the base) does.
+    for key in ["t", "pos"]:
+        base = traj[key].base if key == "t" else traj[key].base.base
+        assert not traj[key].flags["OWNDATA"] and not isinstance(base, np.ndarray), key
     run_cli(cli, "run", "scenarios/corridor.toml", "--out", str(tmp_path / "run"), "--force")
     cli_metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert ep["metrics"]["metrics"]["rmse_m"] == cli_metrics["metrics"]["rmse_m"]

@@ -1037,6 +1037,29 @@ pub fn sweep_summaries(rows: &[SweepRow], labels: &[ComboLabel], seeds: u64) -> 
         .collect()
 }
 
+/// Parses every `--vary KEY=V1,V2,...`.
+pub fn parse_varies(vary: &[String]) -> Result<Vec<Vary>> {
+    vary.iter().map(|v| parse_vary(v)).collect()
+}
+
+/// The worker threads of a sweep: `threads` of them (default: one per core).
+pub fn sweep_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        // Each worker holds one episode (up to a few hundred MB for the largest accepted grid),
+        // so more workers than a few per core only adds memory.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let max = MAX_THREADS.min(4 * cores);
+        if t == 0 || t > max {
+            return Err(usage(format!(
+                "--threads must be in 1..={max} (4 per core on this machine), got {t}"
+            )));
+        }
+        builder = builder.num_threads(t);
+    }
+    builder.build().context("starting the worker threads")
+}
+
 /// The manifest of a shard of the sweep of `path` (`binary`: the program running it).
 #[allow(clippy::too_many_arguments)]
 pub fn shard_manifest(
@@ -1165,25 +1188,12 @@ pub fn sweep_command(
     force: bool,
     quiet: bool,
 ) -> Result<()> {
-    let vary: Vec<Vary> = vary.iter().map(|v| parse_vary(v)).collect::<Result<_>>()?;
+    let vary = parse_varies(vary)?;
     let shard = match shard {
         Some(s) => crate::shard::Shard::parse(s)?,
         None => crate::shard::Shard::ALL,
     };
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        // Each worker holds one episode (up to a few hundred MB for the largest accepted grid),
-        // so more workers than a few per core only adds memory.
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let max = MAX_THREADS.min(4 * cores);
-        if t == 0 || t > max {
-            return Err(usage(format!(
-                "--threads must be in 1..={max} (4 per core on this machine), got {t}"
-            )));
-        }
-        builder = builder.num_threads(t);
-    }
-    let pool = builder.build().context("starting the worker threads")?;
+    let pool = sweep_pool(threads)?;
     let pb = if quiet {
         None
     } else {

@@ -380,6 +380,8 @@ pub struct NavEnv {
     steps: u64,
     goal_distance: f64,
     tracking_error: f64,
+    /// The reference at `t` (sampled once per step for the reward and the observation).
+    ref_now: RefPoint,
     ended: Option<Outcome>,
     last_terms: RewardTerms,
     near: Vec<(f64, usize, Vector3<f64>)>,
@@ -485,6 +487,7 @@ impl NavEnv {
             steps: 0,
             goal_distance: 0.0,
             tracking_error: 0.0,
+            ref_now: RefPoint::at_rest(Vector3::zeros()),
             ended: None,
             last_terms: RewardTerms::default(),
             near: Vec::new(),
@@ -636,7 +639,8 @@ impl NavEnv {
         self.last_terms = RewardTerms::default();
         let s0 = self.plant.state();
         self.goal_distance = self.distance_to_goal(&s0);
-        self.tracking_error = (s0.pos_world - self.reference.sample(0.0).pos).norm();
+        self.ref_now = self.reference.sample(0.0);
+        self.tracking_error = (s0.pos_world - self.ref_now.pos).norm();
         self.observe(obs)
     }
 
@@ -731,7 +735,8 @@ impl NavEnv {
             Some(Outcome::Collision { .. } | Outcome::Diverged { .. })
         );
         let reached = matches!(outcome, Some(Outcome::ReachedGoal { .. }));
-        self.tracking_error = (state.pos_world - self.reference.sample(self.t).pos).norm();
+        self.ref_now = self.reference.sample(self.t);
+        self.tracking_error = (state.pos_world - self.ref_now.pos).norm();
         let terms = RewardTerms {
             progress: w.progress * (self.goal_distance - distance),
             tracking: -w.tracking * self.tracking_error,
@@ -826,7 +831,7 @@ impl NavEnv {
         }
         let s = self.plant.state();
         let p = s.pos_world;
-        let r = self.reference.sample(self.t);
+        let r = self.ref_now;
         let q = s.world_from_body.coords;
         let goal = self
             .rules
@@ -939,12 +944,9 @@ impl VecNavEnv {
                 format!("must be in 1..={MAX_ENVS}, got {n}"),
             ));
         }
-        let first = NavEnv::new(scn.clone(), cfg.clone())?;
-        let mut envs = Vec::with_capacity(n);
-        for _ in 1..n {
-            envs.push(NavEnv::new(scn.clone(), cfg.clone())?);
-        }
-        envs.insert(0, first);
+        let envs = (0..n)
+            .map(|_| NavEnv::new(scn.clone(), cfg.clone()))
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
             envs,
             needs_reset: vec![false; n],

@@ -236,15 +236,8 @@ fn csv_fields(line: &str) -> Vec<std::borrow::Cow<'_, str>> {
 /// Columns of `episodes.csv` and `rows.csv`.
 pub const COLUMNS: &str = "combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms,collision_with,collision_fault,people_clearance_m,intrusion_s,replans,reactive_activations,time_ratio";
 
-/// One row: `exact` writes every float in its shortest round-trip form (`rows.csv`), otherwise
-/// with `episodes.csv`'s fixed decimals.
-pub fn csv_line(r: &SweepRow, exact: bool) -> String {
-    let mut out = String::with_capacity(200);
-    write_csv_line(&mut out, r, exact);
-    out
-}
-
-/// [`csv_line`] appended to `out` (no newline).
+/// Appends one row to `out` (no newline): `exact` writes every float in its shortest round-trip
+/// form (`rows.csv`), otherwise with `episodes.csv`'s fixed decimals.
 pub fn write_csv_line(out: &mut String, r: &SweepRow, exact: bool) {
     use std::fmt::Write as _;
     fn float(out: &mut String, v: f64, digits: usize, exact: bool) {
@@ -339,8 +332,8 @@ pub fn parse_row(line: &str) -> Result<SweepRow> {
     })
 }
 
-/// Writes a shard folder's `rows.csv` and `episodes.csv`, then its `manifest.json` (last).
-pub fn write_shard(dir: &Path, rows: &[SweepRow], manifest: &Manifest) -> Result<()> {
+/// The texts of a shard folder's files: (`manifest.json`, `rows.csv`, `episodes.csv`).
+pub fn shard_texts(rows: &[SweepRow], manifest: &Manifest) -> Result<(String, String, String)> {
     let mut exact = String::with_capacity(rows.len() * 200);
     let mut rounded = String::with_capacity(rows.len() * 160);
     for out in [&mut exact, &mut rounded] {
@@ -348,15 +341,21 @@ pub fn write_shard(dir: &Path, rows: &[SweepRow], manifest: &Manifest) -> Result
         out.push('\n');
     }
     for r in rows {
-        exact.push_str(&csv_line(r, true));
+        write_csv_line(&mut exact, r, true);
         exact.push('\n');
-        rounded.push_str(&csv_line(r, false));
+        write_csv_line(&mut rounded, r, false);
         rounded.push('\n');
     }
+    let text = serde_json::to_string_pretty(manifest).context("encoding manifest.json")?;
+    Ok((text + "\n", exact, rounded))
+}
+
+/// Writes a shard folder's `rows.csv` and `episodes.csv`, then its `manifest.json` (last).
+pub fn write_shard(dir: &Path, rows: &[SweepRow], manifest: &Manifest) -> Result<()> {
+    let (manifest, exact, rounded) = shard_texts(rows, manifest)?;
     std::fs::write(dir.join("rows.csv"), exact).context("writing rows.csv")?;
     std::fs::write(dir.join("episodes.csv"), rounded).context("writing episodes.csv")?;
-    let text = serde_json::to_string_pretty(manifest).context("encoding manifest.json")?;
-    std::fs::write(dir.join("manifest.json"), text + "\n").context("writing manifest.json")
+    std::fs::write(dir.join("manifest.json"), manifest).context("writing manifest.json")
 }
 
 /// Reads a shard folder's manifest.
@@ -476,13 +475,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
     let mut next = 0usize;
     let mut buf = String::with_capacity(256);
     for (m, d) in &manifests {
-        if m.episodes.0 != next
-            || m.episodes
-                != (
-                    m.shard.range(m.total_episodes).start,
-                    m.shard.range(m.total_episodes).end,
-                )
-        {
+        let range = m.shard.range(m.total_episodes);
+        if m.episodes.0 != next || m.episodes != (range.start, range.end) {
             bail!(
                 "{}: shard {}/{k} holds episodes {}..{}, expected from {next}",
                 d.display(),
