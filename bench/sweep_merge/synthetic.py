@@ -51,7 +51,7 @@ def main():
                 clear = rng.uniform(0.02, 0.5)
                 f.write(f'0,"",{e},{rng.getrandbits(63)},{outcome},"",{rmse},{0 if ok else 1},{clear},NaN,'
                         f'{rng.uniform(0.05, 0.2)},{rng.uniform(0.2, 2.0)},{rng.uniform(1, 5)},0,0,8,12,NaN,'
-                        f'{rng.uniform(0.5, 3)},{"" if ok else "student_1"},{"" if ok else "drone"},NaN,0,0,0,NaN\n')
+                        f'{rng.uniform(0.5, 3)},{"" if ok else "student_1"},{"" if ok else "drone"},NaN,0,0,0,NaN,NaN\n')
         m = dict(template, seeds=n, combinations=[["", None]], shard={"index": i, "count": k},
                  episodes=[start, end], total_episodes=n, wall_time_s=0.0)
         (d / "manifest.json").write_text(json.dumps(m, indent=2) + "\n")

@@ -124,13 +124,14 @@
 //! `false`).
 
 use std::borrow::Cow;
-use std::f64::consts::TAU;
 
 use dodgy_2d::{Agent, AvoidanceOptions, Vec2};
 use nalgebra::Vector2;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+
+use crate::noise::Normal;
 
 type V2 = Vector2<f64>;
 
@@ -347,38 +348,6 @@ fn err(key: impl Into<String>, reason: impl Into<String>) -> CrowdError {
     CrowdError {
         key: key.into(),
         reason: reason.into(),
-    }
-}
-
-/// Box–Muller normal sampler keeping its spare draw.
-#[derive(Debug, Clone)]
-struct Normal {
-    rng: ChaCha8Rng,
-    spare: Option<f64>,
-}
-
-impl Normal {
-    fn uniform(&mut self) -> f64 {
-        self.rng.gen::<f64>()
-    }
-
-    fn pair(&mut self) -> (f64, f64) {
-        let u1 = 1.0 - self.rng.gen::<f64>(); // (0, 1]
-        let u2 = self.rng.gen::<f64>();
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (TAU * u2).sin_cos();
-        (r * c, r * s)
-    }
-
-    fn standard(&mut self) -> f64 {
-        match self.spare.take() {
-            Some(z) => z,
-            None => {
-                let (a, b) = self.pair();
-                self.spare = Some(b);
-                a
-            }
-        }
     }
 }
 
@@ -654,7 +623,7 @@ impl Crowd {
             }
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(i as u64);
-            let mut normal = Normal { rng, spare: None };
+            let mut normal = Normal::new(rng);
             let p = v2(spec.start);
             let kind = match spec.model {
                 WalkModel::RandomWaypoint {

@@ -25,6 +25,8 @@ use serde::Serialize;
 
 use crate::crowd::{Crowd, DroneAgent};
 use crate::perception::Perception;
+use crate::sensors::Sensing;
+use crate::wind::Wind;
 use crate::Plant;
 
 /// Longest step the people are advanced by at once, s.
@@ -592,8 +594,10 @@ pub struct Tick<'a> {
     pub step: usize,
     /// Time, s.
     pub t: f64,
-    /// Measured (true) state.
+    /// The true state (what the metrics measure).
     pub state: &'a State,
+    /// The state the drone's software got: the estimate, or the true state with ideal sensing.
+    pub estimate: &'a State,
     /// The command just computed.
     pub cmd: &'a Command,
     /// The true world at `t`.
@@ -622,6 +626,8 @@ pub struct Episode {
     autonomy: Autonomy,
     plant: Plant,
     rules: EpisodeRules,
+    sensing: Option<Sensing>,
+    wind: Option<Wind>,
 }
 
 impl Episode {
@@ -632,7 +638,26 @@ impl Episode {
             autonomy,
             plant,
             rules,
+            sensing: None,
+            wind: None,
         }
+    }
+
+    /// The drone flies on the estimate of `sensing` instead of the true state.
+    pub fn with_sensing(mut self, sensing: Option<Sensing>) -> Self {
+        self.sensing = sensing;
+        self
+    }
+
+    /// The plant flies in `wind` (the plant's drag should be on: the wind acts through it).
+    pub fn with_wind(mut self, wind: Option<Wind>) -> Self {
+        self.wind = wind;
+        self
+    }
+
+    /// The sensors and estimator, when the drone flies on an estimate.
+    pub fn sensing(&self) -> Option<&Sensing> {
+        self.sensing.as_ref()
     }
 
     /// The drone's software.
@@ -667,9 +692,17 @@ impl Episode {
             if let Some(o) = diverged(&state, &bounds, t) {
                 return Ok((o, t));
             }
+            let estimate = self.sensing.as_ref().map_or(state, Sensing::estimate);
+            if let Some(o) = diverged(&estimate, &bounds, t) {
+                let reason = match o {
+                    Outcome::Diverged { reason, .. } => format!("estimate: {reason}"),
+                    _ => "estimate diverged".into(),
+                };
+                return Ok((Outcome::Diverged { reason, t }, t));
+            }
             let cmd = match self
                 .autonomy
-                .tick(t, &state, Some(self.scene.world()), None)
+                .tick(t, &estimate, Some(self.scene.world()), None)
             {
                 Ok(c) => c,
                 Err(e) => {
@@ -686,6 +719,7 @@ impl Episode {
                 step,
                 t,
                 state: &state,
+                estimate: &estimate,
                 cmd: &cmd,
                 world: self.scene.world(),
                 autonomy: &self.autonomy,
@@ -700,7 +734,23 @@ impl Episode {
             if step == n_steps {
                 break;
             }
-            self.plant.step(&cmd.rpm);
+            if let Some(w) = &self.wind {
+                self.plant.set_air(w.velocity(t));
+            }
+            match &mut self.sensing {
+                Some(s) => {
+                    let mut k = 0usize;
+                    self.plant.step_observed(&cmd.rpm, s.substeps(), |p, h| {
+                        k += 1;
+                        s.sample(t + k as f64 * h, h, &p.state(), &p.specific_force());
+                    });
+                    s.evaluate();
+                }
+                None => self.plant.step(&cmd.rpm),
+            }
+            if let Some(w) = &mut self.wind {
+                w.advance(dt);
+            }
             let after = self.plant.state();
             self.scene.advance(dt, &state, radius)?;
             let t_next = t + dt;

@@ -14,8 +14,13 @@
 //! surface: touching it is a collision that the runner reports (as SPEC §7 counts it).
 
 pub mod crowd;
+pub mod ekf;
 pub mod episode;
+pub mod mismatch;
+pub mod noise;
 pub mod perception;
+pub mod sensors;
+pub mod wind;
 
 pub use crowd::{Crowd, CrowdError, CrowdParams, DroneAgent, PersonSpec, WalkModel, Wall2};
 
@@ -44,6 +49,8 @@ pub struct PlantConfig {
     pub ground_effect: bool,
     /// PyBullet's implicit linear and angular damping.
     pub pybullet_damping: bool,
+    /// Time from a command to the motors, s (rounded to whole steps; default 0).
+    pub actuator_delay: f64,
 }
 
 impl Default for PlantConfig {
@@ -54,6 +61,18 @@ impl Default for PlantConfig {
             drag: false,
             ground_effect: false,
             pybullet_damping: false,
+            actuator_delay: 0.0,
+        }
+    }
+}
+
+impl PlantConfig {
+    /// Whole plant steps of actuator delay.
+    pub fn delay_steps(&self) -> usize {
+        if self.dt > 0.0 && self.actuator_delay > 0.0 {
+            (self.actuator_delay / self.dt).round() as usize
+        } else {
+            0
         }
     }
 }
@@ -92,6 +111,12 @@ pub struct Plant {
     inertia: Vector3<f64>,
     rotors: [Vector3<f64>; N_ROTORS],
     ground_clip: f64,
+    /// Air velocity at the drone (wind), m/s.
+    air: Vector3<f64>,
+    /// Commands on their way to the motors (actuator delay), oldest first.
+    queue: std::collections::VecDeque<[f64; N_ROTORS]>,
+    /// The command the motors act on now (clipped, after the delay).
+    applied: [f64; N_ROTORS],
 }
 
 impl Plant {
@@ -105,6 +130,7 @@ impl Plant {
                 / vehicle.max_thrust(gravity))
             .sqrt();
         let hover = vehicle.hover_rpm(gravity);
+        let delay = config.delay_steps();
         Self {
             inertia: vehicle.inertia_vec(),
             rotors: vehicle.rotor_positions_body(),
@@ -121,7 +147,29 @@ impl Plant {
             time: 0.0,
             max_rpm,
             ground_clip,
+            air: Vector3::zeros(),
+            queue: std::iter::repeat_n([hover; N_ROTORS], delay).collect(),
+            applied: [hover; N_ROTORS],
         }
+    }
+
+    /// Sets the air velocity at the drone (wind), m/s; it acts through the rotor drag (on with
+    /// `drag`).
+    pub fn set_air(&mut self, air: Vector3<f64>) {
+        self.air = air;
+    }
+
+    /// Maximum rotor speed, RPM.
+    pub fn max_rpm(&self) -> f64 {
+        self.max_rpm
+    }
+
+    /// The specific force (acceleration minus gravity) in the body frame, m/s², at the current
+    /// state under the command the motors act on: what an ideal accelerometer measures.
+    pub fn specific_force(&self) -> Vector3<f64> {
+        let d = self.derivative(&self.x, &self.applied);
+        let rot = UnitQuaternion::new_normalize(self.x.q);
+        rot.inverse() * (d.v + Vector3::new(0.0, 0.0, self.gravity))
     }
 
     /// Current rigid-body state.
@@ -170,13 +218,40 @@ impl Plant {
         })
     }
 
-    /// Advances one step `dt` holding the commanded rotor speeds `cmd` (RPM).
+    /// Advances one step `dt` holding the commanded rotor speeds `cmd` (RPM), which reach the
+    /// motors after the actuator delay.
     pub fn step(&mut self, cmd: &[f64; N_ROTORS]) {
+        self.step_observed(cmd, 1, |_, _| {});
+    }
+
+    /// Advances one step `dt` in `substeps` equal RK4 steps, calling `each(plant, h)` after
+    /// each (an IMU samples there).
+    pub fn step_observed(
+        &mut self,
+        cmd: &[f64; N_ROTORS],
+        substeps: usize,
+        mut each: impl FnMut(&Plant, f64),
+    ) {
         let cmd = self.clip_command(cmd);
+        self.applied = if self.queue.is_empty() {
+            cmd
+        } else {
+            self.queue.push_back(cmd);
+            self.queue.pop_front().unwrap_or(cmd)
+        };
+        let n = substeps.max(1);
+        let h = self.config.dt / n as f64;
+        for _ in 0..n {
+            self.rk4(h);
+            each(self, h);
+        }
+    }
+
+    fn rk4(&mut self, h: f64) {
+        let cmd = self.applied;
         if !self.config.motor_lag {
             self.x.rpm = cmd;
         }
-        let h = self.config.dt;
         let k1 = self.derivative(&self.x, &cmd);
         let k2 = self.derivative(&self.x.axpy(0.5 * h, &k1), &cmd);
         let k3 = self.derivative(&self.x.axpy(0.5 * h, &k2), &cmd);
@@ -244,7 +319,7 @@ impl Plant {
                 self.vehicle.drag_xy,
                 self.vehicle.drag_z,
             );
-            force -= c.component_mul(&x.v) * spin;
+            force -= c.component_mul(&(x.v - self.air)) * spin;
         }
         let mut acc = force / m - Vector3::new(0.0, 0.0, self.gravity);
         let j = self.inertia;
@@ -274,4 +349,58 @@ impl Plant {
 /// PyBullet-style damping deceleration (LIN + QUAD·|x|)·x.
 fn damping(x: &Vector3<f64>) -> Vector3<f64> {
     x * (PYBULLET_DAMPING_LINEAR + PYBULLET_DAMPING_QUADRATIC * x.norm())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn commands_reach_the_motors_after_the_actuator_delay() {
+        let v = Vehicle::cf2x();
+        let cfg = PlantConfig {
+            actuator_delay: 5.0 / 240.0,
+            ..PlantConfig::default()
+        };
+        let mut p = Plant::new(
+            v.clone(),
+            9.8,
+            cfg,
+            State::at_rest(Vector3::new(0.0, 0.0, 1.0)),
+        );
+        let hover = v.hover_rpm(9.8);
+        let cmd = [hover * 1.1; N_ROTORS];
+        for _ in 0..5 {
+            p.step(&cmd);
+            assert_eq!(p.rotor_rpm(), [hover; N_ROTORS]);
+        }
+        p.step(&cmd);
+        assert_eq!(p.rotor_rpm(), cmd);
+    }
+
+    #[test]
+    fn wind_acts_through_the_drag_and_the_accelerometer_feels_it() {
+        let v = Vehicle::cf2x();
+        let cfg = PlantConfig {
+            drag: true,
+            ..PlantConfig::default()
+        };
+        let mut p = Plant::new(
+            v.clone(),
+            9.8,
+            cfg,
+            State::at_rest(Vector3::new(0.0, 0.0, 1.0)),
+        );
+        let hover = [v.hover_rpm(9.8); N_ROTORS];
+        // Hovering: the accelerometer reads +g along body z.
+        let f = p.specific_force();
+        assert!((f.z - 9.8).abs() < 1e-9 && f.xy().norm() < 1e-12);
+        p.set_air(Vector3::new(1.0, 0.0, 0.0));
+        assert!(p.specific_force().x > 0.0);
+        for _ in 0..240 {
+            p.step(&hover);
+        }
+        // Pushed downwind.
+        assert!(p.state().vel_world.x > 0.0 && p.state().pos_world.x > 0.0);
+    }
 }

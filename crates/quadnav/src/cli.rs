@@ -575,6 +575,8 @@ pub struct SweepRow {
     /// Time to goal over the first plan's reference duration (the empty-world time; NaN if
     /// not reached).
     pub time_ratio: f64,
+    /// RMS of the estimated position's error, m (NaN with ideal sensing).
+    pub estimation_rmse_m: f64,
 }
 
 /// Summary of one parameter combination.
@@ -628,6 +630,8 @@ pub struct SweepSummary {
     pub reactive_activations: usize,
     /// Median time-to-goal ratio over successful episodes.
     pub time_ratio_median: f64,
+    /// Median of the estimated position's RMS error, m (NaN with ideal sensing).
+    pub estimation_rmse_median_m: f64,
 }
 
 /// Wilson score interval for `k` successes in `n` trials at 95%.
@@ -699,6 +703,7 @@ fn row_of(
                 }
                 _ => nan,
             },
+            estimation_rmse_m: ep.metrics.estimation_rmse_m.unwrap_or(nan),
         },
         Err(e) => SweepRow {
             combo,
@@ -727,6 +732,7 @@ fn row_of(
             replans: 0,
             reactive_activations: 0,
             time_ratio: nan,
+            estimation_rmse_m: nan,
         },
     }
 }
@@ -751,6 +757,7 @@ pub struct SummaryAcc {
     solve_median: Vec<f64>,
     intrusion: Vec<f64>,
     time_ratio: Vec<f64>,
+    estimation: Vec<f64>,
     collision_episodes: usize,
     errors: usize,
     solve_p99_max: f64,
@@ -778,6 +785,7 @@ impl SummaryAcc {
             solve_median: Vec::new(),
             intrusion: Vec::new(),
             time_ratio: Vec::new(),
+            estimation: Vec::new(),
             collision_episodes: 0,
             errors: 0,
             solve_p99_max: 0.0,
@@ -810,6 +818,9 @@ impl SummaryAcc {
         if r.solve_median_ms.is_finite() {
             self.solve_median.push(r.solve_median_ms);
         }
+        if r.estimation_rmse_m.is_finite() {
+            self.estimation.push(r.estimation_rmse_m);
+        }
         if r.solve_p99_ms.is_finite() {
             self.solve_p99_max = self.solve_p99_max.max(r.solve_p99_ms);
         }
@@ -840,6 +851,7 @@ impl SummaryAcc {
             &mut self.solve_median,
             &mut self.intrusion,
             &mut self.time_ratio,
+            &mut self.estimation,
         ] {
             v.sort_by(f64::total_cmp);
         }
@@ -872,6 +884,11 @@ impl SummaryAcc {
             replans_min: self.replans_min.unwrap_or(0),
             reactive_activations: self.reactive,
             time_ratio_median: percentile(&self.time_ratio, 50.0),
+            estimation_rmse_median_m: if self.estimation.is_empty() {
+                f64::NAN
+            } else {
+                percentile(&self.estimation, 50.0)
+            },
         }
     }
 }
@@ -1138,11 +1155,11 @@ fn write_summary(
     if quiet {
         return Ok(());
     }
-    sayln!("| params | episodes | success | 95% CI | collision eps (drone at fault / passive) | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] | people clearance [m] | personal space median [s] | replans (min per ep) | reactive activations | time ratio median | fallbacks | almost solved | max iterations |");
-    sayln!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    sayln!("| params | episodes | success | 95% CI | collision eps (drone at fault / passive) | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] | people clearance [m] | personal space median [s] | replans (min per ep) | reactive activations | time ratio median | fallbacks | almost solved | max iterations | estimation error median [m] |");
+    sayln!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for s in summaries {
         sayln!(
-            "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} ({} / {}) | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {} ({}) | {} | {:.3} | {} | {} | {} |",
+            "| {} | {} | {:.1}% | {:.1}–{:.1}% | {} ({} / {}) | {} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {} ({}) | {} | {:.3} | {} | {} | {} | {:.5} |",
             if s.params.is_empty() {
                 "(scenario)"
             } else {
@@ -1169,7 +1186,8 @@ fn write_summary(
             s.time_ratio_median,
             s.fallbacks,
             s.almost_solved,
-            s.iterations_max
+            s.iterations_max,
+            s.estimation_rmse_median_m
         );
     }
     Ok(())

@@ -453,7 +453,7 @@ impl NavEnv {
         let weight = scn.vehicle.weight(g);
         let seed_base = scn.file.seed;
         let world = scn.world.clone();
-        let plant = Plant::new(scn.vehicle.clone(), g, scn.file.sim, scn.initial_state());
+        let (plant, _) = crate::runner::build_plant(&scn, seed_base);
         let reference = planned.clone().unwrap_or_else(|| {
             Arc::new(quadnav_core::Hover {
                 pos: Vector3::zeros(),
@@ -629,7 +629,7 @@ impl NavEnv {
             zones: vec![Vector3::from(mission.start), Vector3::from(mission.goal)],
             zone_radius: mission.takeoff_zone_radius,
         };
-        self.plant = Plant::new(scn.vehicle.clone(), g, scn.file.sim, scn.initial_state());
+        self.plant = crate::runner::build_plant(&scn, seed).0;
         self.scene = scene;
         self.reference = reference;
         self.seed = seed;

@@ -17,6 +17,8 @@ pub struct Sample {
     pub pos: [f64; 3],
     /// Velocity, m/s.
     pub vel: [f64; 3],
+    /// The position the drone's software estimated (equal to `pos` with ideal sensing), m.
+    pub est_pos: [f64; 3],
     /// Roll, pitch, yaw, rad.
     pub rpy: [f64; 3],
     /// Commanded roll, rad.
@@ -198,6 +200,16 @@ pub struct Metrics {
     /// How close the drone came to people (moving obstacles), when there are any.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub people: Option<PeopleMetrics>,
+    /// Root mean square of ‖p̂ − p‖ (the estimate the controllers flew on against the truth)
+    /// over the measured window, m; only when the drone flies on an estimate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimation_rmse_m: Option<f64>,
+    /// The estimator's counts and consistency, when the drone flies on an estimate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimation: Option<quadnav_sim::sensors::EstimationStats>,
+    /// The plant's model errors (relative), when there are any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mismatch: Option<quadnav_sim::mismatch::Mismatch>,
 }
 
 /// The drone among people (every moving obstacle counts as one).
@@ -324,6 +336,24 @@ impl Metrics {
             replans: 0,
             reactive_activations: 0,
             people: None,
+            estimation_rmse_m: None,
+            estimation: None,
+            mismatch: None,
+        }
+    }
+
+    /// RMS of ‖p̂ − p‖ over the measured samples, m (NaN without any).
+    pub fn estimation_rmse(samples: &[Sample]) -> f64 {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for s in samples.iter().filter(|s| s.measured) {
+            let d: f64 = (0..3).map(|k| (s.est_pos[k] - s.pos[k]).powi(2)).sum();
+            sum += d;
+            n += 1;
+        }
+        if n == 0 {
+            f64::NAN
+        } else {
+            (sum / n as f64).sqrt()
         }
     }
 }
@@ -339,6 +369,7 @@ mod tests {
             ref_vel: [0.0; 3],
             pos: [0.0; 3],
             vel: [0.0; 3],
+            est_pos: [0.0; 3],
             rpy: [0.0; 3],
             cmd_roll: roll,
             cmd_pitch: 0.0,

@@ -266,7 +266,7 @@ pub fn write_trajectory(ep: &Episode, path: &Path) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(
         f,
-        "t,ref_x,ref_y,ref_z,ref_vx,ref_vy,ref_vz,x,y,z,vx,vy,vz,roll,pitch,yaw,cmd_roll,cmd_pitch,cmd_yaw,cmd_thrust_n,rpm0,rpm1,rpm2,rpm3,solve_ms,solve_iterations,solve_status,clearance_m,nearest,measured"
+        "t,ref_x,ref_y,ref_z,ref_vx,ref_vy,ref_vz,x,y,z,vx,vy,vz,roll,pitch,yaw,cmd_roll,cmd_pitch,cmd_yaw,cmd_thrust_n,rpm0,rpm1,rpm2,rpm3,solve_ms,solve_iterations,solve_status,clearance_m,nearest,measured,est_x,est_y,est_z"
     )?;
     for s in &ep.samples {
         let mut line = String::with_capacity(320);
@@ -307,6 +307,9 @@ pub fn write_trajectory(ep: &Episode, path: &Path) -> std::io::Result<()> {
             s.solve_iterations,
             u8::from(s.measured)
         );
+        for v in &s.est_pos {
+            let _ = write!(line, ",{v:.6}");
+        }
         writeln!(f, "{line}")?;
     }
     f.flush()
@@ -398,6 +401,49 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
     let _ = writeln!(s, "collisions             {:>12}", m.collisions);
     if let (Some(c), Some(o)) = (m.min_clearance_m, &m.min_clearance_obstacle) {
         let _ = writeln!(s, "min clearance          {c:>12.3} m   (to `{o}`)");
+    }
+    if let (Some(e), Some(rmse)) = (&m.estimation, m.estimation_rmse_m) {
+        let _ = writeln!(
+            s,
+            "state estimate         {:>12}   (IMU + {} + EKF: position error RMS {:.2} mm; NEES {:.2}, 9 if consistent, {:.0} % in the 95 % band; {}/{} fused, {} lost)",
+            scn.file.sensors.source.as_str(),
+            scn.file.sensors.source.as_str(),
+            rmse * 1e3,
+            e.nees_mean,
+            e.nees_in_band * 100.0,
+            e.fused,
+            e.measurements,
+            e.dropped
+        );
+    }
+    let mut disturbances = Vec::new();
+    if let Some(mm) = &m.mismatch {
+        for (name, v) in [
+            ("mass", mm.mass),
+            ("kf", mm.kf),
+            ("inertia", mm.inertia),
+            ("motor τ", mm.motor_time_constant),
+        ] {
+            if v != 0.0 {
+                disturbances.push(format!("{name} {:+.1} %", v * 100.0));
+            }
+        }
+    }
+    let w = &scn.file.wind;
+    if w.is_active() {
+        disturbances.push(format!(
+            "wind {} m/s towards {}°, turbulence σ {} m/s, {} gusts",
+            w.mean,
+            w.direction_deg,
+            w.turbulence,
+            w.gusts.len()
+        ));
+    }
+    if scn.file.sim.actuator_delay > 0.0 {
+        disturbances.push(format!("actuator delay {} s", scn.file.sim.actuator_delay));
+    }
+    if !disturbances.is_empty() {
+        let _ = writeln!(s, "plant vs model         {}", disturbances.join(", "));
     }
     if !ep.world.tracked_indices().is_empty() {
         let p = &scn.file.perception;

@@ -10,7 +10,10 @@ use quadnav_control::{build_controller, ControllerKind, PredictionModel};
 use quadnav_core::{Reference, SolveStatus, World};
 use quadnav_plan::PlanResult;
 use quadnav_sim::episode::{Autonomy, EpisodeRules, Goal, Observer, ReplanEvent, Scene, Tick};
+use quadnav_sim::mismatch::Mismatch;
 use quadnav_sim::perception::Perception;
+use quadnav_sim::sensors::Sensing;
+use quadnav_sim::wind::Wind;
 use quadnav_sim::Plant;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -176,6 +179,7 @@ impl Observer for Recorder<'_> {
             ref_vel: r.vel.into(),
             pos: state.pos_world.into(),
             vel: state.vel_world.into(),
+            est_pos: tick.estimate.pos_world.into(),
             rpy: rpy.into(),
             cmd_roll: cmd.target.roll,
             cmd_pitch: cmd.target.pitch,
@@ -209,6 +213,23 @@ pub struct Assembled {
     pub people: Vec<usize>,
     /// The prediction model of the controller.
     pub prediction: PredictionModel,
+    /// The plant's model errors in this episode.
+    pub mismatch: Mismatch,
+}
+
+/// The plant of the episode drawn from `seed`: the scenario's vehicle with its `[mismatch]`,
+/// starting at the scenario's start; the rotor drag is on when the air moves (`[wind]` acts
+/// through it).
+pub fn build_plant(scn: &Scenario, seed: u64) -> (Plant, Mismatch) {
+    let gravity = scn.world.gravity();
+    let mismatch = scn.file.mismatch.draw(seed);
+    let (vehicle, _) = mismatch.apply(&scn.vehicle, gravity);
+    let mut sim = scn.file.sim;
+    sim.drag |= scn.file.wind.is_active();
+    (
+        Plant::new(vehicle, gravity, sim, scn.initial_state()),
+        mismatch,
+    )
 }
 
 /// The drone's software for `scene`: the controller `kind` built for the static world and the
@@ -275,7 +296,6 @@ pub fn assemble(scn: &Scenario, opts: &RunOptions) -> Result<Assembled, RunError
     };
     // Planner and controller know the static world only; the rest they observe.
     let static_world = Arc::new(world.static_view()?);
-    let vehicle = &scn.vehicle;
     let mission = &scn.file.mission;
     let plan_clock = std::time::Instant::now();
     let (reference, plan, window): (Arc<dyn Reference>, Option<PlanResult>, (f64, f64)) =
@@ -310,12 +330,20 @@ pub fn assemble(scn: &Scenario, opts: &RunOptions) -> Result<Assembled, RunError
         plan.is_some(),
         time_limit,
     )?;
-    let plant = Plant::new(
-        vehicle.clone(),
-        scene.world().gravity(),
-        scn.file.sim,
-        scn.initial_state(),
-    );
+    let (plant, mismatch) = build_plant(scn, opts.seed);
+    let gravity = scene.world().gravity();
+    let sensing = Sensing::new(
+        &scn.file.sensors,
+        scn.file.sim.dt,
+        gravity,
+        &scn.initial_state(),
+        opts.seed,
+    )?;
+    let wind = scn
+        .file
+        .wind
+        .is_active()
+        .then(|| Wind::new(&scn.file.wind, opts.seed));
     let analytic = scn.figure8().is_some();
     let rules = EpisodeRules {
         time_limit,
@@ -329,7 +357,10 @@ pub fn assemble(scn: &Scenario, opts: &RunOptions) -> Result<Assembled, RunError
     };
     let people = scn.people_indices(scene.world());
     Ok(Assembled {
-        episode: quadnav_sim::episode::Episode::new(scene, autonomy, plant, rules),
+        episode: quadnav_sim::episode::Episode::new(scene, autonomy, plant, rules)
+            .with_sensing(sensing)
+            .with_wind(wind),
+        mismatch,
         plan,
         plan_wall_s,
         window,
@@ -347,6 +378,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         window,
         people: people_idx,
         prediction,
+        mismatch,
     } = assemble(scn, opts)?;
     let vehicle = &scn.vehicle;
     let period = episode.autonomy().controller().control_period();
@@ -365,6 +397,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     let flight_clock = std::time::Instant::now();
     let (outcome, t) = episode.run(&mut [&mut recorder])?;
     let flight_wall_s = flight_clock.elapsed().as_secs_f64();
+    let estimation = episode.sensing().map(|s| s.stats());
     let (scene, autonomy, plant) = episode.into_parts();
     let world = Arc::new(scene.into_world());
     let mut collisions = Vec::new();
@@ -395,6 +428,11 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     metrics.replans = autonomy.replans().len();
     metrics.reactive_activations = autonomy.controller().reactive_activations();
     metrics.prediction = prediction.as_str();
+    if estimation.is_some() {
+        metrics.estimation_rmse_m = Some(Metrics::estimation_rmse(&samples));
+    }
+    metrics.estimation = estimation;
+    metrics.mismatch = scn.file.mismatch.is_active().then_some(mismatch);
     if !opts.keep_samples {
         samples = Vec::new();
     }

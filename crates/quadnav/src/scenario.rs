@@ -394,6 +394,17 @@ pub struct ScenarioFile {
     /// Iterative replanning (`quadnav::replan::ReplanConfig`).
     #[serde(default)]
     pub replan: crate::replan::ReplanConfig,
+    /// What the drone measures of itself and how it estimates its state
+    /// (`quadnav_sim::sensors::SensorsConfig`; the true state by default).
+    #[serde(default)]
+    pub sensors: quadnav_sim::sensors::SensorsConfig,
+    /// Wind, turbulence and gusts (`quadnav_sim::wind::WindConfig`; still air by default).
+    #[serde(default)]
+    pub wind: quadnav_sim::wind::WindConfig,
+    /// Differences between the plant and the controllers' model
+    /// (`quadnav_sim::mismatch::MismatchConfig`; none by default).
+    #[serde(default)]
+    pub mismatch: quadnav_sim::mismatch::MismatchConfig,
 }
 
 fn default_vehicle() -> String {
@@ -518,6 +529,11 @@ impl Scenario {
         validate_work(&file, &vehicle, &world, &planning_bounds).map_err(invalid)?;
         file.perception.validate().map_err(invalid)?;
         file.replan.validate().map_err(invalid)?;
+        file.sensors.validate().map_err(invalid)?;
+        file.sensors.substeps(file.sim.dt).map_err(invalid)?;
+        file.wind.validate().map_err(invalid)?;
+        file.mismatch.validate().map_err(invalid)?;
+        in_range("sim.actuator_delay", file.sim.actuator_delay, 0.0, 0.5, "s").map_err(invalid)?;
         // Build the controllers once, so that a Riccati equation that cannot be solved (or any
         // other set-up failure) is found by `check`, not by `run`; the oracle gets the futures
         // an episode would give it (none for people who react to the drone).

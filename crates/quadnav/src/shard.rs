@@ -234,7 +234,7 @@ fn csv_fields(line: &str) -> Vec<std::borrow::Cow<'_, str>> {
 }
 
 /// Columns of `episodes.csv` and `rows.csv`.
-pub const COLUMNS: &str = "combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms,collision_with,collision_fault,people_clearance_m,intrusion_s,replans,reactive_activations,time_ratio";
+pub const COLUMNS: &str = "combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms,collision_with,collision_fault,people_clearance_m,intrusion_s,replans,reactive_activations,time_ratio,estimation_rmse_m";
 
 /// Appends one row to `out` (no newline): `exact` writes every float in its shortest round-trip
 /// form (`rows.csv`), otherwise with `episodes.csv`'s fixed decimals.
@@ -286,13 +286,14 @@ pub fn write_csv_line(out: &mut String, r: &SweepRow, exact: bool) {
     int(out, r.replans);
     int(out, r.reactive_activations);
     float(out, r.time_ratio, 4, exact);
+    float(out, r.estimation_rmse_m, 6, exact);
 }
 
 /// Parses one line of `rows.csv`.
 pub fn parse_row(line: &str) -> Result<SweepRow> {
     let v = csv_fields(line);
-    if v.len() != 26 {
-        bail!("expected 26 fields, got {}", v.len());
+    if v.len() != 27 {
+        bail!("expected 27 fields, got {}", v.len());
     }
     fn num<T: std::str::FromStr>(
         v: &[std::borrow::Cow<'_, str>],
@@ -329,6 +330,7 @@ pub fn parse_row(line: &str) -> Result<SweepRow> {
         replans: num(&v, 23, "replans")?,
         reactive_activations: num(&v, 24, "reactive_activations")?,
         time_ratio: num(&v, 25, "time_ratio")?,
+        estimation_rmse_m: num(&v, 26, "estimation_rmse_m")?,
     })
 }
 
