@@ -9,7 +9,8 @@
 //!
 //! ```text
 //! nominal:   p ← p + v h + ½ a h²,   v ← v + a h,   q ← q ⊗ Exp((ω_m − b_g) h),
-//!            a = R (a_m − b_a) + g,   biases constant
+//!            a = R_mid (a_m − b_a) + g (R_mid: the attitude half-way through the sample),
+//!            biases constant
 //! error:     F = ∂δx⁺/∂δx:  δp ← δp + δv h;  δv ← δv − R [a_m − b_a]× δθ h − R δb_a h;
 //!            δθ ← Exp((ω_m − b_g) h)ᵀ δθ − δb_g h;   P ← F P Fᵀ + Q
 //! update:    K = P Hᵀ (H P Hᵀ + R)⁻¹,  δx = K y,  P ← (I − K H) P (I − K H)ᵀ + K R Kᵀ (Joseph),
@@ -92,10 +93,12 @@ impl Nominal {
         let h = s.dt;
         let w = s.gyro - self.bg;
         let f = s.accel - self.ba;
-        let a = self.q * f - Vector3::new(0.0, 0.0, g);
+        // The sample is the mean over the interval: rotate it with the mid-interval attitude.
+        let half = UnitQuaternion::from_scaled_axis(w * (0.5 * h));
+        let a = (self.q * half) * f - Vector3::new(0.0, 0.0, g);
         self.p += self.v * h + a * (0.5 * h * h);
         self.v += a * h;
-        self.q *= UnitQuaternion::from_scaled_axis(w * h);
+        self.q *= half * half;
         (w, f)
     }
 }

@@ -402,6 +402,9 @@ pub struct Sensing {
     dropout_until: f64,
     /// True states at the last `lag + 1` IMU samples (for NEES at the horizon).
     truth: std::collections::VecDeque<State>,
+    /// True angular rate and specific force at the previous sample (the IMU reports the mean
+    /// over each interval, as its internal filter does).
+    last: (Vector3<f64>, Vector3<f64>),
     stats: EstimationStats,
 }
 
@@ -464,6 +467,10 @@ impl Sensing {
             next_measure: 0.0,
             dropout_until: -1.0,
             truth,
+            last: (
+                state.omega_body,
+                state.world_from_body.inverse() * Vector3::new(0.0, 0.0, gravity),
+            ),
             stats: EstimationStats::default(),
         }))
     }
@@ -496,11 +503,14 @@ impl Sensing {
         let rt = h.max(1e-9).sqrt();
         self.gyro_bias += self.noise.vector(imu.gyro_bias_walk * s * rt);
         self.accel_bias += self.noise.vector(imu.accel_bias_walk * s * rt);
-        let gyro = (state.omega_body + self.gyro_bias + self.noise.vector(imu.gyro_noise * s / rt))
+        // Trapezoidal mean of the true signals over the interval.
+        let omega = (state.omega_body + self.last.0) * 0.5;
+        let force = (specific_force + self.last.1) * 0.5;
+        self.last = (state.omega_body, *specific_force);
+        let gyro = (omega + self.gyro_bias + self.noise.vector(imu.gyro_noise * s / rt))
             .map(|v| v.clamp(-imu.gyro_range, imu.gyro_range));
-        let accel =
-            (specific_force + self.accel_bias + self.noise.vector(imu.accel_noise * s / rt))
-                .map(|v| v.clamp(-imu.accel_range, imu.accel_range));
+        let accel = (force + self.accel_bias + self.noise.vector(imu.accel_noise * s / rt))
+            .map(|v| v.clamp(-imu.accel_range, imu.accel_range));
         let index = self.est.imu(ImuSample { gyro, accel, dt: h });
         self.t = t;
         self.stats.imu_samples += 1;
