@@ -44,6 +44,8 @@ pub struct MpcCascade {
     radius: f64,
     gravity: f64,
     tilt_max: f64,
+    tilt_mapping: crate::config::TiltMapping,
+    mass: f64,
     activations: usize,
 }
 
@@ -87,6 +89,8 @@ impl MpcCascade {
             radius: vehicle.collision_radius,
             gravity,
             tilt_max: cfg.mpc.tilt_max,
+            tilt_mapping: cfg.mpc.tilt_mapping,
+            mass: vehicle.mass,
             activations: 0,
         })
     }
@@ -223,7 +227,19 @@ impl Controller for MpcCascade {
         let rot = state.world_from_body.to_rotation_matrix().into_inner();
         // The desired attitude is Rz(ψ_ref)·Ry(θ_b)·Rx(φ_b): its thrust axis points along the
         // world-frame tilt (φ, θ) when that tilt is expressed in the ψ_ref frame.
-        let (roll, pitch) = world_to_yaw_frame(self.u[1], self.u[2], self.yaw_ref);
+        let (roll, pitch) = match self.tilt_mapping {
+            crate::config::TiltMapping::SmallAngle => {
+                world_to_yaw_frame(self.u[1], self.u[2], self.yaw_ref)
+            }
+            crate::config::TiltMapping::Exact => {
+                // The model's accelerations, in the heading frame: a_x' = g·θ', a_y' = −g·φ'.
+                let (r, p) = world_to_yaw_frame(self.u[1], self.u[2], self.yaw_ref);
+                let g = self.gravity;
+                let (ax, ay) = (g * p, -g * r);
+                let az = (g + self.u[0] / self.mass).max(0.1 * g);
+                ((-ay).atan2((ax * ax + az * az).sqrt()), ax.atan2(az))
+            }
+        };
         let target = desired_rotation(roll, pitch, self.yaw_ref);
         let thrust = self
             .attitude

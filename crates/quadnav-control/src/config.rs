@@ -206,6 +206,22 @@ impl Backend {
     }
 }
 
+/// How the MPC's tilt inputs become the attitude target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TiltMapping {
+    /// Roll and pitch are the inputs themselves (the model's small-angle map a = g·θ; the
+    /// paper's; default).
+    #[default]
+    SmallAngle,
+    /// The inputs are read as the accelerations the model gives them (a_x = g·θ, a_y = −g·φ,
+    /// a_z = u1/m) and the attitude target is the one whose tilted thrust produces exactly those
+    /// accelerations with the tilt-compensated thrust: θ = atan2(a_x', g + a_z),
+    /// φ = atan2(−a_y', √(a_x'² + (g + a_z)²)) in the heading frame. Equal for small tilts; at
+    /// large ones it removes the model's tan θ ≈ θ error.
+    Exact,
+}
+
 /// Terminal cost ‖x_N − x_ref,N‖²_P.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -240,6 +256,8 @@ pub struct MpcConfig {
     pub thrust_max: f64,
     /// Bound on |φ| and |θ|, rad (default 0.5).
     pub tilt_max: f64,
+    /// Small-angle (default) or exact map from the tilt inputs to the attitude target.
+    pub tilt_mapping: TiltMapping,
     /// Obstacles given half-spaces at once: the nearest M (default 5; 0 disables avoidance).
     pub max_obstacles: usize,
     /// Obstacles farther than this from the current position and predicted path are ignored, m
@@ -276,6 +294,7 @@ impl Default for MpcConfig {
             thrust_min: -0.2,
             thrust_max: 0.3,
             tilt_max: 0.5,
+            tilt_mapping: TiltMapping::SmallAngle,
             max_obstacles: 5,
             obstacle_range: 3.0,
             obstacle_margin: 0.05,

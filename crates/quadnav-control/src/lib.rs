@@ -43,7 +43,7 @@ use serde::{Deserialize, Serialize};
 pub use cascade::MpcCascade;
 pub use config::{
     AttitudeConfig, AttitudeLaw, Backend, ControllerConfig, MpcConfig, PidConfig, PredictionConfig,
-    PredictionModel, TerminalCost, YawMode,
+    PredictionModel, TerminalCost, TiltMapping, YawMode,
 };
 pub use dslpid::{DslPid, PidMode};
 pub use error::ControlError;
