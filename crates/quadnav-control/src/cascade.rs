@@ -47,6 +47,11 @@ pub struct MpcCascade {
     tilt_mapping: crate::config::TiltMapping,
     mass: f64,
     activations: usize,
+    disturbance_tau: f64,
+    /// Estimated unmodelled acceleration, m/s² (world).
+    disturbance: Vector3<f64>,
+    /// Velocity and the model's acceleration of the applied input at the last MPC tick.
+    last_tick: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 /// Below this reference speed (m/s) or look-ahead distance (m) the heading is held.
@@ -59,6 +64,32 @@ fn unwrap_near(a: f64, b: f64) -> f64 {
 }
 
 impl MpcCascade {
+    /// The model's acceleration for input `u`, m/s² (world): a = (g·θ, −g·φ, u1/m).
+    fn model_acceleration(&self, u: &[f64; 3]) -> Vector3<f64> {
+        Vector3::new(self.gravity * u[2], -self.gravity * u[1], u[0] / self.mass)
+    }
+
+    /// Updates the disturbance estimate from the velocity change since the last MPC tick and
+    /// shifts the MPC's input to cancel it (within the input bounds).
+    fn cancel_disturbance(&mut self, state: &State) {
+        let v = state.vel_world;
+        if let Some((v0, a0)) = self.last_tick {
+            let residual = (v - v0) / self.period - a0;
+            if residual.iter().all(|x| x.is_finite()) {
+                let alpha = (self.period / self.disturbance_tau).min(1.0);
+                self.disturbance += (residual - self.disturbance) * alpha;
+            }
+        }
+        let d = self.disturbance;
+        let g = self.gravity;
+        let tilt = self.tilt_max;
+        self.u[0] -= self.mass * d.z;
+        self.u[1] = (self.u[1] + d.y / g).clamp(-tilt, tilt);
+        self.u[2] = (self.u[2] - d.x / g).clamp(-tilt, tilt);
+        let applied = self.model_acceleration(&self.u);
+        self.last_tick = Some((v, applied));
+    }
+
     /// Builds the cascade (the QP is set up here, once) for the static obstacles of `world`
     /// and the observed ones of `tracked` (see [`Mpc::new`]).
     pub fn new(
@@ -92,6 +123,9 @@ impl MpcCascade {
             tilt_mapping: cfg.mpc.tilt_mapping,
             mass: vehicle.mass,
             activations: 0,
+            disturbance_tau: cfg.mpc.disturbance_tau,
+            disturbance: Vector3::zeros(),
+            last_tick: None,
         })
     }
 
@@ -173,6 +207,8 @@ impl Controller for MpcCascade {
         self.yaw_rate = 0.0;
         self.yaw_set = false;
         self.activations = 0;
+        self.disturbance = Vector3::zeros();
+        self.last_tick = None;
     }
 
     fn observe(&mut self, observations: &[Observation]) {
@@ -205,8 +241,18 @@ impl Controller for MpcCascade {
                 return Err(ControlError::NonFiniteReference { t });
             }
             self.u = out.u;
+            if self.disturbance_tau > 0.0 {
+                self.cancel_disturbance(state);
+            }
             if self.reactive.enabled {
                 self.react(t, state);
+                if let Some(tick) = &mut self.last_tick {
+                    tick.1 = Vector3::new(
+                        self.gravity * self.u[2],
+                        -self.gravity * self.u[1],
+                        self.u[0] / self.mass,
+                    );
+                }
             }
             let heading = self.heading(t, reference);
             self.yaw_rate = if self.yaw_set {

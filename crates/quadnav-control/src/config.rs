@@ -258,6 +258,11 @@ pub struct MpcConfig {
     pub tilt_max: f64,
     /// Small-angle (default) or exact map from the tilt inputs to the attitude target.
     pub tilt_mapping: TiltMapping,
+    /// Time constant of the disturbance estimate, s (default 0: off). When on, the acceleration
+    /// the model does not explain (v̇ measured − B·u applied, over each MPC period) is low-pass
+    /// filtered into d̂ and cancelled through the inputs, so that a constant push (a heavier
+    /// plant, a steady wind) leaves no tracking offset (offset-free MPC).
+    pub disturbance_tau: f64,
     /// Obstacles given half-spaces at once: the nearest M (default 5; 0 disables avoidance).
     pub max_obstacles: usize,
     /// Obstacles farther than this from the current position and predicted path are ignored, m
@@ -295,6 +300,7 @@ impl Default for MpcConfig {
             thrust_max: 0.3,
             tilt_max: 0.5,
             tilt_mapping: TiltMapping::SmallAngle,
+            disturbance_tau: 0.0,
             max_obstacles: 5,
             obstacle_range: 3.0,
             obstacle_margin: 0.05,
@@ -343,6 +349,12 @@ impl MpcConfig {
             ));
         }
         positive(&k("tilt_max"), self.tilt_max)?;
+        if !(self.disturbance_tau.is_finite() && (0.0..=100.0).contains(&self.disturbance_tau)) {
+            return Err(ControlError::invalid(
+                k("disturbance_tau"),
+                format!("must be in [0, 100] s, got {}", self.disturbance_tau),
+            ));
+        }
         if self.tilt_max >= std::f64::consts::FRAC_PI_2 {
             return Err(ControlError::invalid(
                 k("tilt_max"),

@@ -262,7 +262,7 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
     c.configure_mesh()
         .light_line_style(LIGHT_GRID)
         .x_desc(key)
-        .y_desc("success rate")
+        .y_desc("share of episodes")
         .draw()
         .map_err(err)?;
     c.draw_series(pts.iter().filter_map(|s| {
@@ -272,7 +272,14 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
             PALETTE[0].stroke_width(2),
         ))
     }))
-    .map_err(err)?;
+    .map_err(err)?
+    .label("success (bar: 95 % Wilson interval)")
+    .legend(|(x, y)| {
+        PathElement::new(
+            vec![(x + 10, y - 6), (x + 10, y + 6)],
+            PALETTE[0].stroke_width(2),
+        )
+    });
     c.draw_series(LineSeries::new(
         pts.iter().filter_map(|s| Some((s.x?, s.success_rate))),
         PALETTE[0].stroke_width(2),
@@ -283,9 +290,26 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
             .filter_map(|s| Some(Circle::new((s.x?, s.success_rate), 5, PALETTE[0].filled()))),
     )
     .map_err(err)?;
+    let collided =
+        |s: &crate::cli::SweepSummary| s.collision_episodes as f64 / s.episodes.max(1) as f64;
+    c.draw_series(LineSeries::new(
+        pts.iter().filter_map(|s| Some((s.x?, collided(s)))),
+        PALETTE[3].stroke_width(2),
+    ))
+    .map_err(err)?
+    .label("share of episodes with a collision")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[3].stroke_width(2)));
+    c.configure_series_labels()
+        .position(SeriesLabelPosition::MiddleRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(err)?;
     let (_, r1) = range(
         pts.iter()
-            .flat_map(|s| [s.rmse_median_m, s.rmse_p95_m])
+            .flat_map(|s| [s.rmse_median_m, s.rmse_p95_m, s.estimation_rmse_median_m])
+            .filter(|v| v.is_finite())
             .chain([0.0]),
         0.1,
     );
@@ -298,7 +322,7 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
     c.configure_mesh()
         .light_line_style(LIGHT_GRID)
         .x_desc(key)
-        .y_desc("RMSE [m]")
+        .y_desc("error [m]")
         .draw()
         .map_err(err)?;
     c.draw_series(LineSeries::new(
@@ -306,15 +330,27 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
         PALETTE[1].stroke_width(2),
     ))
     .map_err(err)?
-    .label("median")
+    .label("tracking RMSE, median")
     .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
     c.draw_series(LineSeries::new(
         pts.iter().filter_map(|s| Some((s.x?, s.rmse_p95_m))),
         PALETTE[2].stroke_width(2),
     ))
     .map_err(err)?
-    .label("p95")
+    .label("tracking RMSE, p95")
     .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[2].stroke_width(2)));
+    if pts.iter().any(|s| s.estimation_rmse_median_m.is_finite()) {
+        c.draw_series(LineSeries::new(
+            pts.iter().filter_map(|s| {
+                let e = s.estimation_rmse_median_m;
+                e.is_finite().then_some((s.x?, e))
+            }),
+            PALETTE[4].stroke_width(2),
+        ))
+        .map_err(err)?
+        .label("state-estimate error, median of RMS")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[4].stroke_width(2)));
+    }
     c.configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)

@@ -55,18 +55,20 @@ fn figure8_with_mismatch_and_wind_stays_within_five_centimetres() {
     assert!(ep.metrics.rmse_m < 0.05, "RMSE {}", ep.metrics.rmse_m);
     let mm = ep.metrics.mismatch.expect("mismatch reported");
     assert!((mm.mass - 0.1).abs() < 1e-12);
-    // The disturbances cost accuracy: the same flight in still air with the nominal plant is
-    // better.
-    let calm = load_with(
+    // Without the disturbance estimate the heavier plant and the wind leave an offset the
+    // shipped scenario's estimate (controller.mpc.disturbance_tau = 0.5) removes.
+    let plain = load_with(
         &scenario("figure8_mocap"),
-        &[
-            "mismatch.mass=0".into(),
-            "wind.mean=0".into(),
-            "wind.turbulence=0".into(),
-        ],
+        &["controller.mpc.disturbance_tau=0".into()],
     )
     .expect("loads");
-    assert!(fly(&calm).metrics.rmse_m < ep.metrics.rmse_m);
+    let without = fly(&plain).metrics.rmse_m;
+    assert!(
+        without > 2.0 * ep.metrics.rmse_m,
+        "{without} vs {}",
+        ep.metrics.rmse_m
+    );
+    assert!(without < 0.05, "{without}");
 }
 
 #[test]
