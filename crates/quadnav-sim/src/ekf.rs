@@ -324,7 +324,12 @@ pub struct Estimator {
     /// Index of the newest IMU sample.
     newest: u64,
     fused: u64,
+    /// The newest gyro samples (at most [`GYRO_KEPT`]), oldest first.
+    gyro: VecDeque<Vector3<f64>>,
 }
+
+/// Gyro samples kept for the rate the controllers get.
+pub const GYRO_KEPT: usize = 64;
 
 impl Estimator {
     /// An estimator starting from `ekf` whose measurements arrive `lag` IMU samples late.
@@ -337,6 +342,7 @@ impl Estimator {
             horizon: 0,
             newest: 0,
             fused: 0,
+            gyro: VecDeque::with_capacity(GYRO_KEPT),
         }
     }
 
@@ -358,6 +364,10 @@ impl Estimator {
     /// Takes the next IMU sample (its index is returned).
     pub fn imu(&mut self, s: ImuSample) -> u64 {
         self.newest += 1;
+        if self.gyro.len() == GYRO_KEPT {
+            self.gyro.pop_front();
+        }
+        self.gyro.push_back(s.gyro);
         self.recent.push_back(s);
         while self.recent.len() > self.lag {
             let Some(old) = self.recent.pop_front() else {
@@ -404,23 +414,18 @@ impl Estimator {
     }
 
     /// The current estimate: the horizon's nominal state predicted through the recent IMU
-    /// samples; the angular rate is the mean bias-corrected gyro over the last `last` samples.
+    /// samples; the angular rate is the mean bias-corrected gyro over the last `last` samples
+    /// (at most [`GYRO_KEPT`]).
     pub fn estimate(&self, last: usize) -> (State, Nominal) {
         let mut x = self.ekf.x;
         for s in &self.recent {
             x.predict(s, self.ekf.gravity);
         }
-        let n = last.clamp(1, self.recent.len().max(1));
-        let gyro: Vector3<f64> = if self.recent.is_empty() {
-            Vector3::zeros()
+        let n = last.clamp(1, GYRO_KEPT).min(self.gyro.len());
+        let gyro = if n == 0 {
+            x.bg
         } else {
-            self.recent
-                .iter()
-                .rev()
-                .take(n)
-                .map(|s| s.gyro)
-                .sum::<Vector3<f64>>()
-                / self.recent.iter().rev().take(n).count() as f64
+            self.gyro.iter().rev().take(n).sum::<Vector3<f64>>() / n as f64
         };
         (
             State {
@@ -489,6 +494,27 @@ mod tests {
         assert!(!e.fuse_position(&Vector3::new(5.0, 0.0, 0.0), 1e-3));
         assert_eq!(e.rejected(), 1);
         assert_eq!(e.x.p, Vector3::zeros());
+    }
+
+    #[test]
+    fn the_rate_is_the_gyro_mean_with_or_without_latency() {
+        for lag in [0, 5] {
+            let mut est = Estimator::new(start(1e-6), lag);
+            for k in 0..8 {
+                est.imu(ImuSample {
+                    gyro: Vector3::new(k as f64, 0.0, 0.0),
+                    accel: Vector3::new(0.0, 0.0, 9.8),
+                    dt: 1e-3,
+                });
+            }
+            // Mean of the last four samples: (4 + 5 + 6 + 7) / 4.
+            let (s, _) = est.estimate(4);
+            assert!(
+                (s.omega_body.x - 5.5).abs() < 1e-12,
+                "lag {lag}: {}",
+                s.omega_body.x
+            );
+        }
     }
 
     #[test]
