@@ -253,6 +253,7 @@ pub fn write_run_folder(scn: &Scenario, ep: &Episode, seed: u64, dir: &Path) -> 
         &report::metrics_json(scn, ep, seed),
     )?;
     report::write_trajectory(ep, &dir.join("trajectory.csv")).context("writing trajectory.csv")?;
+    report::write_mpc_log(ep, &dir.join("mpc.jsonl")).context("writing mpc.jsonl")?;
     let title = format!("{} — {}", scn.file.name, ep.controller);
     crate::plot::tracking(
         &ep.samples,

@@ -150,11 +150,12 @@ pub struct WallJson {
 
 /// Every file a quadnav command writes into an output folder (`--force` removes these, and
 /// only these, so a reused folder holds no stale output and no user file is ever deleted).
-pub const OUTPUT_FILES: [&str; 14] = [
+pub const OUTPUT_FILES: [&str; 15] = [
     "scenario.toml",
     "world.json",
     "metrics.json",
     "trajectory.csv",
+    "mpc.jsonl",
     "plan.png",
     "tracking.png",
     "xy.png",
@@ -311,6 +312,20 @@ pub fn write_trajectory(ep: &Episode, path: &Path) -> std::io::Result<()> {
             let _ = write!(line, ",{v:.6}");
         }
         writeln!(f, "{line}")?;
+    }
+    f.flush()
+}
+
+/// Writes `mpc.jsonl`: one JSON object per MPC tick ([`crate::runner::MpcTick`]); nothing for
+/// controllers without an MPC.
+pub fn write_mpc_log(ep: &Episode, path: &Path) -> std::io::Result<()> {
+    if ep.mpc_ticks.is_empty() {
+        return Ok(());
+    }
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    for tick in &ep.mpc_ticks {
+        serde_json::to_writer(&mut f, tick)?;
+        f.write_all(b"\n")?;
     }
     f.flush()
 }

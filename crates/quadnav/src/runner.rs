@@ -62,6 +62,9 @@ pub struct Episode {
     pub metrics: Metrics,
     /// One sample per control step (empty unless `keep_samples`).
     pub samples: Vec<Sample>,
+    /// One record per MPC tick (MPC controllers, and only with `keep_samples`): the lines of
+    /// `mpc.jsonl`.
+    pub mpc_ticks: Vec<MpcTick>,
     /// Contact events.
     pub collisions: Vec<CollisionEvent>,
     /// The plan, for planned references.
@@ -132,6 +135,25 @@ pub(crate) fn world_with_phases(
     )
 }
 
+/// What the MPC did at one of its ticks: a line of `mpc.jsonl`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MpcTick {
+    /// Time, s.
+    pub t: f64,
+    /// Solver status (`solved`, `almost_solved`, `max_iterations`, …).
+    pub status: &'static str,
+    /// Solver iterations.
+    pub iterations: u32,
+    /// Wall time of the outer loop, ms.
+    pub solve_ms: f64,
+    /// The plan in force: [x, y, z, vx, vy, vz] (m, m/s) at stages 0 … N, stage 0 the state
+    /// the MPC was given (the estimate when the drone flies on one).
+    pub states: Vec<[f64; 6]>,
+    /// Obstacle half-spaces imposed: [stage k (1 … N), obstacle, nx, ny, nz, b, slack]: the
+    /// constraint nᵀp_k ≥ b − slack on the predicted position p_k, b in m with the inflation.
+    pub half_spaces: Vec<(usize, String, f64, f64, f64, f64, f64)>,
+}
+
 /// Distance to a person within which the drone intrudes on personal space, m.
 pub const PERSONAL_SPACE: f64 = 0.5;
 
@@ -147,6 +169,9 @@ struct Recorder<'a> {
     last_solve: (f64, Option<SolveStatus>, u32),
     people_min: f64,
     intrusion_s: f64,
+    /// Record the MPC's ticks.
+    log_mpc: bool,
+    mpc_ticks: Vec<MpcTick>,
 }
 
 impl Observer for Recorder<'_> {
@@ -156,6 +181,37 @@ impl Observer for Recorder<'_> {
             self.last_solve = (s.wall_time, Some(s.status), s.iterations);
             if s.status.is_fallback() {
                 self.fallbacks += 1;
+            }
+            if self.log_mpc {
+                if let Some(mpc) = tick.autonomy.controller().mpc() {
+                    let slots = mpc.obstacle_slots().max(1);
+                    let half_spaces = mpc
+                        .half_spaces()
+                        .iter()
+                        .zip(mpc.half_space_slack())
+                        .enumerate()
+                        .filter_map(|(idx, (h, slack))| {
+                            let o = h.obstacle?;
+                            Some((
+                                idx / slots + 1,
+                                mpc.obstacle_name(o).to_string(),
+                                h.normal.x,
+                                h.normal.y,
+                                h.normal.z,
+                                h.offset,
+                                *slack,
+                            ))
+                        })
+                        .collect();
+                    self.mpc_ticks.push(MpcTick {
+                        t,
+                        status: s.status.as_str(),
+                        iterations: s.iterations,
+                        solve_ms: s.wall_time * 1e3,
+                        states: mpc.predicted_states().collect(),
+                        half_spaces,
+                    });
+                }
             }
         }
         if tick.step % self.sample_every != 0 {
@@ -392,6 +448,8 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         last_solve: (f64::NAN, None, 0),
         people_min: f64::INFINITY,
         intrusion_s: 0.0,
+        log_mpc: opts.keep_samples,
+        mpc_ticks: Vec::new(),
     };
     let weight = vehicle.weight(episode.scene().world().gravity());
     let flight_clock = std::time::Instant::now();
@@ -409,6 +467,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         });
     }
     let mut samples = recorder.samples;
+    let mpc_ticks = recorder.mpc_ticks;
     let mut metrics = Metrics::compute(
         &samples,
         weight,
@@ -440,6 +499,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         outcome,
         metrics,
         samples,
+        mpc_ticks,
         collisions,
         plan,
         world,

@@ -62,7 +62,7 @@ pub struct MpcOutput {
 /// What a soft row of the problem stands for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum RowOwner {
-    /// Obstacle slot i.
+    /// Obstacle half-space `planes[i]` ((k − 1)·M + slot).
     Obstacle(usize),
     /// A side of the flight box or the floor.
     Bound,
@@ -94,6 +94,9 @@ pub struct Mpc {
     candidates: Vec<(f64, usize)>,
     selected: Vec<Option<usize>>,
     planes: Vec<HalfSpace>,
+    /// Slack of each half-space of `planes` in the plan in force (0 for unused slots; NaN after
+    /// a fallback, whose plan is not the solution of these rows).
+    plane_slack: Vec<f64>,
     owners: Vec<RowOwner>,
     active: usize,
     active_bounds: usize,
@@ -185,6 +188,7 @@ impl Mpc {
             candidates: Vec::with_capacity(CANDIDATES_CAPACITY),
             selected: vec![None; slots],
             planes: vec![HalfSpace::UNUSED; slots * n],
+            plane_slack: vec![0.0; slots * n],
             owners: Vec::with_capacity(n * (slots + 6)),
             active: 0,
             active_bounds: 0,
@@ -283,6 +287,20 @@ impl Mpc {
         &self.planes
     }
 
+    /// Slack of each half-space of [`Mpc::half_spaces`] in the plan in force, m (NaN after a
+    /// fallback).
+    pub fn half_space_slack(&self) -> &[f64] {
+        &self.plane_slack
+    }
+
+    /// The plan in force as states [x, y, z, vx, vy, vz] at stages 0 … N (stage 0: the state
+    /// the MPC was given).
+    pub fn predicted_states(&self) -> impl Iterator<Item = [f64; 6]> + '_ {
+        std::iter::once(self.qp.x0)
+            .chain(self.plan_x.iter().copied())
+            .map(|x| [x[0], x[1], x[2], x[3], x[4], x[5]])
+    }
+
     /// Obstacle slots M.
     pub fn obstacle_slots(&self) -> usize {
         self.slots
@@ -376,7 +394,13 @@ impl Mpc {
         if usable {
             self.plan_u.copy_from_slice(&sol.u);
             self.plan_x.copy_from_slice(&sol.x);
+            self.plane_slack.iter_mut().for_each(|s| *s = 0.0);
             for (owner, s) in self.owners.iter().zip(&sol.slack) {
+                if let RowOwner::Obstacle(idx) = owner {
+                    if let Some(slot) = self.plane_slack.get_mut(*idx) {
+                        *slot = *s;
+                    }
+                }
                 if *s > ACTIVE_SLACK {
                     match owner {
                         RowOwner::Obstacle(_) => self.active += 1,
@@ -387,6 +411,7 @@ impl Mpc {
             self.have_plan = true;
         } else {
             self.fallbacks += 1;
+            self.plane_slack.iter_mut().for_each(|s| *s = f64::NAN);
             // The shifted previous plan (or hover inputs before the first plan), rolled out
             // from the measured state.
             if self.have_plan {
@@ -521,7 +546,7 @@ impl Mpc {
                         b: hs.offset,
                         weight: obstacle_price,
                     });
-                    self.owners.push(RowOwner::Obstacle(i));
+                    self.owners.push(RowOwner::Obstacle(idx));
                 }
                 self.planes[idx] = hs;
             }
