@@ -115,6 +115,30 @@ pub struct Ekf {
     rejected: u64,
 }
 
+/// The error-state transition F of one IMU sample: identity but for its blocks
+/// F_pv = h·I, F_vθ = −R[f]×h, F_vba = −R h, F_θθ = Exp(ω h)ᵀ, F_θbg = −h·I.
+struct Jacobian {
+    h: f64,
+    v_th: Matrix3<f64>,
+    v_ba: Matrix3<f64>,
+    th_th: Matrix3<f64>,
+}
+
+impl Jacobian {
+    /// F·m.
+    fn left_mul(&self, m: &Mat15) -> Mat15 {
+        let mut out = *m;
+        let rows = |i: usize| m.fixed_rows::<3>(i);
+        out.fixed_rows_mut::<3>(P)
+            .copy_from(&(rows(P) + rows(V) * self.h));
+        out.fixed_rows_mut::<3>(V)
+            .copy_from(&(rows(V) + self.v_th * rows(TH) + self.v_ba * rows(BA)));
+        out.fixed_rows_mut::<3>(TH)
+            .copy_from(&(self.th_th * rows(TH) - rows(BG) * self.h));
+        out
+    }
+}
+
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
@@ -141,21 +165,20 @@ impl Ekf {
         let h = s.dt;
         let r = self.x.q.to_rotation_matrix().into_inner();
         let (w, f) = self.x.predict(s, self.gravity);
-        let mut fx = Mat15::identity();
-        fx.fixed_view_mut::<3, 3>(P, V)
-            .copy_from(&(Matrix3::identity() * h));
-        fx.fixed_view_mut::<3, 3>(V, TH)
-            .copy_from(&(-r * skew(&f) * h));
-        fx.fixed_view_mut::<3, 3>(V, BA).copy_from(&(-r * h));
-        fx.fixed_view_mut::<3, 3>(TH, TH).copy_from(
-            &UnitQuaternion::from_scaled_axis(w * h)
+        let jac = Jacobian {
+            h,
+            v_th: -r * skew(&f) * h,
+            v_ba: -r * h,
+            th_th: UnitQuaternion::from_scaled_axis(w * h)
                 .to_rotation_matrix()
                 .into_inner()
                 .transpose(),
-        );
-        fx.fixed_view_mut::<3, 3>(TH, BG)
-            .copy_from(&(-Matrix3::identity() * h));
-        self.cov = fx * self.cov * fx.transpose();
+        };
+        // F P Fᵀ = (F (F P)ᵀ)ᵀ for symmetric P, F applied block-row-wise (5× fewer operations
+        // than the dense products).
+        self.cov = jac
+            .left_mul(&jac.left_mul(&self.cov).transpose())
+            .transpose();
         let n = &self.noise;
         for k in 0..3 {
             self.cov[(V + k, V + k)] += n.accel * n.accel * h;
@@ -187,8 +210,9 @@ impl Ekf {
         }
         let k = pht * chol.inverse();
         let dx: Vec15 = k * y;
-        let ikh = Mat15::identity() - k * hx;
-        self.cov = ikh * self.cov * ikh.transpose() + k * r * k.transpose();
+        // Joseph form (I − KH) P (I − KH)ᵀ + K R Kᵀ, expanded: P − K(HP) − (HP)ᵀKᵀ + K S Kᵀ.
+        let kph = k * pht.transpose();
+        self.cov = self.cov - kph - kph.transpose() + k * s * k.transpose();
         self.inject(&dx);
         true
     }
@@ -200,10 +224,12 @@ impl Ekf {
         self.x.q *= UnitQuaternion::from_scaled_axis(dth);
         self.x.bg += dx.fixed_rows::<3>(BG);
         self.x.ba += dx.fixed_rows::<3>(BA);
-        let mut g = Mat15::identity();
-        g.fixed_view_mut::<3, 3>(TH, TH)
-            .copy_from(&(Matrix3::identity() - skew(&(dth * 0.5))));
-        self.cov = g * self.cov * g.transpose();
+        // Reset G P Gᵀ, G the identity but G_θθ = I − [½δθ]×: only the θ rows and columns.
+        let g = Matrix3::identity() - skew(&(dth * 0.5));
+        let rows = g * self.cov.fixed_rows::<3>(TH);
+        self.cov.fixed_rows_mut::<3>(TH).copy_from(&rows);
+        let cols = self.cov.fixed_columns::<3>(TH) * g.transpose();
+        self.cov.fixed_columns_mut::<3>(TH).copy_from(&cols);
         self.cov = (self.cov + self.cov.transpose()) * 0.5;
     }
 
@@ -486,6 +512,30 @@ mod tests {
         assert!(e.fuse_position(&Vector3::new(0.001, 0.0, 0.0), 1e-3));
         assert!(e.cov[(0, 0)] < before);
         assert!(e.x.p.x > 0.0);
+    }
+
+    #[test]
+    fn the_blockwise_propagation_equals_the_dense_product() {
+        let jac = Jacobian {
+            h: 1e-3,
+            v_th: Matrix3::new(0.1, -0.2, 0.3, 0.4, 0.5, -0.6, 0.7, 0.8, 0.9),
+            v_ba: Matrix3::new(-1e-3, 2e-4, 0.0, 0.0, -1e-3, 3e-4, 1e-4, 0.0, -1e-3),
+            th_th: UnitQuaternion::from_scaled_axis(Vector3::new(0.01, -0.02, 0.03))
+                .to_rotation_matrix()
+                .into_inner(),
+        };
+        let f = jac.left_mul(&Mat15::identity());
+        let a = Mat15::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 * 0.1 - 0.5);
+        let p = a * a.transpose() + Mat15::identity();
+        let dense = f * p * f.transpose();
+        let blocks = jac.left_mul(&jac.left_mul(&p).transpose()).transpose();
+        assert!(
+            (dense - blocks).amax() < 1e-12,
+            "{}",
+            (dense - blocks).amax()
+        );
+        assert_eq!(f[(0, 3)], 1e-3);
+        assert_eq!(f[(6, 9)], -1e-3);
     }
 
     #[test]

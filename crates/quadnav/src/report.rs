@@ -330,6 +330,20 @@ pub fn write_mpc_log(ep: &Episode, path: &Path) -> std::io::Result<()> {
     f.flush()
 }
 
+/// `x` with `digits` significant digits (plain decimals from 10⁻⁴ up, scientific below).
+fn significant(x: f64, digits: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if mag < -4 {
+        format!("{:.*e}", digits.saturating_sub(1), x)
+    } else {
+        let decimals = (digits as i32 - 1 - mag).max(0) as usize;
+        format!("{x:.decimals$}")
+    }
+}
+
 /// A one-screen summary of an episode.
 pub fn summary(scn: &Scenario, ep: &Episode) -> String {
     let m = &ep.metrics;
@@ -374,8 +388,10 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
     );
     let _ = writeln!(
         s,
-        "tracking RMSE          {:>12.4} m   (MSE {:.5} m², max {:.3} m)",
-        m.rmse_m, m.mse_m2, m.max_error_m
+        "tracking RMSE          {:>12.4} m   (MSE {} m², max {:.3} m)",
+        m.rmse_m,
+        significant(m.mse_m2, 3),
+        m.max_error_m
     );
     let _ = writeln!(
         s,
@@ -503,4 +519,15 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
         ep.flight_wall_s
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn small_errors_keep_their_digits() {
+        assert_eq!(super::significant(5.5e-5, 3), "5.50e-5");
+        assert_eq!(super::significant(0.00106, 3), "0.00106");
+        assert_eq!(super::significant(0.1846, 3), "0.185");
+        assert_eq!(super::significant(0.0, 3), "0");
+    }
 }
