@@ -69,8 +69,9 @@ impl MpcCascade {
         Vector3::new(self.gravity * u[2], -self.gravity * u[1], u[0] / self.mass)
     }
 
-    /// Updates the disturbance estimate from the velocity change since the last MPC tick and
-    /// shifts the MPC's input to cancel it (within the input bounds).
+    /// Updates the disturbance estimate from the velocity change since the last MPC tick (one
+    /// control period earlier) and shifts the MPC's input to cancel it: the tilts within
+    /// `tilt_max`, the thrust up to what the motors give (the attitude loop's mixer clips it).
     fn cancel_disturbance(&mut self, state: &State) {
         let v = state.vel_world;
         if let Some((v0, a0)) = self.last_tick {

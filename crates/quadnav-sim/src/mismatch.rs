@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::noise::Normal;
 
-/// Seed stream of the mismatch draws.
+/// Seed stream of the mismatch draws (after [`crate::noise::STREAM_BASE`]).
 pub const MISMATCH_STREAM: u64 = 7;
 
 /// `[mismatch]` of a scenario.

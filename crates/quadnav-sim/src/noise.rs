@@ -8,6 +8,10 @@ use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// First seed stream of the sensors, the wind and the mismatch: far above the crowd's per-person
+/// streams 0, 1, 2, … of the episode seed.
+pub const STREAM_BASE: u64 = 1 << 40;
+
 /// Box–Muller normal sampler keeping its spare draw.
 #[derive(Debug, Clone)]
 pub struct Normal {
@@ -21,10 +25,11 @@ impl Normal {
         Self { rng, spare: None }
     }
 
-    /// Draws from stream `stream` of `seed`.
+    /// Draws from stream [`STREAM_BASE`] + `stream` of `seed` (the crowd's people own the low
+    /// streams of the same seed, one each).
     pub fn from_seed(seed: u64, stream: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(stream);
+        rng.set_stream(STREAM_BASE + stream);
         Self::new(rng)
     }
 

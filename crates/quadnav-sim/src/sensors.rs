@@ -26,7 +26,7 @@
 //! | `lighthouse.rate_hz`, `pos_noise`, `latency` | 50, 0.003, 0.005 | Hz, m, s | Bitcraze Lighthouse deck (V2 base stations sweep at ~50 Hz) |
 //! | `lighthouse.dropout_rate`, `dropout_mean` | 0, 0.5 | 1/s, s | occlusions: Poisson starts, exponential lengths |
 //! | `flow.rate_hz`, `velocity_noise_per_m`, `latency` | 100, 0.10, 0 | Hz, (m/s)/m, s | PMW3901 flow: noise grows with height |
-//! | `flow.range_std_a`, `range_std_b` | 0.0025, 0.2 | m | VL53L1x: σ = a(1 + e^{c(d − 2.5)}), σ(4 m) = b, as in the Crazyflie's `zranger2` |
+//! | `flow.range_std_a`, `range_std_b` | 0.0025, 0.2 | m | VL53L1x: σ = a(1 + e^{c(d − 2.5 m)}), c = ln(b/a)/1.5 m, as in the Crazyflie's `zranger2` |
 
 use nalgebra::{UnitQuaternion, Vector3};
 use quadnav_core::{CoreError, State};
@@ -35,7 +35,7 @@ use serde::{Deserialize, Serialize};
 use crate::ekf::{Ekf, Estimator, ImuSample, Mat15, Measurement, NoiseModel, Nominal};
 use crate::noise::Normal;
 
-/// Seed stream of the sensor noise.
+/// Seed stream of the sensor noise (after [`crate::noise::STREAM_BASE`]).
 pub const SENSOR_STREAM: u64 = 5;
 
 /// χ² quantiles (2.5 % and 97.5 %) for 9 degrees of freedom: a consistent filter's NEES of
@@ -170,9 +170,9 @@ pub struct FlowConfig {
     pub rate_hz: f64,
     /// Velocity noise σ per metre of height, (m/s)/m.
     pub velocity_noise_per_m: f64,
-    /// Range noise σ at 2.5 m, m.
+    /// Range noise scale a, m: σ(d) = a(1 + e^{c(d − 2.5 m)}) (σ(2.5 m) = 2a).
     pub range_std_a: f64,
-    /// Range noise σ at 4 m, m.
+    /// Range noise scale b, m: c = ln(b/a)/1.5 m (σ(4 m) = a + b).
     pub range_std_b: f64,
     /// Latency, s.
     pub latency: f64,
@@ -191,7 +191,7 @@ impl Default for FlowConfig {
 }
 
 impl FlowConfig {
-    /// Range noise σ at distance `d` (m): a (1 + e^{c (d − 2.5)}) with σ(4 m) = b.
+    /// Range noise σ at distance `d` (m): a (1 + e^{c (d − 2.5)}), c = ln(b/a)/1.5.
     pub fn range_std(&self, d: f64) -> f64 {
         let c = (self.range_std_b / self.range_std_a).ln() / 1.5;
         self.range_std_a * (1.0 + (c * (d - 2.5)).exp())
@@ -585,14 +585,16 @@ impl Sensing {
                 let range = h / r[(2, 2)].max(0.1);
                 let vs = (f.velocity_std(h) * s).max(1e-9);
                 let rs = (f.range_std(range) * s).max(1e-9);
+                // The filter models the noise at the height it believes, not the true one.
+                let h_est = self.est.ekf().x.p.z.max(0.0);
                 Measurement::Flow {
                     vel_xy: [
                         vb.x + vs * self.noise.standard(),
                         vb.y + vs * self.noise.standard(),
                     ],
-                    vel_std: vs,
+                    vel_std: (f.velocity_std(h_est) * s).max(1e-9),
                     range: range + rs * self.noise.standard(),
-                    range_std: rs,
+                    range_std: (f.range_std(h_est) * s).max(1e-9),
                 }
             }
         };

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::noise::Normal;
 
-/// Seed stream of the turbulence.
+/// Seed stream of the turbulence (after [`crate::noise::STREAM_BASE`]).
 pub const WIND_STREAM: u64 = 6;
 /// Airspeed below which the Dryden filters use this value, m/s (their time constants are L/V).
 pub const MIN_AIRSPEED: f64 = 0.5;
@@ -181,11 +181,22 @@ impl Wind {
         self.mean + turb + gust
     }
 
-    /// Advances the turbulence filters by `dt` (Euler–Maruyama; white noise of intensity π).
+    /// Advances the turbulence filters by `dt` (Euler–Maruyama, white noise of intensity π, in
+    /// sub-steps of at most a tenth of the shortest time constant L/V, at most 1000 of them).
     pub fn advance(&mut self, dt: f64) {
         if self.sigma <= 0.0 || dt <= 0.0 {
             return;
         }
+        let v = self.airspeed;
+        let tau_min = self.length.iter().fold(f64::INFINITY, |a, &l| a.min(l / v));
+        let n = ((10.0 * dt / tau_min).ceil() as usize).clamp(1, 1000);
+        let h = dt / n as f64;
+        for _ in 0..n {
+            self.euler(h);
+        }
+    }
+
+    fn euler(&mut self, dt: f64) {
         let v = self.airspeed;
         let [lu, lv, lw] = self.length;
         let scale = (std::f64::consts::PI / dt).sqrt();
@@ -238,6 +249,19 @@ mod tests {
             assert!((std[k] - 0.3).abs() < 0.03, "axis {k}: std {}", std[k]);
             assert!(mean[k].abs() < 0.05, "axis {k}: mean {}", mean[k]);
         }
+    }
+
+    #[test]
+    fn short_length_scales_stay_stable_at_the_plant_step() {
+        // L_w / V = 0.01 m / 30 m/s = 0.3 ms, far below the 4.2 ms plant step.
+        let cfg = WindConfig {
+            mean: 30.0,
+            turbulence: 0.5,
+            vertical_length_scale: 0.01,
+            ..WindConfig::default()
+        };
+        let (_, std) = stats(&cfg, 200.0, 1.0 / 240.0);
+        assert!(std.iter().all(|s| s.is_finite() && *s < 1.0), "{std}");
     }
 
     #[test]
