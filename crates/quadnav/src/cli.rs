@@ -255,6 +255,14 @@ pub fn write_run_folder(scn: &Scenario, ep: &Episode, seed: u64, dir: &Path) -> 
     report::write_trajectory(ep, &dir.join("trajectory.csv")).context("writing trajectory.csv")?;
     report::write_mpc_log(ep, &dir.join("mpc.jsonl")).context("writing mpc.jsonl")?;
     let title = format!("{} — {}", scn.file.name, ep.controller);
+    crate::plot::clearance(
+        &ep.samples,
+        scn.file.controller.mpc.obstacle_margin,
+        &format!("{title}: clearance over time"),
+        &dir.join("clearance.png"),
+    )
+    .map_err(anyhow::Error::msg)
+    .context("writing clearance.png")?;
     crate::plot::tracking(
         &ep.samples,
         &format!("{title}: tracking per axis"),

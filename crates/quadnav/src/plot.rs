@@ -359,3 +359,80 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
         .map_err(err)?;
     root.present().map_err(err)
 }
+
+/// `clearance.png`: the signed clearance to the nearest obstacle over time (drone shape vs exact
+/// obstacle shapes, at each control step) with the MPC's margin and the contact line; `None`
+/// written when the world has nothing to clear.
+pub fn clearance(samples: &[Sample], margin: f64, title: &str, out: &Path) -> PlotResult {
+    register_font();
+    let pts: Vec<(f64, f64)> = samples
+        .iter()
+        .filter(|s| s.clearance.is_finite())
+        .map(|s| (s.t, s.clearance))
+        .collect();
+    if pts.is_empty() {
+        return Ok(());
+    }
+    let t_max = samples.last().map_or(1.0, |s| s.t).max(1e-3);
+    let lowest = pts.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    // Show the approach in detail: cap the axis at 1 m (or 4 margins) above the floor line.
+    let top = pts
+        .iter()
+        .map(|p| p.1)
+        .fold(0.0, f64::max)
+        .min((4.0 * margin).max(1.0));
+    let bottom = lowest.min(0.0) - 0.05 * (top - lowest.min(0.0)).max(0.01);
+    let root = BitMapBackend::new(out, (1200, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let mut chart = ChartBuilder::on(&root)
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..t_max, bottom..top * 1.4)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .light_line_style(LIGHT_GRID)
+        .x_desc("t [s]")
+        .y_desc("clearance to the nearest obstacle [m]")
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            pts.iter().map(|&(t, c)| (t, c.min(top * 1.05))),
+            PALETTE[0].stroke_width(2),
+        ))
+        .map_err(err)?
+        .label(format!("clearance (min {lowest:.3} m)"))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[0].stroke_width(2)));
+    chart
+        .draw_series(DashedLineSeries::new(
+            [(0.0, margin), (t_max, margin)],
+            8,
+            6,
+            PALETTE[1].stroke_width(2),
+        ))
+        .map_err(err)?
+        .label(format!(
+            "MPC margin (controller.mpc.obstacle_margin = {margin} m)"
+        ))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
+    chart
+        .draw_series(LineSeries::new(
+            [(0.0, 0.0), (t_max, 0.0)],
+            RED.stroke_width(2),
+        ))
+        .map_err(err)?
+        .label("contact (0 m)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)
+}

@@ -150,7 +150,7 @@ pub struct WallJson {
 
 /// Every file a quadnav command writes into an output folder (`--force` removes these, and
 /// only these, so a reused folder holds no stale output and no user file is ever deleted).
-pub const OUTPUT_FILES: [&str; 15] = [
+pub const OUTPUT_FILES: [&str; 16] = [
     "scenario.toml",
     "world.json",
     "metrics.json",
@@ -158,6 +158,7 @@ pub const OUTPUT_FILES: [&str; 15] = [
     "mpc.jsonl",
     "plan.png",
     "tracking.png",
+    "clearance.png",
     "xy.png",
     "table.md",
     "episodes.csv",

@@ -41,6 +41,7 @@ fn run_writes_every_artifact_and_keeps_old_folders() {
         "trajectory.csv",
         "plan.png",
         "tracking.png",
+        "clearance.png",
         "xy.png",
     ] {
         let p = dir.join(f);
