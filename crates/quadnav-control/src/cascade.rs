@@ -247,12 +247,9 @@ impl Controller for MpcCascade {
             }
             if self.reactive.enabled {
                 self.react(t, state);
+                let applied = self.model_acceleration(&self.u);
                 if let Some(tick) = &mut self.last_tick {
-                    tick.1 = Vector3::new(
-                        self.gravity * self.u[2],
-                        -self.gravity * self.u[1],
-                        self.u[0] / self.mass,
-                    );
+                    tick.1 = applied;
                 }
             }
             let heading = self.heading(t, reference);
