@@ -21,7 +21,12 @@ const ATTACH_RINGS: usize = 3;
 /// Result of a graph search.
 pub(crate) enum Search {
     /// Node sequence from source to target.
-    Found(Vec<usize>),
+    Found {
+        /// Node ids, source to target.
+        path: Vec<usize>,
+        /// Each node's parent in the search (`usize::MAX`: none), for drawing what was explored.
+        parent: Vec<usize>,
+    },
     /// Stopped with this status.
     Failed(PlanStatus),
 }
@@ -64,7 +69,7 @@ pub(crate) fn astar(
                 path.push(k);
             }
             path.reverse();
-            return Search::Found(path);
+            return Search::Found { path, parent };
         }
         if let Some(status) = clock.over(*expansions) {
             return Search::Failed(status);
@@ -186,17 +191,27 @@ impl Planner for GridAstar {
                 &mut expansions,
             );
             match search {
-                Search::Found(cells) => {
+                Search::Found {
+                    path: cells,
+                    parent,
+                } => {
                     let mut pts = vec![problem.start];
                     pts.extend(cells.iter().map(|&c| grid.center(c)));
                     pts.push(problem.goal);
-                    return Ok(clock.finish(
-                        PlanStatus::Exact,
-                        drop_collinear(pts),
-                        expansions,
-                        expansions,
-                        validity,
-                    ));
+                    let explored = parent
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, &p)| p != usize::MAX)
+                        .map(|(i, &p)| [grid.center(i).into(), grid.center(p).into()]);
+                    return Ok(clock
+                        .finish(
+                            PlanStatus::Exact,
+                            drop_collinear(pts),
+                            expansions,
+                            expansions,
+                            validity,
+                        )
+                        .with_tree(explored));
                 }
                 Search::Failed(PlanStatus::Exhausted) => last = PlanStatus::Exhausted,
                 Search::Failed(status) => {

@@ -60,6 +60,20 @@ pub struct Plan {
     pub path: Path,
     /// Cost.
     pub stats: PlanStats,
+    /// The search's tree or roadmap as edges (m), for drawing: at most [`MAX_TREE_EDGES`] of
+    /// them (the first ones grown); A\* gives the parent links of its closed set.
+    pub tree: Vec<[[f64; 3]; 2]>,
+}
+
+/// Most edges kept in [`Plan::tree`] (a drawing, not a record of the search).
+pub const MAX_TREE_EDGES: usize = 20_000;
+
+impl Plan {
+    /// The same plan with `tree` as its edges (capped at [`MAX_TREE_EDGES`]).
+    pub(crate) fn with_tree(mut self, tree: impl IntoIterator<Item = [[f64; 3]; 2]>) -> Self {
+        self.tree = tree.into_iter().take(MAX_TREE_EDGES).collect();
+        self
+    }
 }
 
 /// A global planner. Implementations check the problem first ([`PlanProblem::check`]) and end
@@ -144,6 +158,7 @@ impl Clock {
                 validity_checks: validity.checks() - self.checks0,
                 time_s: self.elapsed(),
             },
+            tree: Vec::new(),
         }
     }
 }
@@ -227,5 +242,14 @@ impl Tree {
 
     pub(crate) fn len(&self) -> usize {
         self.pos.len()
+    }
+
+    /// Each node's link to its parent, root excluded.
+    pub(crate) fn edges(&self) -> impl Iterator<Item = [[f64; 3]; 2]> + '_ {
+        self.parent
+            .iter()
+            .enumerate()
+            .filter(|(_, &p)| p != NO_PARENT)
+            .map(|(i, &p)| [self.pos[i].into(), self.pos[p].into()])
     }
 }

@@ -1,6 +1,7 @@
 //! Plots of planned paths in the world, like the paper's Fig. 3: for each planner a row with the
-//! top (x–y) and side (x–z) views, static obstacles' boxes filled, moving obstacles' swept regions
-//! lighter and hatched, the raw path thin and the delivered (smoothed) path thick.
+//! top (x–y) and side (x–z) views under a key, static obstacles' boxes filled (pale when the
+//! path passes beside them), moving obstacles' swept regions lighter and hatched, the raw path
+//! thin, the shortcut path and the delivered (smoothed) path thick.
 //!
 //! Text uses DejaVu Sans from the repository's `assets/fonts`, compiled in and registered once
 //! with plotters ([`register_font`]), so plots need no system font. Every quadnav plot calls it.
@@ -19,7 +20,7 @@ const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 /// Image width, px.
 const WIDTH: u32 = 1800;
 /// Height of one planner's row, px.
-const ROW_HEIGHT: u32 = 330;
+const ROW_HEIGHT: u32 = 360;
 /// Spacing of the hatch lines over swept regions, m.
 const HATCH_SPACING: f64 = 0.15;
 /// Most hatch lines over one swept region.
@@ -71,55 +72,148 @@ const SIDE: View = View {
     name: "side (x-z)",
 };
 
-/// Draws `entries` (label, raw path, smoothed path), one row each, into the PNG `out`. The view
-/// spans the union of `bounds` (the planning bounds) and the world's flight bounds; obstacles
-/// wholly outside the planning bounds along a view's depth axis (e.g. walls in the side view) are
-/// left out of that view.
+/// Height of the key band at the top of the image, px.
+const KEY_HEIGHT: u32 = 64;
+/// Fill of obstacles the delivered path passes beside (side view) or above/below (top view).
+const BESIDE_FILL: RGBAColor = RGBAColor(110, 110, 110, 0.18);
+const SHORTCUT_COLOR: RGBColor = RGBColor(150, 60, 170);
+const SHORTCUT_WIDTH: u32 = 2;
+
+/// One planner's row of [`draw_paths`]: its label and its three paths.
+#[derive(Clone, Copy)]
+pub struct PlotEntry<'a> {
+    /// Row label (the planner's name).
+    pub label: &'a str,
+    /// The planner's raw path.
+    pub raw: &'a Path,
+    /// The raw path after shortcutting.
+    pub shortcut: &'a Path,
+    /// The smoothed (delivered) path.
+    pub smoothed: &'a Path,
+}
+
+/// Draws `entries`, one row each (top and side view), under a key band, into the PNG `out`.
+/// The view spans the union of `bounds` (the planning bounds) and the world's flight bounds;
+/// obstacles wholly outside the planning bounds along a view's depth axis (e.g. walls in the
+/// side view) are left out of that view. An obstacle is drawn solid where the delivered path
+/// passes at its depth (its height in the top view, its y in the side view) and pale where the
+/// path goes beside, above or below it — so a gap in a wall does not look like a wall in the
+/// side view.
 pub fn draw_paths(
     world: &World,
     bounds: &Aabb,
-    entries: &[(&str, &Path, &Path)],
+    entries: &[PlotEntry<'_>],
     out: &std::path::Path,
 ) -> Result<(), PlanError> {
     let err = plot_err(out);
     let rows = entries.len().max(1) as u32;
-    let root = BitMapBackend::new(out, (WIDTH, ROW_HEIGHT * rows)).into_drawing_area();
+    let root = BitMapBackend::new(out, (WIDTH, KEY_HEIGHT + ROW_HEIGHT * rows)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let text = register_font();
+    let (key, body) = root.split_vertically(KEY_HEIGHT);
+    if text {
+        draw_key(&key).map_err(&err)?;
+    }
     let extent = world.bounds().union(bounds);
-    let cells = root.split_evenly((rows as usize, 2));
-    for (r, (label, raw, smooth)) in entries.iter().enumerate() {
+    let cells = body.split_evenly((rows as usize, 2));
+    for (r, entry) in entries.iter().enumerate() {
         for (c, view) in [TOP, SIDE].into_iter().enumerate() {
-            draw_view(
-                &cells[2 * r + c],
-                world,
-                bounds,
-                &extent,
-                view,
-                label,
-                raw,
-                smooth,
-                text && r == 0 && c == 0,
-                text,
-            )
-            .map_err(&err)?;
+            draw_view(&cells[2 * r + c], world, bounds, &extent, view, entry, text)
+                .map_err(&err)?;
         }
     }
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
+/// A swatch of the key.
+enum Swatch {
+    Line(RGBColor, u32, bool),
+    Fill(RGBAColor, bool),
+}
+
+/// The key: what each line and fill means, in two rows of swatches laid out left to right.
+fn draw_key(area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String> {
+    let font: TextStyle = ("sans-serif", FONT_SIZE - 2).into();
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    let rows: [&[(Swatch, &str)]; 2] = [
+        &[
+            (
+                Swatch::Line(RAW_COLOR, RAW_WIDTH, true),
+                "raw planner path (dots: its waypoints)",
+            ),
+            (
+                Swatch::Line(SHORTCUT_COLOR, SHORTCUT_WIDTH, false),
+                "after shortcutting",
+            ),
+            (
+                Swatch::Line(SMOOTH_COLOR, SMOOTH_WIDTH, false),
+                "smoothed: the delivered reference",
+            ),
+            (
+                Swatch::Fill(SWEPT_FILL, true),
+                "moving obstacle: the region it sweeps",
+            ),
+        ],
+        &[
+            (
+                Swatch::Fill(STATIC_FILL, false),
+                "static obstacle in the path's plane (top view: at the path's height; side view: at its y)",
+            ),
+            (
+                Swatch::Fill(BESIDE_FILL, false),
+                "static obstacle the path passes above or below (top) or beside (side)",
+            ),
+        ],
+    ];
+    for (r, items) in rows.iter().enumerate() {
+        let y = 16 + 30 * r as i32;
+        let mut x = 20;
+        for (swatch, label) in items.iter() {
+            match swatch {
+                Swatch::Line(c, w, dots) => {
+                    area.draw(&PathElement::new([(x, y), (x + 28, y)], c.stroke_width(*w)))
+                        .map_err(e)?;
+                    if *dots {
+                        area.draw(&Circle::new((x + 14, y), 2, c.filled()))
+                            .map_err(e)?;
+                    }
+                }
+                Swatch::Fill(c, hatched) => {
+                    area.draw(&Rectangle::new([(x, y - 7), (x + 28, y + 7)], c.filled()))
+                        .map_err(e)?;
+                    if *hatched {
+                        for l in hatch(0.0, 28.0, 0.0, 14.0, 5.0) {
+                            let px = l.map(|(hx, hy)| (x + hx as i32, y + 7 - hy as i32));
+                            area.draw(&PathElement::new(px, SWEPT_HATCH)).map_err(e)?;
+                        }
+                    }
+                }
+            }
+            area.draw(&Text::new(label.to_string(), (x + 36, y - 8), font.clone()))
+                .map_err(e)?;
+            let (w, _) = area.estimate_text_size(label, &font).map_err(e)?;
+            x += 36 + w as i32 + 36;
+        }
+    }
+    Ok(())
+}
+
+/// True when `path` passes at `b`'s depth: some sample whose horizontal coordinate lies within
+/// `b`'s extent has its depth coordinate within it too.
+fn at_path_depth(path: &Path, b: &Aabb, h: usize, depth: usize) -> bool {
+    path.points.iter().any(|p| {
+        p[h] >= b.min[h] && p[h] <= b.max[h] && p[depth] >= b.min[depth] && p[depth] <= b.max[depth]
+    })
+}
+
 fn draw_view(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
     world: &World,
     bounds: &Aabb,
     extent: &Aabb,
     view: View,
-    label: &str,
-    raw: &Path,
-    smooth: &Path,
-    legend: bool,
+    entry: &PlotEntry<'_>,
     text: bool,
 ) -> Result<(), String> {
     let (h, v) = (view.h, view.v);
@@ -127,9 +221,12 @@ fn draw_view(
     builder.margin(10);
     if text {
         builder
-            .caption(format!("{label}: {}", view.name), ("sans-serif", FONT_SIZE))
-            .x_label_area_size(30)
-            .y_label_area_size(40);
+            .caption(
+                format!("{}: {}", entry.label, view.name),
+                ("sans-serif", FONT_SIZE),
+            )
+            .x_label_area_size(48)
+            .y_label_area_size(56);
     }
     let mut chart = builder
         .build_cartesian_2d(extent.min[h]..extent.max[h], extent.min[v]..extent.max[v])
@@ -138,9 +235,10 @@ fn draw_view(
         chart
             .configure_mesh()
             .disable_mesh()
-            .x_desc(["x", "y", "z"][h].to_string() + " (m)")
-            .y_desc(["x", "y", "z"][v].to_string() + " (m)")
+            .x_desc(["x", "y", "z"][h].to_string() + " [m]")
+            .y_desc(["x", "y", "z"][v].to_string() + " [m]")
             .label_style(("sans-serif", FONT_SIZE - 4))
+            .axis_desc_style(("sans-serif", FONT_SIZE - 2))
             .draw()
             .map_err(|e| e.to_string())?;
     }
@@ -161,11 +259,14 @@ fn draw_view(
         .filter(visible)
         .collect();
     chart
-        .draw_series(
-            statics
-                .iter()
-                .map(|b| Rectangle::new(corners(b), STATIC_FILL.filled())),
-        )
+        .draw_series(statics.iter().map(|b| {
+            let c = if at_path_depth(entry.smoothed, b, h, d) {
+                STATIC_FILL
+            } else {
+                BESIDE_FILL
+            };
+            Rectangle::new(corners(b), c.filled())
+        }))
         .map_err(|e| e.to_string())?;
     for &i in world.moving_indices() {
         let b = world.obstacle_swept_aabb(i);
@@ -185,55 +286,45 @@ fn draw_view(
         let y1 = b.max[v].min(extent.max[v]);
         let spacing = HATCH_SPACING.max(((x1 - x0) + (y1 - y0)) / MAX_HATCH_LINES as f64);
         chart
-            .draw_series(hatch(x0, x1, y0, y1, spacing))
+            .draw_series(
+                hatch(x0, x1, y0, y1, spacing)
+                    .into_iter()
+                    .map(|l| PathElement::new(l, SWEPT_HATCH)),
+            )
             .map_err(|e| e.to_string())?;
     }
     let xy = |p: &Path| p.points.iter().map(|q| (q[h], q[v])).collect::<Vec<_>>();
-    let raw_series = chart
-        .draw_series(LineSeries::new(xy(raw), RAW_COLOR.stroke_width(RAW_WIDTH)))
+    chart
+        .draw_series(LineSeries::new(
+            xy(entry.raw),
+            RAW_COLOR.stroke_width(RAW_WIDTH),
+        ))
         .map_err(|e| e.to_string())?;
-    if legend {
-        raw_series
-            .label("raw")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RAW_COLOR));
-    }
     chart
         .draw_series(
-            xy(raw)
+            xy(entry.raw)
                 .into_iter()
                 .map(|p| Circle::new(p, 2, RAW_COLOR.filled())),
         )
         .map_err(|e| e.to_string())?;
-    let smooth_series = chart
+    chart
         .draw_series(LineSeries::new(
-            xy(smooth),
+            xy(entry.shortcut),
+            SHORTCUT_COLOR.stroke_width(SHORTCUT_WIDTH),
+        ))
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(LineSeries::new(
+            xy(entry.smoothed),
             SMOOTH_COLOR.stroke_width(SMOOTH_WIDTH),
         ))
         .map_err(|e| e.to_string())?;
-    if legend {
-        smooth_series
-            .label("smoothed (delivered)")
-            .legend(|(x, y)| {
-                PathElement::new(
-                    [(x, y), (x + 20, y)],
-                    SMOOTH_COLOR.stroke_width(SMOOTH_WIDTH),
-                )
-            });
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", FONT_SIZE - 4))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(|e| e.to_string())?;
-    }
     Ok(())
 }
 
 /// 45° hatch lines `spacing` apart clipped to the rectangle [x0, x1] × [y0, y1] (data units);
 /// at most [`MAX_HATCH_LINES`] + 1 lines whatever the numbers.
-fn hatch(x0: f64, x1: f64, y0: f64, y1: f64, spacing: f64) -> Vec<PathElement<(f64, f64)>> {
+fn hatch(x0: f64, x1: f64, y0: f64, y1: f64, spacing: f64) -> Vec<[(f64, f64); 2]> {
     let mut out = Vec::new();
     if !(x0 < x1 && y0 < y1 && spacing > 0.0) {
         return out;
@@ -246,7 +337,7 @@ fn hatch(x0: f64, x1: f64, y0: f64, y1: f64, spacing: f64) -> Vec<PathElement<(f
         let lo = x0.max(y0 + c);
         let hi = x1.min(y1 + c);
         if lo < hi {
-            out.push(PathElement::new([(lo, lo - c), (hi, hi - c)], SWEPT_HATCH));
+            out.push([(lo, lo - c), (hi, hi - c)]);
         }
     }
     out

@@ -157,9 +157,19 @@ impl Planner for Prm {
             );
             let nodes = pts.len() as u64;
             match search {
-                Search::Found(ids) => {
+                Search::Found { path: ids, .. } => {
                     let path: Vec<Vector3<f64>> = ids.iter().map(|&i| pts[i]).collect();
-                    return Ok(clock.finish(PlanStatus::Exact, path, expansions, nodes, validity));
+                    // Each roadmap edge once, from its later node.
+                    let edges = adj.iter().enumerate().flat_map(|(i, links)| {
+                        let pts = &pts;
+                        links
+                            .iter()
+                            .filter(move |&&(j, _)| j < i)
+                            .map(move |&(j, _)| [pts[i].into(), pts[j].into()])
+                    });
+                    return Ok(clock
+                        .finish(PlanStatus::Exact, path, expansions, nodes, validity)
+                        .with_tree(edges));
                 }
                 Search::Failed(PlanStatus::Exhausted) => {
                     it = expansions;

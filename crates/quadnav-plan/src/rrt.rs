@@ -46,7 +46,9 @@ impl Planner for Rrt {
         let mut it = 0;
         loop {
             if let Some(status) = clock.over(it) {
-                return Ok(clock.finish(status, Vec::new(), it, tree.len() as u64, validity));
+                return Ok(clock
+                    .finish(status, Vec::new(), it, tree.len() as u64, validity)
+                    .with_tree(tree.edges()));
             }
             it += 1;
             let sample = if rng.gen::<f64>() < self.goal_bias {
@@ -86,5 +88,7 @@ pub(crate) fn finish_at(
     } else {
         PlanStatus::Approximate
     };
-    clock.finish(status, path, it, tree.len() as u64, validity)
+    clock
+        .finish(status, path, it, tree.len() as u64, validity)
+        .with_tree(tree.edges())
 }

@@ -70,7 +70,9 @@ impl Planner for RrtConnect {
         loop {
             let nodes = (a.len() + b.len()) as u64;
             if let Some(status) = clock.over(it) {
-                return Ok(clock.finish(status, Vec::new(), it, nodes, validity));
+                return Ok(clock
+                    .finish(status, Vec::new(), it, nodes, validity)
+                    .with_tree(a.edges().chain(b.edges())));
             }
             it += 1;
             let sample = sample_uniform(&problem.bounds, rng);
@@ -91,7 +93,9 @@ impl Planner for RrtConnect {
                         pa.reverse();
                     }
                     let nodes = (a.len() + b.len()) as u64;
-                    return Ok(clock.finish(PlanStatus::Exact, pa, it, nodes, validity));
+                    return Ok(clock
+                        .finish(PlanStatus::Exact, pa, it, nodes, validity)
+                        .with_tree(a.edges().chain(b.edges())));
                 }
             }
             std::mem::swap(&mut a, &mut b);

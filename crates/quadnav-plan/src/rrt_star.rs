@@ -150,6 +150,7 @@ impl Planner for RrtStar {
                 clock.finish(PlanStatus::Exact, path, it, tree.len() as u64, validity)
             }
             None => clock.finish(end_status, Vec::new(), it, tree.len() as u64, validity),
-        })
+        }
+        .with_tree(tree.edges()))
     }
 }

@@ -3,7 +3,8 @@
 mod common;
 
 use quadnav_core::World;
-use quadnav_plan::{plan_reference, plot::draw_paths, Algorithm, PlannerConfig};
+use quadnav_plan::plot::{draw_paths, PlotEntry};
+use quadnav_plan::{plan_reference, Algorithm, PlannerConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -29,7 +30,12 @@ fn draw(world: &World, file: &str) {
         .collect();
     let entries: Vec<_> = results
         .iter()
-        .map(|r| (r.algorithm.name(), &r.plan.path, &r.smoothed.path))
+        .map(|r| PlotEntry {
+            label: r.algorithm.name(),
+            raw: &r.plan.path,
+            shortcut: &r.shortcut,
+            smoothed: &r.smoothed.path,
+        })
         .collect();
     let out = std::env::temp_dir().join(file);
     draw_paths(world, &common::bounds(), &entries, &out).expect("draws");

@@ -278,8 +278,16 @@ pub fn write_run_folder(scn: &Scenario, ep: &Episode, seed: u64, dir: &Path) -> 
     )
     .map_err(anyhow::Error::msg)
     .context("drawing xy.png")?;
+    crate::anim::xy_gif(scn, ep, &dir.join("xy.gif"))
+        .map_err(anyhow::Error::msg)
+        .context("drawing xy.gif")?;
     if let Some(plan) = &ep.plan {
-        let entries = [(plan.algorithm.name(), &plan.plan.path, &plan.smoothed.path)];
+        let entries = [quadnav_plan::plot::PlotEntry {
+            label: plan.algorithm.name(),
+            raw: &plan.plan.path,
+            shortcut: &plan.shortcut,
+            smoothed: &plan.smoothed.path,
+        }];
         quadnav_plan::plot::draw_paths(
             &ep.world,
             &scn.planning_bounds,
@@ -306,7 +314,9 @@ pub fn run_command(
     seed: u64,
     out: &Path,
     force: bool,
+    rrd: Option<&Path>,
 ) -> Result<()> {
+    check_rrd_supported(rrd)?;
     let opts = RunOptions {
         controller,
         seed,
@@ -318,6 +328,9 @@ pub fn run_command(
     write_run_folder(scn, &ep, seed, &dir)?;
     say!("{}", report::summary(scn, &ep));
     sayln!("run folder {}", dir.display());
+    if let Some(rrd) = rrd {
+        write_recording(scn, &ep, rrd)?;
+    }
     Ok(())
 }
 
@@ -908,6 +921,92 @@ const SWEEP_KEPT_OBSTACLES: usize = 200_000;
 /// A parameter combination's label (`key=value;...`) and its first varied value, if numeric.
 pub type ComboLabel = (String, Option<f64>);
 
+/// The crossed combinations of the varied values, in sweep order (the first key slowest).
+fn crossed(vary: &[Vary]) -> Vec<Vec<(String, toml::Value)>> {
+    let mut combos: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
+    for v in vary {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| {
+                v.values.iter().map(move |val| {
+                    let mut c = c.clone();
+                    c.push((v.key.clone(), val.clone()));
+                    c
+                })
+            })
+            .collect();
+    }
+    combos
+}
+
+/// The scenario of combination `combo` of a sweep of `path` over `vary`.
+fn combo_scenario(path: &Path, vary: &[Vary], combo: usize) -> Result<Scenario> {
+    let mut table = Scenario::read_table(path)?;
+    let combos = crossed(vary);
+    let c = combos
+        .get(combo)
+        .with_context(|| format!("the sweep has no combination {combo}"))?;
+    for (k, v) in c {
+        set_key(&mut table, k, v.clone())?;
+    }
+    Ok(Scenario::from_table(path, table)?)
+}
+
+/// The sweep's worst episode: a drone-at-fault collision before a passive one, any collision
+/// before a failure, a failure before a success, then the largest tracking RMSE.
+pub fn worst_row(rows: &[SweepRow]) -> Option<&SweepRow> {
+    let key = |r: &SweepRow| {
+        (
+            r.collisions > 0 && r.collision_fault != "passive",
+            r.collisions > 0,
+            !matches!(r.outcome.as_str(), "goal" | "completed"),
+            if r.rmse_m.is_finite() {
+                r.rmse_m
+            } else {
+                f64::INFINITY
+            },
+        )
+    };
+    rows.iter().max_by(|a, b| {
+        let (ka, kb) = (key(a), key(b));
+        (ka.0, ka.1, ka.2)
+            .cmp(&(kb.0, kb.1, kb.2))
+            .then(ka.3.total_cmp(&kb.3))
+            // The first of equals (max_by keeps the last).
+            .then(b.episode.cmp(&a.episode))
+            .then(b.combo.cmp(&a.combo))
+    })
+}
+
+/// Writes the rerun recording of `ep` to `rrd` (feature `rerun`).
+#[cfg(feature = "rerun")]
+pub fn write_recording(scn: &Scenario, ep: &Episode, rrd: &Path) -> Result<()> {
+    crate::record::write_rrd(scn, ep, rrd)?;
+    sayln!(
+        "rerun recording {} (open it with `rerun {}`)",
+        rrd.display(),
+        rrd.display()
+    );
+    Ok(())
+}
+
+/// Without the `rerun` feature a recording cannot be written: says how to get one.
+#[cfg(not(feature = "rerun"))]
+pub fn write_recording(_scn: &Scenario, _ep: &Episode, rrd: &Path) -> Result<()> {
+    check_rrd_supported(Some(rrd))
+}
+
+/// Fails early (before any flight) when `--rrd` is given to a build without the feature.
+pub fn check_rrd_supported(rrd: Option<&Path>) -> Result<()> {
+    match rrd {
+        Some(p) if !cfg!(feature = "rerun") => Err(usage(format!(
+            "--rrd {}: this quadnav was built without rerun support; build it with `cargo run --release --features rerun -- …`",
+            p.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// Runs every episode of a sweep and returns the rows in a fixed order (independent of threads).
 pub fn sweep_rows(
     path: &Path,
@@ -950,20 +1049,7 @@ pub fn sweep_shard_rows(
         )));
     }
     let base = Scenario::read_table(path)?;
-    // Crossed combinations of the varied values.
-    let mut combos: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
-    for v in vary {
-        combos = combos
-            .into_iter()
-            .flat_map(|c| {
-                v.values.iter().map(move |val| {
-                    let mut c = c.clone();
-                    c.push((v.key.clone(), val.clone()));
-                    c
-                })
-            })
-            .collect();
-    }
+    let combos = crossed(vary);
     // Every combination is resolved once here (so a bad one fails before any episode runs), but
     // kept only while the combinations' worlds are small together; otherwise each episode
     // resolves its own again, so memory does not grow with the number of combinations.
@@ -1214,7 +1300,9 @@ pub fn sweep_command(
     out: &Path,
     force: bool,
     quiet: bool,
+    rrd: Option<&Path>,
 ) -> Result<()> {
+    check_rrd_supported(rrd)?;
     let vary = parse_varies(vary)?;
     let shard = match shard {
         Some(s) => crate::shard::Shard::parse(s)?,
@@ -1252,6 +1340,7 @@ pub fn sweep_command(
             manifest.total_episodes,
             dir.display()
         );
+        record_worst(path, &vary, controller, &rows, rrd)?;
         return Ok(());
     }
     let summaries = sweep_summaries(&rows, &labels, seeds);
@@ -1270,7 +1359,44 @@ pub fn sweep_command(
         rows.len(),
         dir.display()
     );
-    Ok(())
+    record_worst(path, &vary, controller, &rows, rrd)
+}
+
+/// `sweep --rrd`: flies the worst episode again (the same seed and parameters give the same
+/// flight) with every sample kept, and records it.
+fn record_worst(
+    path: &Path,
+    vary: &[Vary],
+    controller: ControllerKind,
+    rows: &[SweepRow],
+    rrd: Option<&Path>,
+) -> Result<()> {
+    let (Some(rrd), Some(worst)) = (rrd, worst_row(rows)) else {
+        return Ok(());
+    };
+    let scn = combo_scenario(path, vary, worst.combo)?;
+    let opts = RunOptions {
+        controller,
+        seed: worst.seed,
+        randomize_phases: true,
+        keep_samples: true,
+    };
+    let ep = run_episode(&scn, &opts)
+        .with_context(|| format!("flying episode {} again", worst.episode))?;
+    sayln!(
+        "worst episode: {} of combination {} ({}), seed {}: {}, RMSE {:.4} m",
+        worst.episode,
+        worst.combo,
+        if worst.params.is_empty() {
+            "no varied keys"
+        } else {
+            &worst.params
+        },
+        worst.seed,
+        worst.outcome,
+        worst.rmse_m
+    );
+    write_recording(&scn, &ep, rrd)
 }
 
 /// `quadnav sweep-merge`: the shards of one sweep merged into the folder a single `quadnav
@@ -1476,9 +1602,14 @@ pub fn plan_command(
     std::fs::write(dir.join("planners.csv"), csv).context("writing planners.csv")?;
     write_json(&dir.join("planners.json"), &rows)?;
     if !firsts.is_empty() {
-        let entries: Vec<(&str, &quadnav_core::Path, &quadnav_core::Path)> = firsts
+        let entries: Vec<quadnav_plan::plot::PlotEntry<'_>> = firsts
             .iter()
-            .map(|(n, p)| (*n, &p.plan.path, &p.smoothed.path))
+            .map(|(n, p)| quadnav_plan::plot::PlotEntry {
+                label: n,
+                raw: &p.plan.path,
+                shortcut: &p.shortcut,
+                smoothed: &p.smoothed.path,
+            })
             .collect();
         quadnav_plan::plot::draw_paths(
             &scn.world,

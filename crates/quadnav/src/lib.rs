@@ -4,10 +4,13 @@
 //! The project README follows; its Rust example runs as a doc test.
 #![doc = include_str!("../../../README.md")]
 
+pub mod anim;
 pub mod cli;
 pub mod env;
 pub mod metrics;
 pub mod plot;
+#[cfg(feature = "rerun")]
+pub mod record;
 pub mod replan;
 pub mod report;
 pub mod runner;

@@ -78,6 +78,9 @@ enum Command {
         /// Override a scenario key, e.g. `controller.mpc.horizon=30` (repeatable).
         #[arg(long = "set")]
         set: Vec<String>,
+        /// Also write a rerun recording of the run to this .rrd file (build with `--features rerun`).
+        #[arg(long)]
+        rrd: Option<PathBuf>,
     },
     /// Fly several controllers on one scenario: the paper's Table I and the XY plot (Fig. 7).
     Compare {
@@ -124,6 +127,10 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Fly the worst episode again and write its rerun recording to this .rrd file (build
+        /// with `--features rerun`).
+        #[arg(long)]
+        rrd: Option<PathBuf>,
     },
     /// Merge the shard folders of one sweep (`quadnav sweep … --shard I/K`) into the folder a
     /// single `quadnav sweep` writes; refuses shards of other definitions or binaries, and
@@ -212,10 +219,19 @@ fn dispatch(cli: Cli) -> Result<()> {
             out,
             force,
             set,
+            rrd,
         } => {
+            cli::check_rrd_supported(rrd.as_deref())?;
             let scn = cli::load_with(&scenario, &set)?;
             let out = out.unwrap_or_else(|| default_out(&scenario, controller.as_str()));
-            cli::run_command(&scn, controller, seed.unwrap_or(scn.file.seed), &out, force)
+            cli::run_command(
+                &scn,
+                controller,
+                seed.unwrap_or(scn.file.seed),
+                &out,
+                force,
+                rrd.as_deref(),
+            )
         }
         Command::Compare {
             scenario,
@@ -237,6 +253,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             out,
             force,
             quiet,
+            rrd,
         } => {
             let out = out.unwrap_or_else(|| default_out(&scenario, "sweep"));
             cli::sweep_command(
@@ -249,6 +266,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                 &out,
                 force,
                 quiet,
+                rrd.as_deref(),
             )
         }
         Command::SweepMerge { shards, out, force } => {

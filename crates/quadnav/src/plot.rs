@@ -50,12 +50,49 @@ fn range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
     (lo - pad * span, hi + pad * span)
 }
 
-/// Per-axis tracking: x, y, z of reference and flown path against time, plus the error norm.
+/// Height of a key band above a plot, px.
+const KEY_HEIGHT: u32 = 36;
+
+/// A key band: a line swatch and its label per entry, left to right.
+fn key_band(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    entries: &[(&str, RGBColor)],
+) -> PlotResult {
+    let font = ("sans-serif", 16).into_font();
+    let mut x = 70;
+    let y = (KEY_HEIGHT / 2) as i32;
+    for (label, color) in entries {
+        area.draw(&PathElement::new(
+            [(x, y), (x + 30, y)],
+            color.stroke_width(3),
+        ))
+        .map_err(err)?;
+        area.draw(&Text::new(label.to_string(), (x + 38, y - 9), font.clone()))
+            .map_err(err)?;
+        let (w, _) = area
+            .estimate_text_size(label, &font.clone().into())
+            .map_err(err)?;
+        x += 38 + w as i32 + 40;
+    }
+    Ok(())
+}
+
+/// Per-axis tracking: x, y, z of reference and flown path against time, plus the error norm,
+/// under one key (the curves keep the whole plot area).
 pub fn tracking(samples: &[Sample], title: &str, out: &Path) -> PlotResult {
     register_font();
-    let root = BitMapBackend::new(out, (1200, 1000)).into_drawing_area();
+    let root = BitMapBackend::new(out, (1200, 1000 + KEY_HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
+    let (key, root) = root.split_vertically(KEY_HEIGHT);
+    key_band(
+        &key,
+        &[
+            ("reference", BLACK),
+            ("flown", PALETTE[0]),
+            ("|error| = |reference − flown|", PALETTE[1]),
+        ],
+    )?;
     let areas = root.split_evenly((4, 1));
     let t_max = samples.last().map_or(1.0, |s| s.t).max(1e-3);
     for (axis, area) in areas.iter().enumerate() {
@@ -83,23 +120,12 @@ pub fn tracking(samples: &[Sample], title: &str, out: &Path) -> PlotResult {
                     samples.iter().map(|s| (s.t, s.ref_pos[axis])),
                     BLACK.stroke_width(2),
                 ))
-                .map_err(err)?
-                .label("reference")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+                .map_err(err)?;
             chart
                 .draw_series(LineSeries::new(
                     samples.iter().map(|s| (s.t, s.pos[axis])),
                     PALETTE[0].stroke_width(2),
                 ))
-                .map_err(err)?
-                .label("flown")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[0]));
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 14))
-                .draw()
                 .map_err(err)?;
         } else {
             let e: Vec<(f64, f64)> = samples
@@ -129,6 +155,15 @@ pub fn tracking(samples: &[Sample], title: &str, out: &Path) -> PlotResult {
         }
     }
     root.present().map_err(err)
+}
+
+/// The axis label of scenario key `key`: the key and its unit from the scenario format's
+/// tables ([`crate::scenario::unit_of`]), "[–]" for a number without unit.
+pub fn key_label(key: &str) -> String {
+    match crate::scenario::unit_of(key) {
+        Some(u) => format!("{key} [{u}]"),
+        None => key.to_string(),
+    }
 }
 
 /// XY view: the reference and each controller's flown path (the paper's Fig. 7). Only the
@@ -261,7 +296,7 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
         .map_err(err)?;
     c.configure_mesh()
         .light_line_style(LIGHT_GRID)
-        .x_desc(key)
+        .x_desc(key_label(key))
         .y_desc("share of episodes")
         .draw()
         .map_err(err)?;
@@ -321,7 +356,7 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
         .map_err(err)?;
     c.configure_mesh()
         .light_line_style(LIGHT_GRID)
-        .x_desc(key)
+        .x_desc(key_label(key))
         .y_desc("error [m]")
         .draw()
         .map_err(err)?;

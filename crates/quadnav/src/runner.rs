@@ -65,6 +65,9 @@ pub struct Episode {
     /// One record per MPC tick (MPC controllers, and only with `keep_samples`): the lines of
     /// `mpc.jsonl`.
     pub mpc_ticks: Vec<MpcTick>,
+    /// Where each moving obstacle (`world.moving_indices()`, in that order) was at each sample,
+    /// m (only with `keep_samples`).
+    pub moving_track: Vec<Vec<[f64; 3]>>,
     /// Contact events.
     pub collisions: Vec<CollisionEvent>,
     /// The plan, for planned references.
@@ -135,6 +138,9 @@ pub(crate) fn world_with_phases(
     )
 }
 
+/// One imposed obstacle half-space of `mpc.jsonl`: [stage k, obstacle, nx, ny, nz, b, slack].
+pub type HalfSpaceRow = (usize, String, f64, f64, f64, f64, f64);
+
 /// What the MPC did at one of its ticks: a line of `mpc.jsonl`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct MpcTick {
@@ -151,7 +157,10 @@ pub struct MpcTick {
     pub states: Vec<[f64; 6]>,
     /// Obstacle half-spaces imposed: [stage k (1 … N), obstacle, nx, ny, nz, b, slack]: the
     /// constraint nᵀp_k ≥ b − slack on the predicted position p_k, b in m with the inflation.
-    pub half_spaces: Vec<(usize, String, f64, f64, f64, f64, f64)>,
+    pub half_spaces: Vec<HalfSpaceRow>,
+    /// The moving obstacles the MPC predicted (the ones it has observed): name and, at stages
+    /// 0 … N (times t + k·dt), [x, y, z, extra radius] in m.
+    pub obstacles: Vec<(String, Vec<[f64; 4]>)>,
 }
 
 /// Distance to a person within which the drone intrudes on personal space, m.
@@ -172,6 +181,8 @@ struct Recorder<'a> {
     /// Record the MPC's ticks.
     log_mpc: bool,
     mpc_ticks: Vec<MpcTick>,
+    /// Where the moving obstacles were at each sample (with `log_mpc`).
+    moving_track: Vec<Vec<[f64; 3]>>,
 }
 
 impl Observer for Recorder<'_> {
@@ -203,6 +214,20 @@ impl Observer for Recorder<'_> {
                             ))
                         })
                         .collect();
+                    let predictor = mpc.predictor();
+                    let stages = mpc.predicted_states().count();
+                    let obstacles = (0..predictor.len())
+                        .filter_map(|j| {
+                            let at: Vec<[f64; 4]> = (0..stages)
+                                .map(|k| {
+                                    predictor
+                                        .predict(j, t + k as f64 * mpc.dt())
+                                        .map(|p| [p.center.x, p.center.y, p.center.z, p.inflation])
+                                })
+                                .collect::<Option<_>>()?;
+                            Some((predictor.tracked()[j].silhouette.name.clone(), at))
+                        })
+                        .collect();
                     self.mpc_ticks.push(MpcTick {
                         t,
                         status: s.status.as_str(),
@@ -210,6 +235,7 @@ impl Observer for Recorder<'_> {
                         solve_ms: s.wall_time * 1e3,
                         states: mpc.predicted_states().collect(),
                         half_spaces,
+                        obstacles,
                     });
                 }
             }
@@ -225,6 +251,16 @@ impl Observer for Recorder<'_> {
                 nearest_person.min(tick.world.obstacle_clearance(i, t, state, tick.vehicle)?);
         }
         self.people_min = self.people_min.min(nearest_person);
+        if self.log_mpc {
+            let world = tick.world;
+            self.moving_track.push(
+                world
+                    .moving_indices()
+                    .iter()
+                    .map(|&i| world.obstacle_position(i, t).into())
+                    .collect(),
+            );
+        }
         if nearest_person < PERSONAL_SPACE {
             self.intrusion_s += self.period;
         }
@@ -450,6 +486,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         intrusion_s: 0.0,
         log_mpc: opts.keep_samples,
         mpc_ticks: Vec::new(),
+        moving_track: Vec::new(),
     };
     let weight = vehicle.weight(episode.scene().world().gravity());
     let flight_clock = std::time::Instant::now();
@@ -468,6 +505,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     }
     let mut samples = recorder.samples;
     let mpc_ticks = recorder.mpc_ticks;
+    let moving_track = recorder.moving_track;
     let mut metrics = Metrics::compute(
         &samples,
         weight,
@@ -500,6 +538,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         metrics,
         samples,
         mpc_ticks,
+        moving_track,
         collisions,
         plan,
         world,
