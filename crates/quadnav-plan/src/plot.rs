@@ -1,5 +1,5 @@
 //! Plots of planned paths in the world, like the paper's Fig. 3: for each planner a row with the
-//! top (x–y) and side (x–z) views under a key, static obstacles' boxes filled (pale when the
+//! top (x–y) and side (x–z) views under a key, static obstacles' boxes filled (outlined when the
 //! path passes beside them), moving obstacles' swept regions lighter and hatched, the raw path
 //! thin, the shortcut path and the delivered (smoothed) path thick.
 //!
@@ -74,8 +74,9 @@ const SIDE: View = View {
 
 /// Height of the key band at the top of the image, px.
 const KEY_HEIGHT: u32 = 64;
-/// Fill of obstacles the delivered path passes beside (side view) or above/below (top view).
-const BESIDE_FILL: RGBAColor = RGBAColor(110, 110, 110, 0.18);
+/// Outline of obstacles the delivered path passes beside (side view) or above/below (top view):
+/// not filled, so that many of them overlapping never look like one in the path's way.
+const BESIDE_LINE: RGBAColor = RGBAColor(110, 110, 110, 0.55);
 const SHORTCUT_COLOR: RGBColor = RGBColor(150, 60, 170);
 const SHORTCUT_WIDTH: u32 = 2;
 
@@ -96,7 +97,7 @@ pub struct PlotEntry<'a> {
 /// The view spans the union of `bounds` (the planning bounds) and the world's flight bounds;
 /// obstacles wholly outside the planning bounds along a view's depth axis (e.g. walls in the
 /// side view) are left out of that view. An obstacle is drawn solid where the delivered path
-/// passes at its depth (its height in the top view, its y in the side view) and pale where the
+/// passes at its depth (its height in the top view, its y in the side view) and outlined where the
 /// path goes beside, above or below it — so a gap in a wall does not look like a wall in the
 /// side view.
 pub fn draw_paths(
@@ -130,6 +131,7 @@ pub fn draw_paths(
 enum Swatch {
     Line(RGBColor, u32, bool),
     Fill(RGBAColor, bool),
+    Outline(RGBAColor),
 }
 
 /// The key: what each line and fill means, in two rows of swatches laid out left to right.
@@ -161,7 +163,7 @@ fn draw_key(area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String> 
                 "static obstacle in the path's plane (top view: at the path's height; side view: at its y)",
             ),
             (
-                Swatch::Fill(BESIDE_FILL, false),
+                Swatch::Outline(BESIDE_LINE),
                 "static obstacle the path passes above or below (top) or beside (side)",
             ),
         ],
@@ -178,6 +180,10 @@ fn draw_key(area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String> 
                         area.draw(&Circle::new((x + 14, y), 2, c.filled()))
                             .map_err(e)?;
                     }
+                }
+                Swatch::Outline(c) => {
+                    area.draw(&Rectangle::new([(x, y - 7), (x + 28, y + 7)], *c))
+                        .map_err(e)?;
                 }
                 Swatch::Fill(c, hatched) => {
                     area.draw(&Rectangle::new([(x, y - 7), (x + 28, y + 7)], c.filled()))
@@ -260,12 +266,11 @@ fn draw_view(
         .collect();
     chart
         .draw_series(statics.iter().map(|b| {
-            let c = if at_path_depth(entry.smoothed, b, h, d) {
-                STATIC_FILL
+            if at_path_depth(entry.smoothed, b, h, d) {
+                Rectangle::new(corners(b), STATIC_FILL.filled())
             } else {
-                BESIDE_FILL
-            };
-            Rectangle::new(corners(b), c.filled())
+                Rectangle::new(corners(b), BESIDE_LINE.stroke_width(1))
+            }
         }))
         .map_err(|e| e.to_string())?;
     for &i in world.moving_indices() {

@@ -959,7 +959,7 @@ pub fn worst_row(rows: &[SweepRow]) -> Option<&SweepRow> {
         (
             r.collisions > 0 && r.collision_fault != "passive",
             r.collisions > 0,
-            !matches!(r.outcome.as_str(), "goal" | "completed"),
+            !matches!(r.outcome.as_str(), "reached goal" | "completed"),
             if r.rmse_m.is_finite() {
                 r.rmse_m
             } else {
