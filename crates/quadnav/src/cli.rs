@@ -541,7 +541,7 @@ pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result
 }
 
 /// One row of `episodes.csv`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct SweepRow {
     /// Index of the parameter combination.
     pub combo: usize,
@@ -1637,4 +1637,48 @@ pub fn plan_command(
         )));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{worst_row, SweepRow};
+
+    fn row(episode: u64, outcome: &str, rmse_m: f64, fault: &str) -> SweepRow {
+        SweepRow {
+            episode,
+            outcome: outcome.into(),
+            rmse_m,
+            collisions: usize::from(!fault.is_empty()),
+            collision_fault: fault.into(),
+            ..SweepRow::default()
+        }
+    }
+
+    #[test]
+    fn the_worst_episode_is_a_drone_at_fault_collision_then_any_failure_then_the_largest_rmse() {
+        let mut rows = vec![
+            row(0, "reached goal", 0.05, ""),
+            row(1, "reached goal", 0.09, ""),
+            row(2, "reached goal", 0.09, ""),
+            row(3, "time limit", 0.02, ""),
+            row(4, "collision", 0.01, "passive"),
+            row(5, "collision", 0.01, "drone"),
+        ];
+        let worst = |rows: &[SweepRow]| worst_row(rows).map(|r| r.episode);
+        assert_eq!(worst(&rows), Some(5));
+        rows.pop();
+        assert_eq!(worst(&rows), Some(4));
+        rows.pop();
+        assert_eq!(worst(&rows), Some(3));
+        rows.pop();
+        // Equal rows: the first of them.
+        assert_eq!(worst(&rows), Some(1));
+        rows[0].rmse_m = f64::NAN;
+        assert_eq!(
+            worst(&rows),
+            Some(0),
+            "an undefined RMSE counts as the largest"
+        );
+        assert_eq!(worst(&[]), None);
+    }
 }
