@@ -169,7 +169,8 @@ pub fn xy_gif(scn: &Scenario, ep: &Episode, out: &Path) -> PlotResult {
             if let Some(track) = ep.moving_track.get(i) {
                 for (&k, p) in moving.iter().zip(track) {
                     let o = &world.obstacles()[k];
-                    if !world.present(k, s.t) {
+                    // Boxes that appear are drawn with the static ones once present.
+                    if o.motion.is_fixed() || !world.present(k, s.t) {
                         continue;
                     }
                     chart

@@ -17,7 +17,7 @@
 //! | `drone` | pose (translation + attitude); `drone/body` its collision sphere, `drone/arms` its arms | every step |
 //! | `mpc/prediction` | the plan in force at stages 0 … N (points and line); `mpc/prediction/states` its states in f64 | every MPC tick |
 //! | `mpc/half_spaces` | the half-spaces as patches on their planes (labelled with their obstacle) and normals; `mpc/half_spaces/data` the exact [k, n, b, slack] | every MPC tick |
-//! | `mpc/people/<name>` | a person's predicted centres over the horizon, radius grown by the predictor's inflation | every MPC tick |
+//! | `mpc/predicted_obstacles/<name>` | a tracked obstacle's (person's, student's, appearing box's) predicted centres over the horizon, radius grown by the predictor's inflation | every MPC tick |
 //! | `events` | replans and collisions (text log) | when they happen |
 //! | `plots/…` | tracking error, solve time, iterations, clearance (with the margin), rotor speeds | every step |
 
@@ -177,6 +177,10 @@ fn log_all(rec: &RecordingStream, scn: &Scenario, ep: &Episode) -> Rec {
         if let Some(track) = ep.moving_track.get(i) {
             for (&o, pos) in moving.iter().zip(track) {
                 let ob = &ep.world.obstacles()[o];
+                if ob.motion.is_fixed() {
+                    // A box that appears: logged once at its spawn time by `log_world`.
+                    continue;
+                }
                 let path = entity(&["world", "moving"], &ob.name);
                 if ob.present(s.t) {
                     rec.log(
@@ -456,7 +460,7 @@ fn log_mpc_tick(rec: &RecordingStream, tick: &MpcTick) -> Rec {
             .collect();
         let radii: Vec<f32> = at.iter().map(|c| 0.02 + c[3] as f32).collect();
         rec.log(
-            entity(&["mpc", "people"], name),
+            entity(&["mpc", "predicted_obstacles"], name),
             &[
                 &Points3D::new(centres.clone())
                     .with_radii(radii)
