@@ -74,15 +74,11 @@ fn footprint(o: &Obstacle, c: &Vector3<f64>) -> Vec<(f64, f64)> {
                 .map(|&(x, y)| (c.x + co * x - s * y, c.y + s * x + co * y))
                 .collect()
         }
-        Shape::Cylinder { radius, .. } | Shape::Sphere { radius } => (0..24)
-            .map(|k| {
-                let a = k as f64 * std::f64::consts::TAU / 24.0;
-                (c.x + radius * a.cos(), c.y + radius * a.sin())
-            })
-            .collect(),
+        Shape::Cylinder { radius, .. } | Shape::Sphere { radius } => circle((c.x, c.y), radius),
     }
 }
 
+/// A circle of radius `r` (m) round `c` as a 24-gon.
 fn circle(c: (f64, f64), r: f64) -> Vec<(f64, f64)> {
     (0..24)
         .map(|k| {

@@ -3,25 +3,9 @@
 //! truth, or the estimate when the drone flies on one), and every logged half-space holds on the
 //! predicted position it was imposed on up to its slack.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod run_folder;
 
-fn run(scenario: &str, tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("quadnav-mpc-log-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let out = Command::new(env!("CARGO_BIN_EXE_quadnav"))
-        .current_dir(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.."))
-        .args(["run", scenario, "--out"])
-        .arg(&dir)
-        .output()
-        .expect("binary runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    dir
-}
+use std::path::Path;
 
 /// trajectory.csv as (header, rows of fields).
 fn trajectory(dir: &Path) -> (Vec<String>, Vec<Vec<String>>) {
@@ -39,16 +23,8 @@ fn trajectory(dir: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     (header, rows)
 }
 
-fn ticks(dir: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(dir.join("mpc.jsonl"))
-        .expect("mpc.jsonl")
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("one JSON object per line"))
-        .collect()
-}
-
 fn check(scenario: &str, tag: &str, columns: [&str; 3], with_velocity: bool) {
-    let dir = run(scenario, tag);
+    let dir = run_folder::run(scenario, &format!("mpc-log-{tag}"), &[]);
     let (header, rows) = trajectory(&dir);
     let col = |name: &str| {
         header
@@ -56,7 +32,7 @@ fn check(scenario: &str, tag: &str, columns: [&str; 3], with_velocity: bool) {
             .position(|h| h == name)
             .unwrap_or_else(|| panic!("column {name}"))
     };
-    let ticks = ticks(&dir);
+    let ticks = run_folder::mpc_ticks(&dir);
     // The MPC runs at the control rate: one tick per trajectory row.
     assert_eq!(ticks.len(), rows.len());
     let mut checked = 0usize;

@@ -6,31 +6,14 @@
 //! imposed on.
 #![cfg(feature = "rerun")]
 
+mod run_folder;
+
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use rerun::log::Chunk;
 use rerun::{ChunkStore, ChunkStoreConfig, TimelineName};
-
-fn run(scenario: &str, tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("quadnav-rrd-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let out = Command::new(env!("CARGO_BIN_EXE_quadnav"))
-        .current_dir(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.."))
-        .args(["run", scenario, "--out"])
-        .arg(&dir)
-        .arg("--rrd")
-        .arg(dir.join("run.rrd"))
-        .output()
-        .expect("binary runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    dir
-}
 
 /// Every chunk of the recording, by entity path.
 fn chunks(rrd: &Path) -> BTreeMap<String, Vec<std::sync::Arc<Chunk>>> {
@@ -100,17 +83,13 @@ fn trajectory(dir: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     (header, rows)
 }
 
-fn ticks(dir: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(dir.join("mpc.jsonl"))
-        .expect("mpc.jsonl")
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("one JSON object per line"))
-        .collect()
-}
-
 #[test]
 fn corridor_recording_matches_the_run() {
-    let dir = run("scenarios/corridor.toml", "corridor");
+    let dir = run_folder::run(
+        "scenarios/corridor.toml",
+        "rrd-corridor",
+        &["--rrd", "{dir}/run.rrd"],
+    );
     let all = chunks(&dir.join("run.rrd"));
     let (header, traj) = trajectory(&dir);
     let col = |name: &str| {
@@ -119,7 +98,7 @@ fn corridor_recording_matches_the_run() {
             .position(|h| h == name)
             .unwrap_or_else(|| panic!("column {name}"))
     };
-    let ticks = ticks(&dir);
+    let ticks = run_folder::mpc_ticks(&dir);
     let world: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("world.json")).expect("world.json"))
             .expect("json");
@@ -254,4 +233,20 @@ fn corridor_recording_matches_the_run() {
         tightest < 1e-3,
         "no active half-space (tightest {tightest})"
     );
+
+    // The viewer's own loader accepts it (CI points QUADNAV_RERUN_CLI at the `rerun` of the
+    // pinned rerun-sdk; without it this last check is not run).
+    if let Ok(cli) = std::env::var("QUADNAV_RERUN_CLI") {
+        let out = Command::new(&cli)
+            .args(["rrd", "verify"])
+            .arg(dir.join("run.rrd"))
+            .output()
+            .unwrap_or_else(|e| panic!("running {cli}: {e}"));
+        assert!(
+            out.status.success(),
+            "rerun rrd verify: {}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
 }
