@@ -1,8 +1,14 @@
-//! A broad phase that scales: a bounding-volume hierarchy (parry's quaternary BVH, `Qbvh`) over a
-//! fixed set of boxes, for the point, segment, region and nearest-box queries of planning, of the
-//! MPC's obstacle selection and of the simulator's contact checks. Cost per query grows with the
-//! boxes near the query, not with the number of boxes; below [`LINEAR_BELOW`] boxes a plain scan
-//! is faster and is used instead. Moving obstacles are kept out of it (they are few and move).
+//! A broad phase that scales, in two layers over a fixed set of boxes:
+//! - a uniform grid ([`CellGrid`]) for the small queries planning makes by the million (a point,
+//!   a short segment, a small region): a query visits the few cells it touches and tests only the
+//!   boxes listed there, so its cost follows the local density of boxes, not their number;
+//! - parry's quaternary BVH (`Qbvh`) for large regions (the MPC's obstacle selection, the growing
+//!   cubes of a nearest-box search), where a grid would visit too many cells.
+//!
+//! Below [`LINEAR_BELOW`] boxes a plain scan answers segment and large-region queries. Moving obstacles are kept
+//! out of it (they are few and move). The grid is written here because no kept crate offers a
+//! static uniform grid with early-exit segment and region queries over `f64` boxes (parry's
+//! broad phases are BVHs; `kiddo` indexes points, not boxes).
 
 use std::cell::RefCell;
 
@@ -13,24 +19,217 @@ use parry3d_f64::partitioning::{Qbvh, SimdVisitStatus};
 
 use crate::aabb::Aabb;
 
-/// Box counts below which a linear scan beats the hierarchy.
+/// Box counts below which a linear scan beats the grid for segments and the BVH for large
+/// regions.
 pub const LINEAR_BELOW: usize = 12;
-/// Longest piece of a segment queried at once, as a fraction of the indexed extent's diagonal
-/// (long diagonal segments are cut so that each piece's bounding box stays selective).
-const SEGMENT_PIECES: f64 = 64.0;
+/// Regions covering more grid cells than this go to the BVH.
+const GRID_REGION_CELLS: usize = 64;
+/// At most this many cells, and this many (cell, box) entries, in a grid.
+const MAX_CELLS: usize = 1 << 21;
+const MAX_ENTRIES: usize = 1 << 23;
+/// Grows every query region by this much (m) so that rounding in cutting a segment into pieces
+/// can never lose a box the exact segment touches.
+const EPS: f64 = 1e-9;
 
 thread_local! {
     /// Traversal stack reused by every query on this thread.
     static STACK: RefCell<Vec<u32>> = const { RefCell::new(Vec::new()) };
 }
 
-/// A set of boxes with a BVH over them. Immutable after construction; `Sync`.
+/// A uniform grid over the boxes' extent: each cell lists the boxes whose closed box meets it.
+/// Cells are a little smaller than the median box, capped at [`MAX_CELLS`] cells and
+/// [`MAX_ENTRIES`] entries.
+#[derive(Debug, Clone)]
+struct CellGrid {
+    origin: [f64; 3],
+    /// 1 / cell edge, 1/m.
+    inv: f64,
+    /// Cell edge, m.
+    cell: f64,
+    dims: [usize; 3],
+    /// `dims - 1` per axis, as floats (the highest cell coordinate).
+    last: [f64; 3],
+    /// `start[c]..start[c + 1]` indexes `items` with the boxes of cell `c`.
+    start: Vec<u32>,
+    items: Vec<u32>,
+    /// Each box's lowest cell per axis (reports each box once per region).
+    lo: Vec<[u32; 3]>,
+}
+
+/// The cell range `[lo, hi]` (inclusive, per axis) a closed box covers.
+type CellRange = ([usize; 3], [usize; 3]);
+
+impl CellGrid {
+    fn new(boxes: &[Aabb], extent: &Aabb) -> Self {
+        let size = extent.size();
+        let mut edges: Vec<f64> = boxes
+            .iter()
+            .map(|b| {
+                let s = b.size();
+                (s.x + s.y + s.z) / 3.0
+            })
+            .collect();
+        edges.sort_by(f64::total_cmp);
+        let median = edges.get(edges.len() / 2).copied().unwrap_or(1.0);
+        let floor = (size.norm() / 4096.0).max(1e-3);
+        let mut cell = (0.5 * median).max(floor);
+        let dims_for =
+            |cell: f64| [0, 1, 2].map(|k| ((size[k] / cell).floor() as usize + 1).max(1));
+        let entries_for = |cell: f64| -> usize {
+            boxes
+                .iter()
+                .map(|b| {
+                    let s = b.size();
+                    (0..3)
+                        .map(|k| (s[k] / cell).floor() as usize + 2)
+                        .product::<usize>()
+                })
+                .sum()
+        };
+        loop {
+            let d = dims_for(cell);
+            if d.iter().product::<usize>() <= MAX_CELLS && entries_for(cell) <= MAX_ENTRIES {
+                break;
+            }
+            cell *= 1.5;
+        }
+        let dims = dims_for(cell);
+        let mut grid = Self {
+            origin: extent.min,
+            inv: 1.0 / cell,
+            cell,
+            dims,
+            last: dims.map(|d| (d - 1) as f64),
+            start: Vec::new(),
+            items: Vec::new(),
+            lo: Vec::with_capacity(boxes.len()),
+        };
+        // Counting sort into the cells: count, prefix sums, fill.
+        let n_cells = dims.iter().product::<usize>();
+        let mut count = vec![0u32; n_cells + 1];
+        let ranges: Vec<CellRange> = boxes.iter().map(|b| grid.range(b)).collect();
+        for (lo, hi) in &ranges {
+            grid.lo.push(lo.map(|v| v as u32));
+            grid.for_cells(lo, hi, |c, _| {
+                count[c + 1] += 1;
+                false
+            });
+        }
+        for c in 0..n_cells {
+            count[c + 1] += count[c];
+        }
+        let mut fill = count.clone();
+        grid.items = vec![0; count[n_cells] as usize];
+        for (i, (lo, hi)) in ranges.iter().enumerate() {
+            let items = &mut grid.items;
+            let fill = &mut fill;
+            let dims = grid.dims;
+            for_cells_in(dims, lo, hi, |c, _| {
+                items[fill[c] as usize] = i as u32;
+                fill[c] += 1;
+                false
+            });
+        }
+        grid.start = count;
+        grid
+    }
+
+    /// The cell of coordinate `x` along `axis` (clamped into the grid; monotone in `x`).
+    #[inline(always)]
+    fn coord(&self, x: f64, axis: usize) -> usize {
+        let v = ((x - self.origin[axis]) * self.inv).clamp(0.0, self.last[axis]);
+        // Truncation is the floor for v ≥ 0 (and needs no libm call); NaN goes to cell 0 (`as`
+        // saturates; to i64 it is one instruction, to usize a dozen).
+        v as i64 as usize
+    }
+
+    #[inline(always)]
+    fn range(&self, b: &Aabb) -> CellRange {
+        (
+            [
+                self.coord(b.min[0], 0),
+                self.coord(b.min[1], 1),
+                self.coord(b.min[2], 2),
+            ],
+            [
+                self.coord(b.max[0], 0),
+                self.coord(b.max[1], 1),
+                self.coord(b.max[2], 2),
+            ],
+        )
+    }
+
+    #[inline]
+    fn for_cells(
+        &self,
+        lo: &[usize; 3],
+        hi: &[usize; 3],
+        f: impl FnMut(usize, [usize; 3]) -> bool,
+    ) -> bool {
+        for_cells_in(self.dims, lo, hi, f)
+    }
+
+    /// Calls `hit(i)` for each box listed in the cells of `range`, once per box, until it returns
+    /// true; returns whether one did.
+    #[inline]
+    fn any_in_range(&self, (lo, hi): &CellRange, mut hit: impl FnMut(usize) -> bool) -> bool {
+        let single = lo == hi;
+        self.for_cells(lo, hi, |c, xyz| {
+            let (s, e) = (self.start[c] as usize, self.start[c + 1] as usize);
+            self.items[s..e].iter().any(|&i| {
+                let i = i as usize;
+                // Offer a box only in the first cell of the range it is listed in.
+                if !single {
+                    let blo = self.lo[i];
+                    if (blo[0] as usize).max(lo[0]) != xyz[0]
+                        || (blo[1] as usize).max(lo[1]) != xyz[1]
+                        || (blo[2] as usize).max(lo[2]) != xyz[2]
+                    {
+                        return false;
+                    }
+                }
+                hit(i)
+            })
+        })
+    }
+
+    /// Number of cells `range` covers.
+    #[inline]
+    fn cells_in((lo, hi): &CellRange) -> usize {
+        (0..3).map(|k| hi[k] - lo[k] + 1).product()
+    }
+}
+
+/// Calls `f(c, [x, y, z])` for the linear index and coordinates of each cell in `[lo, hi]` until
+/// it returns true.
+#[inline]
+fn for_cells_in(
+    dims: [usize; 3],
+    lo: &[usize; 3],
+    hi: &[usize; 3],
+    mut f: impl FnMut(usize, [usize; 3]) -> bool,
+) -> bool {
+    // Exclusive ranges: `..=` iterates more slowly (it keeps an exhausted flag).
+    for z in lo[2]..hi[2] + 1 {
+        for y in lo[1]..hi[1] + 1 {
+            let row = (z * dims[1] + y) * dims[0];
+            for x in lo[0]..hi[0] + 1 {
+                if f(row + x, [x, y, z]) {
+                    return true;
+                }
+            }
+        }
+    }
+    false
+}
+
+/// A set of boxes with a uniform grid and a BVH over them. Immutable after construction; `Sync`.
 #[derive(Debug, Clone)]
 pub struct BoxIndex {
     boxes: Vec<Aabb>,
     qbvh: Qbvh<u32>,
+    grid: Option<CellGrid>,
     extent: Option<Aabb>,
-    piece: f64,
 }
 
 fn to_parry(b: &Aabb) -> ParryAabb {
@@ -49,14 +248,12 @@ impl BoxIndex {
             qbvh.clear_and_rebuild(data, 0.0);
         }
         let extent = boxes.iter().copied().reduce(|a, b| a.union(&b));
-        let piece = extent
-            .map(|e| (e.size().norm() / SEGMENT_PIECES).max(0.25))
-            .unwrap_or(1.0);
+        let grid = extent.map(|e| CellGrid::new(&boxes, &e));
         Self {
             boxes,
             qbvh,
+            grid,
             extent,
-            piece,
         }
     }
 
@@ -80,9 +277,24 @@ impl BoxIndex {
         self.extent
     }
 
+    /// The grid's cell edge, m (`None` when empty).
+    pub fn cell_size(&self) -> Option<f64> {
+        self.grid.as_ref().map(|g| g.cell)
+    }
+
     /// Calls `hit(i)` for the boxes whose closed box meets the closed `region` (each once, in no
     /// particular order) until it returns true; returns whether one did.
     pub fn any_in(&self, region: &Aabb, mut hit: impl FnMut(usize) -> bool) -> bool {
+        let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
+            return false;
+        };
+        if !extent.intersects(region) {
+            return false;
+        }
+        let range = grid.range(region);
+        if CellGrid::cells_in(&range) <= GRID_REGION_CELLS {
+            return grid.any_in_range(&range, |i| self.boxes[i].intersects(region) && hit(i));
+        }
         if self.boxes.len() < LINEAR_BELOW {
             return (0..self.boxes.len()).any(|i| self.boxes[i].intersects(region) && hit(i));
         }
@@ -116,6 +328,22 @@ impl BoxIndex {
         !finished
     }
 
+    /// Calls `hit(i)` for the boxes whose closed box may hold the point `p` (those listed in its
+    /// grid cell; the caller tests each exactly) until it returns true; returns whether one did.
+    #[inline]
+    pub fn any_at_point(&self, p: &Vector3<f64>, mut hit: impl FnMut(usize) -> bool) -> bool {
+        let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
+            return false;
+        };
+        if !extent.contains(p) {
+            return false;
+        }
+        let c = (grid.coord(p.z, 2) * grid.dims[1] + grid.coord(p.y, 1)) * grid.dims[0]
+            + grid.coord(p.x, 0);
+        let (s, e) = (grid.start[c] as usize, grid.start[c + 1] as usize);
+        grid.items[s..e].iter().any(|&i| hit(i as usize))
+    }
+
     /// Calls `f(i)` for every box whose closed box meets the closed `region`.
     pub fn for_each_in(&self, region: &Aabb, mut f: impl FnMut(usize)) {
         self.any_in(region, |i| {
@@ -125,7 +353,7 @@ impl BoxIndex {
     }
 
     /// Calls `hit(i)` for the boxes near the segment a→b (those meeting the bounding box of one of
-    /// its pieces, or every box when there are few; a box may be offered more than once) until it
+    /// its pieces, each at most a grid cell long; a box may be offered once per piece) until it
     /// returns true.
     pub fn any_near_segment(
         &self,
@@ -133,21 +361,48 @@ impl BoxIndex {
         b: &Vector3<f64>,
         mut hit: impl FnMut(usize) -> bool,
     ) -> bool {
-        if self.boxes.len() < LINEAR_BELOW {
-            // Few boxes: the exact test on each is cheaper than any prefilter.
+        let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
+            return false;
+        };
+        let d = b - a;
+        let cells2 = d.norm_squared() * grid.inv * grid.inv;
+        if self.boxes.len() < LINEAR_BELOW || !cells2.is_finite() {
+            // Few boxes: the exact test on each is cheaper than visiting cells (measured: 10
+            // boxes, 56 vs 82 ns). Or nothing to cut: every box is offered (the exact test
+            // decides).
             return (0..self.boxes.len()).any(hit);
         }
-        let len = (b - a).norm();
-        let pieces = (len / self.piece).ceil().clamp(1.0, SEGMENT_PIECES * 4.0) as usize;
-        (0..pieces).any(|k| {
-            let p = a + (b - a) * (k as f64 / pieces as f64);
-            let q = a + (b - a) * ((k + 1) as f64 / pieces as f64);
+        // Pieces at most a cell long, so each piece's box covers at most 2 cells per axis
+        // (truncation instead of `ceil`, which is a libm call on baseline x86-64; no square root
+        // for the usual segment shorter than a cell).
+        let pieces = if cells2 <= 1.0 {
+            1
+        } else {
+            (cells2.sqrt() as usize + 1).min(65536)
+        };
+        let step = 1.0 / pieces as f64;
+        let mut p = *a;
+        for k in 0..pieces {
+            let q = if k + 1 == pieces {
+                *b
+            } else {
+                a + d * ((k + 1) as f64 * step)
+            };
             let region = Aabb::new(
-                [p.x.min(q.x), p.y.min(q.y), p.z.min(q.z)],
-                [p.x.max(q.x), p.y.max(q.y), p.z.max(q.z)],
+                [p.x.min(q.x) - EPS, p.y.min(q.y) - EPS, p.z.min(q.z) - EPS],
+                [p.x.max(q.x) + EPS, p.y.max(q.y) + EPS, p.z.max(q.z) + EPS],
             );
-            self.any_in(&region, &mut hit)
-        })
+            // A box that misses the piece's box misses the piece.
+            if extent.intersects(&region)
+                && grid.any_in_range(&grid.range(&region), |i| {
+                    self.boxes[i].intersects(&region) && hit(i)
+                })
+            {
+                return true;
+            }
+            p = q;
+        }
+        false
     }
 
     /// The box nearest `p` and its distance (0 inside), m; `None` when empty. Grows a cube around
@@ -166,7 +421,8 @@ impl BoxIndex {
             return best;
         }
         let reach = extent.distance_to_point(p) + extent.size().norm();
-        let mut r = self.piece.max(extent.distance_to_point(p));
+        let start = self.cell_size().unwrap_or(1.0);
+        let mut r = start.max(extent.distance_to_point(p));
         loop {
             let cube = Aabb::new([p.x - r, p.y - r, p.z - r], [p.x + r, p.y + r, p.z + r]);
             self.for_each_in(&cube, |i| consider(i, &mut best));
@@ -183,6 +439,50 @@ impl BoxIndex {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    /// Boxes on a lattice whose faces fall on the grid's cell boundaries, queried exactly on
+    /// those boundaries: touching boxes and regions must still be found, each once.
+    #[test]
+    fn boundaries_and_touching_boxes_are_found_once() {
+        let boxes: Vec<Aabb> = (0..4)
+            .flat_map(|i| (0..4).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let (x, y) = (2.0 * i as f64, 2.0 * j as f64);
+                Aabb::new([x, y, 0.0], [x + 1.0, y + 1.0, 1.0])
+            })
+            .collect();
+        let index = BoxIndex::new(boxes.clone());
+        assert!(index.cell_size().is_some_and(|c| c > 0.0));
+        for x in 0..16 {
+            for y in 0..16 {
+                for z in 0..3 {
+                    let p = Vector3::new(x as f64 * 0.5, y as f64 * 0.5, z as f64 * 0.5);
+                    let r = Aabb::new(p.into(), (p + Vector3::new(0.5, 0.0, 0.25)).into());
+                    let mut found = Vec::new();
+                    index.for_each_in(&r, |i| found.push(i));
+                    found.sort_unstable();
+                    let expected: Vec<usize> = (0..boxes.len())
+                        .filter(|&i| boxes[i].intersects(&r))
+                        .collect();
+                    assert_eq!(found, expected, "region at {p:?}");
+                    let mut at = Vec::new();
+                    index.any_at_point(&p, |i| {
+                        at.push(i);
+                        false
+                    });
+                    for i in (0..boxes.len()).filter(|&i| boxes[i].contains(&p)) {
+                        assert!(at.contains(&i), "point {p:?} misses box {i}");
+                    }
+                    // Along a face: touching does not count, crossing does.
+                    let q = p + Vector3::new(0.7, 0.3, 0.0);
+                    let hit =
+                        index.any_near_segment(&p, &q, |i| boxes[i].intersects_segment(&p, &q));
+                    let expected_hit = boxes.iter().any(|b| b.intersects_segment(&p, &q));
+                    assert_eq!(hit, expected_hit, "segment {p:?} → {q:?}");
+                }
+            }
+        }
+    }
 
     fn random_boxes(n: usize, seed: u64) -> Vec<Aabb> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -219,6 +519,30 @@ mod tests {
                 let hit = index.any_near_segment(&p, &q, |i| boxes[i].intersects_segment(&p, &q));
                 let expected_hit = boxes.iter().any(|b| b.intersects_segment(&p, &q));
                 assert_eq!(hit, expected_hit, "segment, {n} boxes");
+                let mut at = Vec::new();
+                index.any_at_point(&p, |i| {
+                    at.push(i);
+                    false
+                });
+                at.retain(|&i| boxes[i].contains(&p));
+                at.sort_unstable();
+                let expected_at: Vec<usize> = (0..n).filter(|&i| boxes[i].contains(&p)).collect();
+                assert_eq!(at, expected_at, "point, {n} boxes");
+                // A small region (the grid's path) and a short segment (RRT's step).
+                let s = p + (q - p) * 0.05;
+                let small = Aabb::new(
+                    [p.x.min(s.x), p.y.min(s.y), p.z.min(s.z)],
+                    [p.x.max(s.x), p.y.max(s.y), p.z.max(s.z)],
+                );
+                let mut found = Vec::new();
+                index.for_each_in(&small, |i| found.push(i));
+                found.sort_unstable();
+                let expected: Vec<usize> =
+                    (0..n).filter(|&i| boxes[i].intersects(&small)).collect();
+                assert_eq!(found, expected, "small region, {n} boxes");
+                let hit = index.any_near_segment(&p, &s, |i| boxes[i].intersects_segment(&p, &s));
+                let expected_hit = boxes.iter().any(|b| b.intersects_segment(&p, &s));
+                assert_eq!(hit, expected_hit, "short segment, {n} boxes");
                 let near = index.nearest(&p).map(|(_, d)| d);
                 let expected_near = boxes
                     .iter()

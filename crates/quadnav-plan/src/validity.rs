@@ -6,6 +6,7 @@
 use std::cell::Cell;
 
 use nalgebra::Vector3;
+use quadnav_core::aabb::SegmentProbe;
 use quadnav_core::bvh::BoxIndex;
 use quadnav_core::{Aabb, World};
 
@@ -145,24 +146,20 @@ impl Validity for BoxValidity {
     fn point_valid(&self, p: &Vector3<f64>) -> bool {
         self.count();
         let boxes = self.index.boxes();
-        self.bounds.contains(p)
-            && !self
-                .index
-                .any_in(&Aabb::new((*p).into(), (*p).into()), |i| {
-                    boxes[i].contains_strict(p)
-                })
+        self.bounds.contains(p) && !self.index.any_at_point(p, |i| boxes[i].contains_strict(p))
     }
 
     fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
         self.count();
         let boxes = self.index.boxes();
-        let probe = quadnav_core::aabb::SegmentProbe::new(a, b);
+        // Prepared at the first candidate: most checks meet none.
+        let mut probe = None;
         // The bounds are convex: both ends inside means the segment is inside.
         self.bounds.contains(a)
             && self.bounds.contains(b)
-            && !self
-                .index
-                .any_near_segment(a, b, |i| boxes[i].hit_by(&probe))
+            && !self.index.any_near_segment(a, b, |i| {
+                boxes[i].hit_by(probe.get_or_insert_with(|| SegmentProbe::new(a, b)))
+            })
     }
 
     fn region_free(&self, region: &Aabb) -> bool {
