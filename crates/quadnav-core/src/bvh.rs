@@ -361,15 +361,18 @@ impl BoxIndex {
         b: &Vector3<f64>,
         mut hit: impl FnMut(usize) -> bool,
     ) -> bool {
+        if self.boxes.len() < LINEAR_BELOW {
+            // Few boxes: the exact test on each is cheaper than visiting cells (measured with
+            // 10 boxes: 56 vs 82 ns).
+            return (0..self.boxes.len()).any(hit);
+        }
         let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
             return false;
         };
         let d = b - a;
         let cells2 = d.norm_squared() * grid.inv * grid.inv;
-        if self.boxes.len() < LINEAR_BELOW || !cells2.is_finite() {
-            // Few boxes: the exact test on each is cheaper than visiting cells (measured: 10
-            // boxes, 56 vs 82 ns). Or nothing to cut: every box is offered (the exact test
-            // decides).
+        if !cells2.is_finite() {
+            // Nothing to cut: every box is offered (the exact test decides).
             return (0..self.boxes.len()).any(hit);
         }
         // Pieces at most a cell long, so each piece's box covers at most 2 cells per axis

@@ -6,53 +6,10 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use quadnav_core::nalgebra::Vector3;
-use quadnav_core::Aabb;
-use quadnav_plan::{BoxValidity, NamedBox, Validity};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use quadnav_plan::Validity;
 
-const QUERIES: usize = 4096;
-
-/// The hall for `n` boxes: fixed 30 × 30 m, or 30 × 30 m at 1000 boxes scaled to constant density.
-fn hall(n: usize, constant_density: bool) -> [f64; 3] {
-    let side = if constant_density {
-        30.0 * (n as f64 / 1000.0).sqrt()
-    } else {
-        30.0
-    };
-    [side, side, 3.0]
-}
-
-fn validity(n: usize, hall: [f64; 3]) -> BoxValidity {
-    let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
-    let boxes = (0..n)
-        .map(|i| {
-            let c: [f64; 3] = [0, 1, 2].map(|k| rng.gen_range(0.0..hall[k]));
-            let h: [f64; 3] = [0, 1, 2].map(|_| rng.gen_range(0.1..0.6));
-            NamedBox {
-                name: format!("b{i}"),
-                aabb: Aabb::new(
-                    [c[0] - h[0], c[1] - h[1], c[2] - h[2]],
-                    [c[0] + h[0], c[1] + h[1], c[2] + h[2]],
-                )
-                .inflated(0.16),
-            }
-        })
-        .collect();
-    BoxValidity::new(Aabb::new([0.0; 3], hall), boxes, 0.16)
-}
-
-fn queries(hall: [f64; 3]) -> Vec<(Vector3<f64>, Vector3<f64>)> {
-    let mut rng = ChaCha8Rng::seed_from_u64(99);
-    (0..QUERIES)
-        .map(|_| {
-            let p = Vector3::from_fn(|k, _| rng.gen_range(0.3..hall[k] - 0.3));
-            let d = Vector3::from_fn(|_, _| rng.gen_range(-1.0..1.0f64)).normalize() * 0.3;
-            (p, p + d)
-        })
-        .collect()
-}
+mod validity_worlds;
+use validity_worlds::{hall, queries, validity, QUERIES};
 
 fn benches(c: &mut Criterion) {
     for (density, constant) in [("fixed_hall", false), ("constant_density", true)] {

@@ -152,14 +152,13 @@ impl Validity for BoxValidity {
     fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
         self.count();
         let boxes = self.index.boxes();
-        // Prepared at the first candidate: most checks meet none.
-        let mut probe = None;
+        let probe = SegmentProbe::new(a, b);
         // The bounds are convex: both ends inside means the segment is inside.
         self.bounds.contains(a)
             && self.bounds.contains(b)
-            && !self.index.any_near_segment(a, b, |i| {
-                boxes[i].hit_by(probe.get_or_insert_with(|| SegmentProbe::new(a, b)))
-            })
+            && !self
+                .index
+                .any_near_segment(a, b, |i| boxes[i].hit_by(&probe))
     }
 
     fn region_free(&self, region: &Aabb) -> bool {
