@@ -200,6 +200,9 @@ pub struct PrmConfig {
     /// Share of the samples drawn by the bridge test (two invalid points close together whose
     /// midpoint is valid: a point in a narrow passage), in [0, 1]. Default 0.25.
     pub bridge_fraction: f64,
+    /// Lazy PRM: check an edge only when a shortest roadmap path uses it (the same path as
+    /// checking every edge when it is joined, with fewer checks). Default true.
+    pub lazy: bool,
 }
 
 impl Default for PrmConfig {
@@ -208,6 +211,7 @@ impl Default for PrmConfig {
             nodes: 50,
             connect_radius: 1.2,
             bridge_fraction: 0.25,
+            lazy: true,
         }
     }
 }

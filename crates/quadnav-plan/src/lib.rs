@@ -67,6 +67,7 @@ pub fn planner_for(algorithm: Algorithm, cfg: &PlannerConfig) -> Box<dyn Planner
             nodes: cfg.prm.nodes,
             connect_radius: cfg.prm.connect_radius,
             bridge_fraction: cfg.prm.bridge_fraction,
+            lazy: cfg.prm.lazy,
         }),
         Algorithm::Astar => Box::new(GridAstar {
             resolution: cfg.grid.resolution,

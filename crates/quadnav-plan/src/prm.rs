@@ -5,6 +5,15 @@
 //! it joins start and goal: the first roadmap has `nodes` nodes, and one that does not join them is
 //! grown (twice the nodes) and searched again, within the iteration budget; a share of the nodes
 //! comes from the bridge test (narrow passages); each node joins at most its 32 nearest neighbours.
+//!
+//! Lazy (the default; Lazy PRM, Bohlin & Kavraki 2000, with the edges evaluated inside one A*
+//! as in Lazy Weighted A*, Cohen et al. 2014): edges enter the roadmap unchecked; A* checks an
+//! edge only when it pops the node that edge reaches; a blocked edge leaves that node open, queued
+//! again through its other closed neighbours. The path is the shortest in the roadmap of valid edges — the
+//! eager roadmap's answer — with checks on the edges the search reached through only.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 use kiddo::{KdTree, SquaredEuclidean};
 use nalgebra::Vector3;
@@ -48,6 +57,16 @@ pub struct Prm {
     pub connect_radius: f64,
     /// Share of samples drawn by the bridge test (narrow passages), in [0, 1].
     pub bridge_fraction: f64,
+    /// Check edges only when a shortest path uses them (Lazy PRM) instead of all when joined.
+    pub lazy: bool,
+}
+
+/// What is known of a roadmap edge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Edge {
+    Unchecked,
+    Valid,
+    Blocked,
 }
 
 impl Planner for Prm {
@@ -75,7 +94,9 @@ impl Planner for Prm {
         for (i, p) in pts.iter().enumerate() {
             kd.add(&[p.x, p.y, p.z], i as u64);
         }
-        let mut adj: Vec<Vec<(usize, f64)>> = vec![Vec::new(); pts.len()];
+        // Each node's links: (neighbour, length, edge index into `edges`).
+        let mut adj: Vec<Vec<(usize, f64, usize)>> = vec![Vec::new(); pts.len()];
+        let mut edges: Vec<Edge> = Vec::new();
         let r2 = self.connect_radius * self.connect_radius;
         let sigma = (0.5 * self.connect_radius).min(BRIDGE_SIGMA);
         let mut connected = 0;
@@ -111,7 +132,7 @@ impl Planner for Prm {
                 }
             }
             // Join each new node to its nearest (at most `MAX_NEIGHBOURS`) nodes within δ_PRM;
-            // every edge test counts against the iteration budget.
+            // every join (and, eager, its edge test) counts against the iteration budget.
             for i in connected..pts.len() {
                 if let Some(status) = clock.over(it) {
                     return Ok(clock.finish(status, Vec::new(), it, pts.len() as u64, validity));
@@ -132,44 +153,58 @@ impl Planner for Prm {
                     .take(MAX_NEIGHBOURS.get());
                 for nb in earlier {
                     let j = nb.item as usize;
+                    // Every join counts against the budget, checked or not (a huge roadmap must
+                    // stop at the budget, lazy or eager).
                     it += 1;
-                    if validity.segment_valid(&p, &pts[j]) {
-                        let d = nb.distance.sqrt();
-                        adj[i].push((j, d));
-                        adj[j].push((i, d));
-                    }
+                    let state = if self.lazy {
+                        Edge::Unchecked
+                    } else {
+                        if validity.segment_valid(&p, &pts[j]) {
+                            Edge::Valid
+                        } else {
+                            continue;
+                        }
+                    };
+                    let d = nb.distance.sqrt();
+                    adj[i].push((j, d, edges.len()));
+                    adj[j].push((i, d, edges.len()));
+                    edges.push(state);
                 }
             }
             connected = pts.len();
             // Sampling, edge tests and A* expansions share the iteration budget.
             let mut expansions = it;
-            let search = astar(
-                pts.len(),
-                0,
-                1,
-                |i, out| {
-                    out.clear();
-                    out.extend_from_slice(&adj[i]);
-                },
-                |i| pts[i],
-                &clock,
-                &mut expansions,
-            );
+            let search = if self.lazy {
+                lazy_astar(&pts, &adj, &mut edges, validity, &clock, &mut expansions)
+            } else {
+                astar(
+                    pts.len(),
+                    0,
+                    1,
+                    |i, out| {
+                        out.clear();
+                        out.extend(adj[i].iter().map(|&(j, d, _)| (j, d)));
+                    },
+                    |i| pts[i],
+                    &clock,
+                    &mut expansions,
+                )
+            };
             let nodes = pts.len() as u64;
             match search {
                 Search::Found { path: ids, .. } => {
                     let path: Vec<Vector3<f64>> = ids.iter().map(|&i| pts[i]).collect();
-                    // Each roadmap edge once, from its later node.
-                    let edges = adj.iter().enumerate().flat_map(|(i, links)| {
-                        let pts = &pts;
+                    // Each roadmap edge not known to be blocked once, from its later node.
+                    let roadmap = adj.iter().enumerate().flat_map(|(i, links)| {
+                        let (pts, edges) = (&pts, &edges);
                         links
                             .iter()
-                            .filter(move |&&(j, _)| j < i)
-                            .map(move |&(j, _)| [pts[i].into(), pts[j].into()])
+                            .filter(move |&&(j, _, e)| j < i && edges[e] != Edge::Blocked)
+                            .map(move |&(j, _, _)| [pts[i].into(), pts[j].into()])
                     });
                     return Ok(clock
                         .finish(PlanStatus::Exact, path, expansions, nodes, validity)
-                        .with_tree(edges));
+                        .with_tree(roadmap));
                 }
                 Search::Failed(PlanStatus::Exhausted) => {
                     it = expansions;
@@ -192,4 +227,97 @@ impl Planner for Prm {
             }
         }
     }
+}
+
+/// A* from node 0 to node 1 over the roadmap `adj`, checking each unchecked edge when the node it
+/// leads to is popped through it (see the module's notes). Pops and checks count against the
+/// clock's budget through `expansions`.
+fn lazy_astar(
+    pts: &[Vector3<f64>],
+    adj: &[Vec<(usize, f64, usize)>],
+    edges: &mut [Edge],
+    validity: &dyn Validity,
+    clock: &Clock,
+    expansions: &mut u64,
+) -> Search {
+    let (source, target) = (0, 1);
+    let goal = pts[target];
+    let n = pts.len();
+    let h = |j: usize| (pts[j] - goal).norm();
+    let mut g = vec![f64::INFINITY; n];
+    let mut best = vec![f64::INFINITY; n];
+    let mut queued = vec![false; edges.len()];
+    let mut parent = vec![usize::MAX; n];
+    let mut closed = vec![false; n];
+    // (f, deeper first, node, from, edge, g): costs are ≥ 0, so their bits order like them.
+    type Entry = (u64, u64, usize, usize, usize, u64);
+    let mut open: BinaryHeap<Reverse<Entry>> = BinaryHeap::new();
+    let push = |open: &mut BinaryHeap<Reverse<Entry>>, j: usize, from: usize, e: usize, gj: f64| {
+        open.push(Reverse((
+            (gj + h(j)).to_bits(),
+            u64::MAX - gj.to_bits(),
+            j,
+            from,
+            e,
+            gj.to_bits(),
+        )));
+    };
+    push(&mut open, source, usize::MAX, usize::MAX, 0.0);
+    best[source] = 0.0;
+    while let Some(Reverse((_, _, j, from, e, gj))) = open.pop() {
+        if closed[j] {
+            continue;
+        }
+        if let Some(status) = clock.over(*expansions) {
+            return Search::Failed(status);
+        }
+        *expansions += 1;
+        if let Some(edge) = edges.get_mut(e) {
+            if *edge == Edge::Unchecked {
+                *edge = if validity.segment_valid(&pts[from], &pts[j]) {
+                    Edge::Valid
+                } else {
+                    Edge::Blocked
+                };
+            }
+            if *edge == Edge::Blocked {
+                // `j` stays open; queue it through each closed neighbour not queued yet (those
+                // plain A* skipped as no better than this entry).
+                best[j] = f64::INFINITY;
+                for &(i, d, e2) in &adj[j] {
+                    if closed[i] && !queued[e2] && edges[e2] != Edge::Blocked {
+                        queued[e2] = true;
+                        best[j] = best[j].min(g[i] + d);
+                        push(&mut open, j, i, e2, g[i] + d);
+                    }
+                }
+                continue;
+            }
+        }
+        closed[j] = true;
+        g[j] = f64::from_bits(gj);
+        parent[j] = from;
+        if j == target {
+            let mut path = vec![j];
+            let mut k = j;
+            while parent[k] != usize::MAX {
+                k = parent[k];
+                path.push(k);
+            }
+            path.reverse();
+            return Search::Found { path, parent };
+        }
+        // An edge is queued at most once (toward its end that is still open): here when it
+        // improves on the best entry of that end, as in plain A*, else when that entry's edge
+        // turns out blocked (above).
+        for &(k, d, e2) in &adj[j] {
+            let cand = g[j] + d;
+            if !closed[k] && edges[e2] != Edge::Blocked && cand < best[k] {
+                best[k] = cand;
+                queued[e2] = true;
+                push(&mut open, k, j, e2, cand);
+            }
+        }
+    }
+    Search::Failed(PlanStatus::Exhausted)
 }
