@@ -75,20 +75,25 @@ impl CellGrid {
         let mut cell = (0.5 * median).max(floor);
         let dims_for =
             |cell: f64| [0, 1, 2].map(|k| ((size[k] / cell).floor() as usize + 1).max(1));
-        let entries_for = |cell: f64| -> usize {
+        // An upper bound of the cells each box covers (at most the grid's, per axis).
+        let entries_for = |cell: f64, dims: &[usize; 3]| -> usize {
             boxes
                 .iter()
                 .map(|b| {
                     let s = b.size();
                     (0..3)
-                        .map(|k| (s[k] / cell).floor() as usize + 2)
+                        .map(|k| ((s[k] / cell).floor() as usize + 2).min(dims[k]))
                         .product::<usize>()
                 })
                 .sum()
         };
         loop {
             let d = dims_for(cell);
-            if d.iter().product::<usize>() <= MAX_CELLS && entries_for(cell) <= MAX_ENTRIES {
+            // A single cell always fits (it lists every box once), so the loop ends.
+            if d == [1, 1, 1]
+                || (d.iter().product::<usize>() <= MAX_CELLS
+                    && entries_for(cell, &d) <= MAX_ENTRIES)
+            {
                 break;
             }
             cell *= 1.5;
@@ -196,7 +201,8 @@ impl CellGrid {
     /// Number of cells `range` covers.
     #[inline]
     fn cells_in((lo, hi): &CellRange) -> usize {
-        (0..3).map(|k| hi[k] - lo[k] + 1).product()
+        // An inverted range (a region with min > max) covers none.
+        (0..3).map(|k| (hi[k] + 1).saturating_sub(lo[k])).product()
     }
 }
 
@@ -455,12 +461,13 @@ mod tests {
             })
             .collect();
         let index = BoxIndex::new(boxes.clone());
-        assert!(index.cell_size().is_some_and(|c| c > 0.0));
+        // Half the median box edge: the 0.5 m query lattice below lies on the cell boundaries.
+        assert_eq!(index.cell_size(), Some(0.5));
         for x in 0..16 {
             for y in 0..16 {
                 for z in 0..3 {
                     let p = Vector3::new(x as f64 * 0.5, y as f64 * 0.5, z as f64 * 0.5);
-                    let r = Aabb::new(p.into(), (p + Vector3::new(0.5, 0.0, 0.25)).into());
+                    let r = Aabb::new(p.into(), (p + Vector3::new(0.5, 0.5, 0.25)).into());
                     let mut found = Vec::new();
                     index.for_each_in(&r, |i| found.push(i));
                     found.sort_unstable();
@@ -499,6 +506,24 @@ mod tests {
                 )
             })
             .collect()
+    }
+
+    /// More boxes than the entry cap allows at any cell size below one cell: the sizing loop
+    /// must still end (with one cell), and the queries still answer.
+    #[test]
+    fn a_grid_too_large_for_the_caps_ends_as_one_cell() {
+        let n = (MAX_ENTRIES / 8) + 1;
+        let boxes = vec![Aabb::new([0.0; 3], [1.0; 3]); n];
+        let index = BoxIndex::new(boxes);
+        assert!(index.any_at_point(&Vector3::new(0.5, 0.5, 0.5), |_| true));
+        // An inverted region across cells covers none (and does not underflow).
+        let index = BoxIndex::new(vec![
+            Aabb::new([0.0; 3], [1.0; 3]),
+            Aabb::new([3.0; 3], [4.0; 3]),
+        ]);
+        let inverted = Aabb::new([2.5; 3], [1.5; 3]);
+        let grid = index.grid.as_ref().expect("grid");
+        assert_eq!(CellGrid::cells_in(&grid.range(&inverted)), 0);
     }
 
     #[test]

@@ -194,12 +194,13 @@ impl Planner for Prm {
             match search {
                 Search::Found { path: ids, .. } => {
                     let path: Vec<Vector3<f64>> = ids.iter().map(|&i| pts[i]).collect();
-                    // Each roadmap edge not known to be blocked once, from its later node.
+                    // Each roadmap edge checked valid once, from its later node (lazy edges never
+                    // checked are left out: they may cross obstacles).
                     let roadmap = adj.iter().enumerate().flat_map(|(i, links)| {
                         let (pts, edges) = (&pts, &edges);
                         links
                             .iter()
-                            .filter(move |&&(j, _, e)| j < i && edges[e] != Edge::Blocked)
+                            .filter(move |&&(j, _, e)| j < i && edges[e] == Edge::Valid)
                             .map(move |&(j, _, _)| [pts[i].into(), pts[j].into()])
                     });
                     return Ok(clock
@@ -274,7 +275,10 @@ fn lazy_astar(
         *expansions += 1;
         if let Some(edge) = edges.get_mut(e) {
             if *edge == Edge::Unchecked {
-                *edge = if validity.segment_valid(&pts[from], &pts[j]) {
+                // From the later node to the earlier, as the eager roadmap tests it (the slab
+                // test is exact but not bit-for-bit symmetric on a grazing edge).
+                let (a, b) = (from.max(j), from.min(j));
+                *edge = if validity.segment_valid(&pts[a], &pts[b]) {
                     Edge::Valid
                 } else {
                     Edge::Blocked
