@@ -31,6 +31,21 @@ pub(crate) enum Search {
     Failed(PlanStatus),
 }
 
+impl Search {
+    /// The path from the search's root (the node without a parent) to `target` through
+    /// `parent` links.
+    pub(crate) fn found(parent: Vec<usize>, target: usize) -> Self {
+        let mut path = vec![target];
+        let mut k = target;
+        while parent[k] != usize::MAX {
+            k = parent[k];
+            path.push(k);
+        }
+        path.reverse();
+        Search::Found { path, parent }
+    }
+}
+
 /// A* from `source` to `target` over `n` nodes; `neighbours(i, out)` lists (j, edge length),
 /// `pos(i)` gives positions for the heuristic. Expansions count against the clock's budget.
 pub(crate) fn astar(
@@ -62,14 +77,7 @@ pub(crate) fn astar(
             continue;
         }
         if i == target {
-            let mut path = vec![i];
-            let mut k = i;
-            while parent[k] != usize::MAX {
-                k = parent[k];
-                path.push(k);
-            }
-            path.reverse();
-            return Search::Found { path, parent };
+            return Search::found(parent, target);
         }
         if let Some(status) = clock.over(*expansions) {
             return Search::Failed(status);

@@ -302,14 +302,7 @@ fn lazy_astar(
         g[j] = f64::from_bits(gj);
         parent[j] = from;
         if j == target {
-            let mut path = vec![j];
-            let mut k = j;
-            while parent[k] != usize::MAX {
-                k = parent[k];
-                path.push(k);
-            }
-            path.reverse();
-            return Search::Found { path, parent };
+            return Search::found(parent, target);
         }
         // An edge is queued at most once (toward its end that is still open): here when it
         // improves on the best entry of that end, as in plain A*, else when that entry's edge
