@@ -274,6 +274,15 @@ pub struct MpcConfig {
     pub slack_linear: f64,
     /// Quadratic slack penalty, per m² (default 1000).
     pub slack_quadratic: f64,
+    /// Personal space kept around observed obstacles (people) beyond `obstacle_margin`, m
+    /// (default 0: off). Each observed obstacle's half-space gets a second, cheaper row pushed
+    /// out by this much: the drone keeps its distance from people when it can, and gives the
+    /// room up (its slack) when the reference pulls it through, still held off by the first.
+    pub personal_space: f64,
+    /// Linear slack price of the personal-space rows, per m (default 40).
+    pub personal_space_linear: f64,
+    /// Quadratic slack price of the personal-space rows, per m² (default 100).
+    pub personal_space_quadratic: f64,
     /// Linear slack price of the floor and flight-box rows, per m (default 10000).
     pub bounds_slack_linear: f64,
     /// Quadratic slack price of the floor and flight-box rows, per m² (default 10000).
@@ -306,6 +315,9 @@ impl Default for MpcConfig {
             obstacle_margin: 0.05,
             slack_linear: 1000.0,
             slack_quadratic: 1000.0,
+            personal_space: 0.0,
+            personal_space_linear: 40.0,
+            personal_space_quadratic: 100.0,
             bounds_slack_linear: 1e4,
             bounds_slack_quadratic: 1e4,
             max_iter: 2000,
@@ -380,6 +392,25 @@ impl MpcConfig {
         range(
             &k("slack_quadratic"),
             self.slack_quadratic,
+            WEIGHT_MIN,
+            SLACK_MAX,
+            "per m²",
+        )?;
+        range(&k("personal_space"), self.personal_space, 0.0, 10.0, "m")?;
+        range(
+            &k("personal_space_linear"),
+            self.personal_space_linear,
+            0.0,
+            SLACK_MAX,
+            "per m",
+        )?;
+        positive(
+            &k("personal_space_quadratic"),
+            self.personal_space_quadratic,
+        )?;
+        range(
+            &k("personal_space_quadratic"),
+            self.personal_space_quadratic,
             WEIGHT_MIN,
             SLACK_MAX,
             "per m²",

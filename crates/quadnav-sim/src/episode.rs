@@ -24,6 +24,7 @@ use quadnav_core::{
 use serde::Serialize;
 
 use crate::crowd::{Crowd, DroneAgent};
+use crate::pacing::{Paced, Pacer, PacingConfig};
 use crate::perception::Perception;
 use crate::sensors::Sensing;
 use crate::wind::Wind;
@@ -344,7 +345,11 @@ pub struct Autonomy {
     perception: Perception,
     static_world: Arc<World>,
     tracked: Vec<Tracked>,
+    /// The reference flown now (the planned one, delayed by the pacer).
     reference: Arc<dyn Reference>,
+    /// The reference as planned (or replanned, or sent by a client).
+    planned: Arc<dyn Reference>,
+    pacer: Option<Pacer>,
     replanner: Option<Box<dyn Replanner>>,
     pending: Option<(f64, Arc<dyn Reference>)>,
     replans: Vec<ReplanEvent>,
@@ -368,7 +373,9 @@ impl Autonomy {
             perception,
             static_world,
             tracked,
+            planned: reference.clone(),
             reference,
+            pacer: None,
             replanner,
             pending: None,
             replans: Vec::new(),
@@ -377,8 +384,43 @@ impl Autonomy {
         }
     }
 
+    /// Paces the reference (`[pacing]`, see [`crate::pacing`]) when `cfg.enabled`.
+    pub fn with_pacing(mut self, cfg: &PacingConfig) -> Self {
+        self.pacer = cfg.enabled.then(|| Pacer::new(cfg));
+        self
+    }
+
+    /// How far the paced reference has fallen behind the planned one, s (0 without pacing).
+    pub fn pacing_delay(&self) -> f64 {
+        self.pacer.as_ref().map_or(0.0, Pacer::delay)
+    }
+
+    /// Flies `reference` from now on, undelayed.
+    fn install(&mut self, reference: Arc<dyn Reference>) {
+        if let Some(p) = self.pacer.as_mut() {
+            p.restart();
+        }
+        self.planned = reference.clone();
+        self.reference = reference;
+    }
+
+    /// Slows the reference's clock since the last tick for a drone lagging behind it.
+    fn pace(&mut self, t: f64, state: &State) {
+        let Some(pacer) = self.pacer.as_mut() else {
+            return;
+        };
+        let lag = (state.pos_world - self.reference.sample(t).pos).norm();
+        if pacer.advance(t, lag) {
+            self.reference = Arc::new(Paced {
+                inner: self.planned.clone(),
+                delay: pacer.delay(),
+            });
+        }
+    }
+
     /// One tick at time `t` with the measured `state`: observe the true `scene` through the
-    /// sensors (or take the client's observations instead), maybe replan, then control.
+    /// sensors (or take the client's observations instead), maybe replan, pace the reference,
+    /// then control.
     pub fn tick(
         &mut self,
         t: f64,
@@ -406,6 +448,7 @@ impl Autonomy {
             self.controller.observe(&self.observations);
         }
         self.maybe_replan(t, state);
+        self.pace(t, state);
         self.controller.update(t, state, self.reference.as_ref())
     }
 
@@ -413,7 +456,7 @@ impl Autonomy {
         if let Some((at, _)) = &self.pending {
             if t + 1e-9 >= *at {
                 if let Some((_, r)) = self.pending.take() {
-                    self.reference = r;
+                    self.install(r);
                 }
             }
         }
@@ -454,7 +497,7 @@ impl Autonomy {
     /// Replaces the reference flown from now on (a client's target); `keep_replanning = false`
     /// also switches the replanner off (it would plan over the client's reference).
     pub fn set_reference(&mut self, reference: Arc<dyn Reference>, keep_replanning: bool) {
-        self.reference = reference;
+        self.install(reference);
         if !keep_replanning {
             self.replanner = None;
             self.pending = None;

@@ -18,6 +18,7 @@ pub mod ekf;
 pub mod episode;
 pub mod mismatch;
 pub mod noise;
+pub mod pacing;
 pub mod perception;
 pub mod sensors;
 pub mod wind;

@@ -258,6 +258,7 @@ pub fn write_run_folder(scn: &Scenario, ep: &Episode, seed: u64, dir: &Path) -> 
     crate::plot::clearance(
         &ep.samples,
         scn.file.controller.mpc.obstacle_margin,
+        scn.file.controller.mpc.personal_space,
         &format!("{title}: clearance over time"),
         &dir.join("clearance.png"),
     )
@@ -486,7 +487,30 @@ pub struct Vary {
     pub values: Vec<toml::Value>,
 }
 
-/// Parses `KEY=V1,V2,...`; each value is read as TOML (numbers, booleans, quoted or bare strings).
+/// `text` split at the commas outside brackets, braces and quotes (`[1,2],[3,4]` is two values).
+fn split_values(text: &str) -> Vec<&str> {
+    let mut out = Vec::new();
+    let (mut depth, mut quote, mut start) = (0i32, None::<char>, 0);
+    for (i, c) in text.char_indices() {
+        match (quote, c) {
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), _) => {}
+            (None, '"' | '\'') => quote = Some(c),
+            (None, '[' | '{') => depth += 1,
+            (None, ']' | '}') => depth -= 1,
+            (None, ',') if depth <= 0 => {
+                out.push(&text[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    out.push(&text[start..]);
+    out
+}
+
+/// Parses `KEY=V1,V2,...`; each value is read as TOML (numbers, booleans, quoted or bare
+/// strings, arrays: commas inside brackets separate elements, not values).
 pub fn parse_vary(text: &str) -> Result<Vary> {
     let (key, vals) = text
         .split_once('=')
@@ -497,8 +521,8 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
             "--vary `{text}`: `{key}` is not a dotted key"
         )));
     }
-    let values = vals
-        .split(',')
+    let values = split_values(vals)
+        .into_iter()
         .map(|v| {
             let v = v.trim();
             toml::from_str::<toml::Table>(&format!("x = {v}"))
@@ -1641,7 +1665,22 @@ pub fn plan_command(
 
 #[cfg(test)]
 mod tests {
-    use super::{worst_row, SweepRow};
+    use super::{parse_vary, worst_row, SweepRow};
+
+    #[test]
+    fn vary_values_may_be_arrays_and_quoted_strings_with_commas() {
+        let v = parse_vary("controller.mpc.q=[10,10,10,1,1,1], [10,10,10,3,3,3]").expect("parses");
+        assert_eq!(v.values.len(), 2);
+        let second = v.values[1].as_array().expect("an array");
+        assert_eq!(second.len(), 6);
+        assert_eq!(second[3].as_integer(), Some(3));
+        let v = parse_vary("name=\"a,b\",c").expect("parses");
+        assert_eq!(v.values.len(), 2);
+        assert_eq!(v.values[0].as_str(), Some("a,b"));
+        assert_eq!(v.values[1].as_str(), Some("c"));
+        let v = parse_vary("planner.rrt.step=0.3,0.6").expect("parses");
+        assert_eq!(v.values.len(), 2);
+    }
 
     fn row(episode: u64, outcome: &str, rmse_m: f64, fault: &str) -> SweepRow {
         SweepRow {

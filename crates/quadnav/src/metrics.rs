@@ -197,6 +197,9 @@ pub struct Metrics {
     pub replans: usize,
     /// MPC ticks at which the reactive safety layer replaced the command.
     pub reactive_activations: usize,
+    /// How far the paced reference fell behind the planned one by the end, s (0 without
+    /// `[pacing]`).
+    pub pacing_delay_s: f64,
     /// How close the drone came to people (moving obstacles), when there are any.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub people: Option<PeopleMetrics>,
@@ -335,6 +338,7 @@ impl Metrics {
             prediction: "constant_velocity",
             replans: 0,
             reactive_activations: 0,
+            pacing_delay_s: 0.0,
             people: None,
             estimation_rmse_m: None,
             estimation: None,

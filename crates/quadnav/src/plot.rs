@@ -396,9 +396,16 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
 }
 
 /// `clearance.png`: the signed clearance to the nearest obstacle over time (drone shape vs exact
-/// obstacle shapes, at each control step) with the MPC's margin and the contact line; `None`
-/// written when the world has nothing to clear.
-pub fn clearance(samples: &[Sample], margin: f64, title: &str, out: &Path) -> PlotResult {
+/// obstacle shapes, at each control step) with the MPC's margin, its personal space around
+/// people when it keeps one (`personal_space` > 0, m beyond the margin) and the contact line;
+/// nothing written when the world has nothing to clear.
+pub fn clearance(
+    samples: &[Sample],
+    margin: f64,
+    personal_space: f64,
+    title: &str,
+    out: &Path,
+) -> PlotResult {
     register_font();
     let pts: Vec<(f64, f64)> = samples
         .iter()
@@ -415,7 +422,7 @@ pub fn clearance(samples: &[Sample], margin: f64, title: &str, out: &Path) -> Pl
         .iter()
         .map(|p| p.1)
         .fold(0.0, f64::max)
-        .min((4.0 * margin).max(1.0));
+        .min((4.0 * (margin + personal_space)).max(1.0));
     let bottom = lowest.min(0.0) - 0.05 * (top - lowest.min(0.0)).max(0.01);
     let root = BitMapBackend::new(out, (1200, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
@@ -453,6 +460,23 @@ pub fn clearance(samples: &[Sample], margin: f64, title: &str, out: &Path) -> Pl
             "MPC margin (controller.mpc.obstacle_margin = {margin} m)"
         ))
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
+    if personal_space > 0.0 {
+        let room = margin + personal_space;
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, room), (t_max, room)],
+                3,
+                5,
+                PALETTE[2].stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(format!(
+                "room kept from people when it can (margin + controller.mpc.personal_space = {room:.2} m)"
+            ))
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[2].stroke_width(2))
+            });
+    }
     chart
         .draw_series(LineSeries::new(
             [(0.0, 0.0), (t_max, 0.0)],

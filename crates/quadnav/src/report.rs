@@ -118,6 +118,8 @@ pub struct PredictionJson<'a> {
     pub config: &'a quadnav_control::PredictionConfig,
     /// The perception settings (`[perception]`).
     pub perception: &'a quadnav_sim::perception::PerceptionConfig,
+    /// The MPC's personal space around observed obstacles (`controller.mpc.personal_space`), m.
+    pub personal_space_m: f64,
 }
 
 /// Planner summary in `metrics.json`.
@@ -253,6 +255,7 @@ pub fn metrics_json<'a>(scn: &'a Scenario, ep: &'a Episode, seed: u64) -> Metric
             model: ep.prediction.as_str(),
             config: &scn.file.controller.prediction,
             perception: &scn.file.perception,
+            personal_space_m: scn.file.controller.mpc.personal_space,
         },
         replans: &ep.replans,
         wall_time_s: WallJson {
@@ -487,9 +490,15 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
                 p.rate_hz, p.noise_std, p.latency, p.dropout
             )
         };
+        let room = scn.file.controller.mpc.personal_space;
+        let room = if room > 0.0 {
+            format!("; personal space {room} m")
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             s,
-            "prediction             {:>12}   ({sensing})",
+            "prediction             {:>12}   ({sensing}{room})",
             ep.prediction.as_str()
         );
     }
@@ -509,6 +518,13 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
             ep.replans.len(),
             first.t,
             first.reason
+        );
+    }
+    if scn.file.pacing.enabled {
+        let _ = writeln!(
+            s,
+            "pacing delay           {:>12.2} s   (the reference waited for the drone)",
+            m.pacing_delay_s
         );
     }
     let _ = writeln!(s, "flown path length      {:>12.2} m", m.path_length_m);

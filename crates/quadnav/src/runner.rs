@@ -374,7 +374,8 @@ pub fn build_autonomy(
         tracked,
         reference,
         replanner,
-    ))
+    )
+    .with_pacing(&scn.file.pacing))
 }
 
 /// Plans (for planned references) and assembles one episode: the scene (moving obstacles,
@@ -524,6 +525,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
     }
     metrics.replans = autonomy.replans().len();
     metrics.reactive_activations = autonomy.controller().reactive_activations();
+    metrics.pacing_delay_s = autonomy.pacing_delay();
     metrics.prediction = prediction.as_str();
     if estimation.is_some() {
         metrics.estimation_rmse_m = Some(Metrics::estimation_rmse(&samples));

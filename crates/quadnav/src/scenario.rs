@@ -394,6 +394,10 @@ pub struct ScenarioFile {
     /// Iterative replanning (`quadnav::replan::ReplanConfig`).
     #[serde(default)]
     pub replan: crate::replan::ReplanConfig,
+    /// Reference pacing: the reference waits for a drone held back
+    /// (`quadnav_sim::pacing::PacingConfig`; off by default).
+    #[serde(default)]
+    pub pacing: quadnav_sim::pacing::PacingConfig,
     /// What the drone measures of itself and how it estimates its state
     /// (`quadnav_sim::sensors::SensorsConfig`; the true state by default).
     #[serde(default)]
@@ -529,6 +533,7 @@ impl Scenario {
         validate_work(&file, &vehicle, &world, &planning_bounds).map_err(invalid)?;
         file.perception.validate().map_err(invalid)?;
         file.replan.validate().map_err(invalid)?;
+        file.pacing.validate().map_err(invalid)?;
         file.sensors.validate().map_err(invalid)?;
         file.sensors.substeps(file.sim.dt).map_err(invalid)?;
         file.wind.validate().map_err(invalid)?;

@@ -66,6 +66,8 @@ enum RowOwner {
     Obstacle(usize),
     /// A side of the flight box or the floor.
     Bound,
+    /// The personal-space row of an observed obstacle's half-space (never counted active).
+    PersonalSpace,
 }
 
 /// The MPC position controller.
@@ -150,7 +152,7 @@ impl Mpc {
         let state = StateStage {
             q: q_mat * 2.0,
             x_ref: Vector6::zeros(),
-            soft: Vec::with_capacity(slots + 6),
+            soft: Vec::with_capacity(2 * slots + 6),
         };
         let mut qp = OcpQp::new(n, input, state);
         if let Some(last) = qp.states.last_mut() {
@@ -189,7 +191,7 @@ impl Mpc {
             selected: vec![None; slots],
             planes: vec![HalfSpace::UNUSED; slots * n],
             plane_slack: vec![0.0; slots * n],
-            owners: Vec::with_capacity(n * (slots + 6)),
+            owners: Vec::with_capacity(n * (2 * slots + 6)),
             active: 0,
             active_bounds: 0,
             fallbacks: 0,
@@ -405,6 +407,7 @@ impl Mpc {
                     match owner {
                         RowOwner::Obstacle(_) => self.active += 1,
                         RowOwner::Bound => self.active_bounds += 1,
+                        RowOwner::PersonalSpace => {}
                     }
                 }
             }
@@ -461,6 +464,11 @@ impl Mpc {
             linear: self.cfg.slack_linear,
             quadratic: self.cfg.slack_quadratic,
         };
+        let personal_price = SlackWeight {
+            linear: self.cfg.personal_space_linear,
+            quadratic: self.cfg.personal_space_quadratic,
+        };
+        let personal = self.cfg.personal_space;
         let bound_price = SlackWeight {
             linear: self.cfg.bounds_slack_linear,
             quadratic: self.cfg.bounds_slack_quadratic,
@@ -547,6 +555,16 @@ impl Mpc {
                         weight: obstacle_price,
                     });
                     self.owners.push(RowOwner::Obstacle(idx));
+                    // An observed obstacle's personal space: the same plane, pushed out.
+                    let observed = hs.obstacle.is_some_and(|o| o >= n_static);
+                    if observed && personal > 0.0 {
+                        self.qp.states[k - 1].soft.push(SoftHalfSpace {
+                            n: hs.normal,
+                            b: hs.offset + personal,
+                            weight: personal_price,
+                        });
+                        self.owners.push(RowOwner::PersonalSpace);
+                    }
                 }
                 self.planes[idx] = hs;
             }

@@ -80,6 +80,24 @@ pub fn fly_in(
     start: State,
     duration: f64,
     plant: PlantConfig,
+    inspect: impl FnMut(&Tick<'_>),
+) -> Flight {
+    let pacing = quadnav_sim::pacing::PacingConfig::default();
+    fly_paced(
+        world, controller, reference, start, duration, plant, &pacing, inspect,
+    )
+}
+
+/// [`fly_in`] with the reference paced by `pacing`.
+#[allow(clippy::too_many_arguments, dead_code)]
+pub fn fly_paced(
+    world: &World,
+    controller: Box<dyn Controller>,
+    reference: Arc<dyn Reference>,
+    start: State,
+    duration: f64,
+    plant: PlantConfig,
+    pacing: &quadnav_sim::pacing::PacingConfig,
     mut inspect: impl FnMut(&Tick<'_>),
 ) -> Flight {
     let static_world = Arc::new(world.static_view().expect("static view"));
@@ -92,7 +110,8 @@ pub fn fly_in(
         world.tracked(),
         reference,
         None,
-    );
+    )
+    .with_pacing(pacing);
     let plant = Plant::new(Vehicle::cf2x(), world.gravity(), plant, start);
     let rules = EpisodeRules {
         time_limit: duration,

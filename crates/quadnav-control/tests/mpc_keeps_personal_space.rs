@@ -1,0 +1,140 @@
+//! `controller.mpc.personal_space`: a person standing (slowly shuffling) 0.45 m beside a
+//! straight-line reference. Without personal space the drone flies the line, its body about
+//! 0.14 m from the person; with 0.45 m it swings out and keeps about half a metre, then returns
+//! to the line and reaches its end. A pillar in the same place gets no personal space (the room
+//! is for observed obstacles, i.e. people), so the flight past it does not change.
+mod common;
+
+use std::sync::Arc;
+
+use common::*;
+use quadnav_control::{ControllerConfig, ControllerKind};
+use quadnav_core::nalgebra::Vector3;
+use quadnav_core::{Aabb, Motion, Obstacle, RefPoint, Reference, Shape, State, World};
+use quadnav_sim::PlantConfig;
+
+/// Straight line from x = 0 to x = 4 at 0.5 m/s, z = 0.9 m, held at its end.
+struct Line;
+
+const SPEED: f64 = 0.5;
+const LENGTH: f64 = 4.0;
+
+impl Reference for Line {
+    fn sample(&self, t: f64) -> RefPoint {
+        let s = (SPEED * t).clamp(0.0, LENGTH);
+        let moving = s > 0.0 && s < LENGTH;
+        RefPoint {
+            pos: Vector3::new(s, 0.0, 0.9),
+            vel: if moving {
+                Vector3::x() * SPEED
+            } else {
+                Vector3::zeros()
+            },
+            acc: Vector3::zeros(),
+            yaw: 0.0,
+        }
+    }
+    fn duration(&self) -> f64 {
+        LENGTH / SPEED
+    }
+}
+
+fn person() -> Obstacle {
+    Obstacle {
+        spawn_at: None,
+        name: "person".into(),
+        shape: Shape::Cylinder {
+            radius: 0.25,
+            height: 1.8,
+        },
+        rpy: [0.0; 3],
+        motion: Motion::PingPong {
+            from: [2.0, 0.45, 0.9],
+            to: [2.1, 0.45, 0.9],
+            speed: 0.02,
+            s0: 0.0,
+        },
+    }
+}
+
+fn pillar() -> Obstacle {
+    Obstacle::fixed(
+        "pillar",
+        Shape::Cylinder {
+            radius: 0.25,
+            height: 1.8,
+        },
+        [2.0, 0.45, 0.9],
+    )
+}
+
+/// Flies the line past `obstacle` with `personal_space`; returns (closest clearance of the
+/// drone's body, final position).
+fn fly(obstacle: Obstacle, personal_space: f64) -> (f64, Vector3<f64>) {
+    let world = Arc::new(
+        World::new(
+            Aabb::new([-1.0, -3.0, 0.0], [6.0, 3.0, 3.0]),
+            false,
+            G,
+            vec![obstacle],
+        )
+        .expect("valid"),
+    );
+    let mut cfg = ControllerConfig::default();
+    cfg.mpc.personal_space = personal_space;
+    let vehicle = quadnav_core::Vehicle::cf2x();
+    let mut closest = f64::INFINITY;
+    let flight = fly_in(
+        &world,
+        controller_with(ControllerKind::Mpc, &cfg, world.clone()),
+        Arc::new(Line),
+        State::at_rest(Vector3::new(0.0, 0.0, 0.9)),
+        12.0,
+        PlantConfig::default(),
+        |tick| {
+            if let Some(c) = world
+                .clearance(tick.t, tick.state, &vehicle)
+                .expect("supported")
+            {
+                closest = closest.min(c.distance);
+            }
+        },
+    );
+    let last = flight
+        .states
+        .last()
+        .map_or(Vector3::zeros(), |(_, s)| s.pos_world);
+    (closest, last)
+}
+
+#[test]
+fn the_drone_keeps_its_distance_from_a_person_and_still_arrives() {
+    let (near, end_near) = fly(person(), 0.0);
+    let (kept, end_kept) = fly(person(), 0.45);
+    println!("person: clearance {near:.3} m without personal space, {kept:.3} m with 0.45 m; ends {end_near:?} / {end_kept:?}");
+    assert!(
+        near > 0.0 && near < 0.25,
+        "without personal space the drone should fly the line past the person ({near} m)"
+    );
+    assert!(
+        kept > 0.4,
+        "with 0.45 m of personal space the drone should keep about half a metre ({kept} m)"
+    );
+    for end in [end_near, end_kept] {
+        assert!(
+            (end - Vector3::new(LENGTH, 0.0, 0.9)).norm() < 0.1,
+            "did not reach the end of the line: {end:?}"
+        );
+    }
+}
+
+#[test]
+fn a_pillar_gets_no_personal_space() {
+    let (without, _) = fly(pillar(), 0.0);
+    let (with, _) = fly(pillar(), 0.45);
+    println!("pillar: clearance {without:.4} m without, {with:.4} m with personal space");
+    assert!(
+        (with - without).abs() < 1e-9,
+        "personal space changed the flight past a static pillar: {without} vs {with}"
+    );
+}
