@@ -388,6 +388,7 @@ fn sweep_shard(
         .getattr("__file__")?
         .extract()?;
     let pool = quadnav::cli::sweep_pool(threads).map_err(err)?;
+    let provenance = quadnav::cli::Provenance::capture(&path, &module).map_err(err)?;
     let clock = std::time::Instant::now();
     let (rows, labels) = py
         .allow_threads(|| {
@@ -396,7 +397,7 @@ fn sweep_shard(
         .map_err(err)?;
     let wall = clock.elapsed().as_secs_f64();
     let manifest =
-        quadnav::cli::shard_manifest(&path, seeds, &vary, kind, shard, &labels, &module, wall)
+        quadnav::cli::shard_manifest(&path, seeds, &vary, kind, shard, &labels, &provenance, wall)
             .map_err(err)?;
     quadnav::shard::shard_texts(&rows, &manifest).map_err(err)
 }

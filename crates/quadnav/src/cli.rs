@@ -1196,7 +1196,28 @@ pub fn sweep_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     builder.build().context("starting the worker threads")
 }
 
-/// The manifest of a shard of the sweep of `path` (`binary`: the program running it).
+/// What a sweep ran: the program and the scenario, fingerprinted before the first episode (a
+/// rebuild or an edit while it runs must not change what its manifest says, nor fail it).
+pub struct Provenance {
+    binary: std::path::PathBuf,
+    binary_blake3: String,
+    scenario_blake3: String,
+    table: toml::Table,
+}
+
+impl Provenance {
+    /// Fingerprints `binary` (the program running the sweep) and the scenario at `path`.
+    pub fn capture(path: &Path, binary: &Path) -> Result<Self> {
+        Ok(Self {
+            binary: binary.to_path_buf(),
+            binary_blake3: crate::shard::file_blake3(binary)?,
+            scenario_blake3: crate::shard::file_blake3(path)?,
+            table: Scenario::read_table(path)?,
+        })
+    }
+}
+
+/// The manifest of a shard of the sweep of `path` (`provenance`: captured before it ran).
 #[allow(clippy::too_many_arguments)]
 pub fn shard_manifest(
     path: &Path,
@@ -1205,26 +1226,26 @@ pub fn shard_manifest(
     controller: ControllerKind,
     shard: crate::shard::Shard,
     labels: &[ComboLabel],
-    binary: &Path,
+    provenance: &Provenance,
     wall_time_s: f64,
 ) -> Result<crate::shard::Manifest> {
-    let table = Scenario::read_table(path)?;
+    let table = &provenance.table;
     let total = labels.len() * seeds as usize;
     let r = shard.range(total);
     Ok(crate::shard::Manifest {
         format: crate::shard::FORMAT,
         quadnav_version: env!("CARGO_PKG_VERSION").to_string(),
-        binary: binary.display().to_string(),
-        binary_blake3: crate::shard::file_blake3(binary)?,
+        binary: provenance.binary.display().to_string(),
+        binary_blake3: provenance.binary_blake3.clone(),
         target: crate::shard::Target::here(),
         definition_blake3: crate::shard::definition_blake3(
-            &table,
+            table,
             seeds,
             vary,
             controller.as_str(),
         )?,
         scenario: path.display().to_string(),
-        scenario_blake3: crate::shard::file_blake3(path)?,
+        scenario_blake3: provenance.scenario_blake3.clone(),
         controller: controller.as_str().to_string(),
         seeds,
         vary: vary
@@ -1333,6 +1354,8 @@ pub fn sweep_command(
         None => crate::shard::Shard::ALL,
     };
     let pool = sweep_pool(threads)?;
+    let exe = std::env::current_exe().context("finding the quadnav binary")?;
+    let provenance = Provenance::capture(path, &exe)?;
     let pb = if quiet {
         None
     } else {
@@ -1351,8 +1374,16 @@ pub fn sweep_command(
     }
     let wall = clock.elapsed().as_secs_f64();
     let dir = prepare_dir(out, force)?;
-    let exe = std::env::current_exe().context("finding the quadnav binary")?;
-    let manifest = shard_manifest(path, seeds, &vary, controller, shard, &labels, &exe, wall)?;
+    let manifest = shard_manifest(
+        path,
+        seeds,
+        &vary,
+        controller,
+        shard,
+        &labels,
+        &provenance,
+        wall,
+    )?;
     crate::shard::write_shard(&dir, &rows, &manifest)?;
     if shard != crate::shard::Shard::ALL {
         sayln!(
