@@ -1206,13 +1206,16 @@ pub struct Provenance {
 }
 
 impl Provenance {
-    /// Fingerprints `binary` (the program running the sweep) and the scenario at `path`.
+    /// Fingerprints `binary` (the program running the sweep) and the scenario at `path`. The
+    /// scenario is read first, so that a missing or unreadable one is the input error (exit 2)
+    /// that the sweep itself would report.
     pub fn capture(path: &Path, binary: &Path) -> Result<Self> {
+        let table = Scenario::read_table(path)?;
         Ok(Self {
             binary: binary.to_path_buf(),
             binary_blake3: crate::shard::file_blake3(binary)?,
             scenario_blake3: crate::shard::file_blake3(path)?,
-            table: Scenario::read_table(path)?,
+            table,
         })
     }
 }
