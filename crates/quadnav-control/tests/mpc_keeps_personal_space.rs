@@ -10,34 +10,12 @@ use std::sync::Arc;
 use common::*;
 use quadnav_control::{ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
-use quadnav_core::{Aabb, Motion, Obstacle, RefPoint, Reference, Shape, State, World};
+use quadnav_core::{Aabb, Motion, Obstacle, Shape, State, World};
 use quadnav_sim::PlantConfig;
 
-/// Straight line from x = 0 to x = 4 at 0.5 m/s, z = 0.9 m, held at its end.
-struct Line;
-
+/// The reference: x = 0 to 4 m at 0.5 m/s, z = 0.9 m, held at its end.
 const SPEED: f64 = 0.5;
 const LENGTH: f64 = 4.0;
-
-impl Reference for Line {
-    fn sample(&self, t: f64) -> RefPoint {
-        let s = (SPEED * t).clamp(0.0, LENGTH);
-        let moving = s > 0.0 && s < LENGTH;
-        RefPoint {
-            pos: Vector3::new(s, 0.0, 0.9),
-            vel: if moving {
-                Vector3::x() * SPEED
-            } else {
-                Vector3::zeros()
-            },
-            acc: Vector3::zeros(),
-            yaw: 0.0,
-        }
-    }
-    fn duration(&self) -> f64 {
-        LENGTH / SPEED
-    }
-}
 
 fn person() -> Obstacle {
     Obstacle {
@@ -87,7 +65,11 @@ fn fly(obstacle: Obstacle, personal_space: f64) -> (f64, Vector3<f64>) {
     let flight = fly_in(
         &world,
         controller_with(ControllerKind::Mpc, &cfg, world.clone()),
-        Arc::new(Line),
+        Arc::new(Line {
+            a: Vector3::new(0.0, 0.0, 0.9),
+            speed: SPEED,
+            length: LENGTH,
+        }),
         State::at_rest(Vector3::new(0.0, 0.0, 0.9)),
         12.0,
         PlantConfig::default(),

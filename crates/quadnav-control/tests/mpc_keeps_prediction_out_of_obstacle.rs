@@ -10,35 +10,8 @@ use std::sync::Arc;
 use common::*;
 use quadnav_control::{Backend, ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
-use quadnav_core::{Aabb, Motion, Obstacle, RefPoint, Reference, Shape, State, Vehicle, World};
+use quadnav_core::{Aabb, Motion, Obstacle, Shape, State, Vehicle, World};
 use quadnav_sim::PlantConfig;
-
-/// Straight line from `a` at `speed` m/s along +x, held at its end.
-struct Line {
-    a: Vector3<f64>,
-    speed: f64,
-    length: f64,
-}
-
-impl Reference for Line {
-    fn sample(&self, t: f64) -> RefPoint {
-        let s = (self.speed * t).clamp(0.0, self.length);
-        let moving = s > 0.0 && s < self.length;
-        RefPoint {
-            pos: self.a + Vector3::x() * s,
-            vel: if moving {
-                Vector3::x() * self.speed
-            } else {
-                Vector3::zeros()
-            },
-            acc: Vector3::zeros(),
-            yaw: 0.0,
-        }
-    }
-    fn duration(&self) -> f64 {
-        self.length / self.speed
-    }
-}
 
 /// First horizon step whose position the first input can move appreciably.
 const FIRST_FREE_STEP: usize = 3;

@@ -10,32 +10,9 @@ use std::sync::Arc;
 use common::*;
 use quadnav_control::{ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
-use quadnav_core::{Aabb, Motion, Obstacle, RefPoint, Reference, Shape, State, World};
+use quadnav_core::{Aabb, Motion, Obstacle, Shape, State, World};
 use quadnav_sim::pacing::PacingConfig;
 use quadnav_sim::PlantConfig;
-
-/// Straight line along +x at 0.5 m/s from the origin, z = 1 m, held at x = 6 m.
-struct Line;
-
-impl Reference for Line {
-    fn sample(&self, t: f64) -> RefPoint {
-        let s = (0.5 * t).clamp(0.0, 6.0);
-        let moving = s > 0.0 && s < 6.0;
-        RefPoint {
-            pos: Vector3::new(s, 0.0, 1.0),
-            vel: if moving {
-                Vector3::new(0.5, 0.0, 0.0)
-            } else {
-                Vector3::zeros()
-            },
-            acc: Vector3::zeros(),
-            yaw: 0.0,
-        }
-    }
-    fn duration(&self) -> f64 {
-        12.0
-    }
-}
 
 fn corridor() -> Arc<World> {
     let wall = |name: &str, y: f64| {
@@ -81,7 +58,11 @@ fn fly(pacing: &PacingConfig) -> (f64, f64, f64) {
     let flight = fly_paced(
         &world,
         controller_with(ControllerKind::Mpc, &cfg, world.clone()),
-        Arc::new(Line),
+        Arc::new(Line {
+            a: Vector3::new(0.0, 0.0, 1.0),
+            speed: 0.5,
+            length: 6.0,
+        }),
         State::at_rest(Vector3::new(0.0, 0.0, 1.0)),
         9.0,
         PlantConfig::default(),

@@ -526,6 +526,42 @@ mod tests {
         assert_eq!(CellGrid::cells_in(&grid.range(&inverted)), 0);
     }
 
+    /// A segment more than 65 536 cells long is cut into 65 536 pieces, each then spanning
+    /// several cells: still the exact answer. 20 boxes of 2 mm in a 1 m cluster (the finest grid
+    /// the caps allow), segments 2 km long aimed through a box or past it.
+    #[test]
+    fn segments_longer_than_the_piece_cap_stay_exact() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let boxes: Vec<Aabb> = (0..20)
+            .map(|_| {
+                let c: Vector3<f64> = Vector3::from_fn(|_, _| rng.gen_range(0.0..1.0));
+                Aabb::new(c.add_scalar(-0.001).into(), c.add_scalar(0.001).into())
+            })
+            .collect();
+        let index = BoxIndex::new(boxes.clone());
+        let cell = index.cell_size().expect("20 boxes get a grid");
+        let mut hits = 0;
+        for i in 0..40 {
+            let through = if i % 2 == 0 {
+                boxes[i % boxes.len()].center()
+            } else {
+                Vector3::from_fn(|_, _| rng.gen_range(0.0..1.0))
+            };
+            let dir = Vector3::from_fn(|_, _| rng.gen_range(-1.0..1.0)).normalize();
+            let (a, b) = (through - dir * 1000.0, through + dir * 1000.0);
+            assert!((b - a).norm() / cell > 65536.0, "cell {cell} m");
+            let hit = index.any_near_segment(&a, &b, |k| boxes[k].intersects_segment(&a, &b));
+            let expected = boxes.iter().any(|bx| bx.intersects_segment(&a, &b));
+            assert_eq!(hit, expected, "segment {i}");
+            if i % 2 == 0 {
+                assert!(hit, "segment {i} is aimed through a box");
+            }
+            hits += usize::from(hit);
+        }
+        // Some random segments miss every box (the test sees both answers).
+        assert!(hits < 40, "{hits} hits");
+    }
+
     #[test]
     fn queries_agree_with_a_linear_scan() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);

@@ -154,7 +154,17 @@ impl Planner for Prm {
                 for nb in earlier {
                     let j = nb.item as usize;
                     // Every join counts against the budget, checked or not (a huge roadmap must
-                    // stop at the budget, lazy or eager).
+                    // stop at the budget, lazy or eager), and the budget is read before each
+                    // one: a node's joins do not run past it.
+                    if let Some(status) = clock.over(it) {
+                        return Ok(clock.finish(
+                            status,
+                            Vec::new(),
+                            it,
+                            pts.len() as u64,
+                            validity,
+                        ));
+                    }
                     it += 1;
                     let state = if self.lazy {
                         Edge::Unchecked

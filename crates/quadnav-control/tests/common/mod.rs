@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use quadnav_control::{build_controller, Controller, ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
-use quadnav_core::{Aabb, Reference, State, Vehicle, World};
+use quadnav_core::{Aabb, RefPoint, Reference, State, Vehicle, World};
 use quadnav_sim::episode::{Autonomy, Episode, EpisodeRules, Outcome, Scene, Tick};
 use quadnav_sim::perception::{Perception, PerceptionConfig};
 use quadnav_sim::{Plant, PlantConfig};
@@ -16,6 +16,36 @@ use quadnav_sim::{Plant, PlantConfig};
 pub const DT: f64 = 1.0 / 240.0;
 /// g, m/s².
 pub const G: f64 = 9.8;
+
+/// A straight reference along +x from `a`: `length` m at `speed` m/s, at rest before and after.
+pub struct Line {
+    /// Start, m.
+    pub a: Vector3<f64>,
+    /// Speed, m/s.
+    pub speed: f64,
+    /// Length, m.
+    pub length: f64,
+}
+
+impl Reference for Line {
+    fn sample(&self, t: f64) -> RefPoint {
+        let s = (self.speed * t).clamp(0.0, self.length);
+        let moving = s > 0.0 && s < self.length;
+        RefPoint {
+            pos: self.a + Vector3::x() * s,
+            vel: if moving {
+                Vector3::x() * self.speed
+            } else {
+                Vector3::zeros()
+            },
+            acc: Vector3::zeros(),
+            yaw: 0.0,
+        }
+    }
+    fn duration(&self) -> f64 {
+        self.length / self.speed
+    }
+}
 
 /// An empty world (no ground, no obstacles).
 pub fn empty_world() -> Arc<World> {

@@ -3,7 +3,11 @@
 
 use quadnav_core::nalgebra::Vector3;
 use quadnav_core::{Aabb, Obstacle, Shape, World};
-use quadnav_plan::{BoxValidity, Budget, PlanProblem, PlannerConfig};
+use quadnav_plan::{
+    planner_for, Algorithm, BoxValidity, Budget, PlanProblem, PlannerConfig, Validity,
+};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
 /// Drone collision radius (cf2x), m.
 pub const DRONE_RADIUS: f64 = 0.06;
@@ -56,6 +60,26 @@ pub fn partition_corridor() -> World {
     World::new(flight_bounds(), true, 9.8, obs).expect("partition world is valid")
 }
 
+/// The partition corridor with 12 pillars (0.2 m square, full height), two in each compartment:
+/// more boxes than `quadnav_core::bvh::LINEAR_BELOW`, so checks go through the grid broad phase.
+pub fn pillared_partition_corridor() -> World {
+    let mut obs = partition_corridor().obstacles().to_vec();
+    for i in 0..12 {
+        // 0.4 m either side of each compartment's middle (0.6 m from the partitions), one near
+        // each side wall.
+        let x = 1.0 + 2.0 * (i / 2) as f64 + if i % 2 == 0 { -0.4 } else { 0.4 };
+        let y = if i % 2 == 0 { 0.9 } else { -0.9 };
+        obs.push(Obstacle::fixed(
+            format!("pillar_{i}"),
+            Shape::Box {
+                size: [0.2, 0.2, 2.5],
+            },
+            [x, y, 1.25],
+        ));
+    }
+    World::new(flight_bounds(), true, 9.8, obs).expect("pillared world is valid")
+}
+
 /// The corridor with a full wall across at x = 6: the goal cannot be reached.
 pub fn blocked_corridor() -> World {
     let mut obs = quadnav_core::fixtures::corridor_walls();
@@ -90,4 +114,36 @@ pub fn problem() -> PlanProblem {
             time_limit: cfg.time_limit,
         },
     }
+}
+
+/// Plans the corridor problem in `world` with lazy and with eager PRM for each seed, checks that
+/// both solve with valid edges and give the same path; returns the validity checks summed over
+/// the seeds, (lazy, eager).
+pub fn lazy_and_eager_prm_agree(world: &World, seeds: std::ops::Range<u64>) -> (u64, u64) {
+    let mut cfg = PlannerConfig::default();
+    let v = validity(world);
+    let (mut lazy_checks, mut eager_checks) = (0, 0);
+    for seed in seeds {
+        let mut plans = Vec::new();
+        for lazy in [true, false] {
+            cfg.prm.lazy = lazy;
+            let plan = planner_for(Algorithm::Prm, &cfg)
+                .plan(&problem(), &v, &mut ChaCha8Rng::seed_from_u64(seed))
+                .expect("valid problem");
+            assert!(
+                plan.status.is_solved(),
+                "seed {seed}, lazy {lazy}: {:?}",
+                plan.status
+            );
+            // Every delivered edge is valid, whichever way it was found.
+            for w in plan.path.points.windows(2) {
+                assert!(v.segment_valid(&w[0], &w[1]), "seed {seed}, lazy {lazy}");
+            }
+            plans.push(plan);
+        }
+        assert_eq!(plans[0].path, plans[1].path, "seed {seed}");
+        lazy_checks += plans[0].stats.validity_checks;
+        eager_checks += plans[1].stats.validity_checks;
+    }
+    (lazy_checks, eager_checks)
 }
