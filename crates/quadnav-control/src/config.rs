@@ -274,6 +274,12 @@ pub struct MpcConfig {
     pub slack_linear: f64,
     /// Quadratic slack penalty, per m² (default 1000).
     pub slack_quadratic: f64,
+    /// Extra clearance kept from fixed obstacles (pillars, tables, boxes) beyond
+    /// `obstacle_margin`, m (default 0). Their half-spaces are taken with this much more
+    /// inflation; observed obstacles (people) are not affected. The MPC's model has no attitude
+    /// lag, so a plan that brakes hard along a fixed obstacle's plane is flown a few centimetres
+    /// past it; this keeps that overshoot off the obstacle without pushing people's planes out.
+    pub static_margin: f64,
     /// Personal space kept around observed obstacles (people) beyond `obstacle_margin`, m
     /// (default 0: off). Each observed obstacle's half-space gets a second, cheaper row pushed
     /// out by this much: the drone keeps its distance from people when it can, and gives the
@@ -313,6 +319,7 @@ impl Default for MpcConfig {
             max_obstacles: 5,
             obstacle_range: 3.0,
             obstacle_margin: 0.05,
+            static_margin: 0.0,
             slack_linear: 1000.0,
             slack_quadratic: 1000.0,
             personal_space: 0.0,
@@ -381,6 +388,7 @@ impl MpcConfig {
         }
         range(&k("obstacle_range"), self.obstacle_range, 0.0, 1e4, "m")?;
         range(&k("obstacle_margin"), self.obstacle_margin, 0.0, 10.0, "m")?;
+        range(&k("static_margin"), self.static_margin, 0.0, 10.0, "m")?;
         range(
             &k("slack_linear"),
             self.slack_linear,

@@ -2,7 +2,8 @@
 //! straight-line reference. Without personal space the drone flies the line, its body about
 //! 0.14 m from the person; with 0.45 m it swings out and keeps about half a metre, then returns
 //! to the line and reaches its end. A pillar in the same place gets no personal space (the room
-//! is for observed obstacles, i.e. people), so the flight past it does not change.
+//! is for observed obstacles, i.e. people), so the flight past it does not change; the static
+//! margin is the reverse (a wider berth of the pillar, none of the person).
 mod common;
 
 use std::sync::Arc;
@@ -36,19 +37,29 @@ fn person() -> Obstacle {
 }
 
 fn pillar() -> Obstacle {
+    pillar_at(0.45)
+}
+
+/// The pillar with its axis `y` m beside the line.
+fn pillar_at(y: f64) -> Obstacle {
     Obstacle::fixed(
         "pillar",
         Shape::Cylinder {
             radius: 0.25,
             height: 1.8,
         },
-        [2.0, 0.45, 0.9],
+        [2.0, y, 0.9],
     )
 }
 
 /// Flies the line past `obstacle` with `personal_space`; returns (closest clearance of the
 /// drone's body, final position).
 fn fly(obstacle: Obstacle, personal_space: f64) -> (f64, Vector3<f64>) {
+    fly_with(obstacle, personal_space, 0.0)
+}
+
+/// [`fly`] with `static_margin` too.
+fn fly_with(obstacle: Obstacle, personal_space: f64, static_margin: f64) -> (f64, Vector3<f64>) {
     let world = Arc::new(
         World::new(
             Aabb::new([-1.0, -3.0, 0.0], [6.0, 3.0, 3.0]),
@@ -60,6 +71,7 @@ fn fly(obstacle: Obstacle, personal_space: f64) -> (f64, Vector3<f64>) {
     );
     let mut cfg = ControllerConfig::default();
     cfg.mpc.personal_space = personal_space;
+    cfg.mpc.static_margin = static_margin;
     let vehicle = quadnav_core::Vehicle::cf2x();
     let mut closest = f64::INFINITY;
     let flight = fly_in(
@@ -118,5 +130,29 @@ fn a_pillar_gets_no_personal_space() {
     assert!(
         (with - without).abs() < 1e-9,
         "personal space changed the flight past a static pillar: {without} vs {with}"
+    );
+}
+
+/// `controller.mpc.static_margin` is the other way round: it moves the pillar's plane out by the
+/// margin and leaves the person's where it was. The pillar here stands 5 cm from the line, so the
+/// drone has to swing out round it with or without the margin.
+#[test]
+fn the_static_margin_widens_the_berth_of_a_pillar_not_of_a_person() {
+    let (pillar0, _) = fly_with(pillar_at(0.3), 0.0, 0.0);
+    let (pillar1, end) = fly_with(pillar_at(0.3), 0.0, 0.1);
+    let (person0, _) = fly_with(person(), 0.0, 0.0);
+    let (person1, _) = fly_with(person(), 0.0, 0.1);
+    println!("static margin 0 → 0.1 m: pillar clearance {pillar0:.4} → {pillar1:.4} m, person {person0:.4} → {person1:.4} m");
+    assert!(
+        pillar1 > pillar0 + 0.08 && pillar1 < pillar0 + 0.12,
+        "the pillar's clearance should grow by about the margin: {pillar0} → {pillar1}"
+    );
+    assert!(
+        (person1 - person0).abs() < 1e-9,
+        "the static margin changed the flight past a person: {person0} vs {person1}"
+    );
+    assert!(
+        (end - Vector3::new(LENGTH, 0.0, 0.9)).norm() < 0.1,
+        "did not reach the end of the line: {end:?}"
     );
 }

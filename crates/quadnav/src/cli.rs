@@ -259,6 +259,7 @@ pub fn write_run_folder(scn: &Scenario, ep: &Episode, seed: u64, dir: &Path) -> 
         &ep.samples,
         scn.file.controller.mpc.obstacle_margin,
         scn.file.controller.mpc.personal_space,
+        scn.file.controller.mpc.static_margin,
         &format!("{title}: clearance over time"),
         &dir.join("clearance.png"),
     )

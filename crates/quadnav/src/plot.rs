@@ -397,12 +397,14 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
 
 /// `clearance.png`: the signed clearance to the nearest obstacle over time (drone shape vs exact
 /// obstacle shapes, at each control step) with the MPC's margin, its personal space around
-/// people when it keeps one (`personal_space` > 0, m beyond the margin) and the contact line;
+/// people when it keeps one (`personal_space` > 0, m beyond the margin), the berth of fixed
+/// obstacles when it is wider (`static_margin` > 0) and the contact line;
 /// nothing written when the world has nothing to clear.
 pub fn clearance(
     samples: &[Sample],
     margin: f64,
     personal_space: f64,
+    static_margin: f64,
     title: &str,
     out: &Path,
 ) -> PlotResult {
@@ -475,6 +477,23 @@ pub fn clearance(
             ))
             .legend(|(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[2].stroke_width(2))
+            });
+    }
+    if static_margin > 0.0 {
+        let berth = margin + static_margin;
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, berth), (t_max, berth)],
+                14,
+                4,
+                PALETTE[3].stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(format!(
+                "kept from fixed obstacles (margin + controller.mpc.static_margin = {berth:.2} m)"
+            ))
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[3].stroke_width(2))
             });
     }
     chart

@@ -496,6 +496,12 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
         } else {
             String::new()
         };
+        let berth = scn.file.controller.mpc.static_margin;
+        let room = if berth > 0.0 {
+            format!("{room}; static margin {berth} m")
+        } else {
+            room
+        };
         let _ = writeln!(
             s,
             "prediction             {:>12}   ({sensing}{room})",
@@ -518,6 +524,13 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
             ep.replans.len(),
             first.t,
             first.reason
+        );
+    }
+    if scn.file.controller.reactive.enabled {
+        let _ = writeln!(
+            s,
+            "reactive layer         {:>12}   (MPC steps whose command the ORCA layer replaced)",
+            m.reactive_activations
         );
     }
     if scn.file.pacing.enabled {

@@ -518,10 +518,11 @@ impl Mpc {
                     // The box distance bounds the true one from below: far by the box means
                     // far, without the exact projection.
                     Some(o) if o < n_static => {
-                        if world.obstacle_aabb(o, tk).distance_to_point(&p) - self.inflate > far {
+                        let inflate = self.inflate + self.cfg.static_margin;
+                        if world.obstacle_aabb(o, tk).distance_to_point(&p) - inflate > far {
                             HalfSpace::UNUSED
                         } else {
-                            halfspaces::half_space(&world, o, &p, self.inflate)
+                            halfspaces::half_space(&world, o, &p, inflate)
                         }
                     }
                     Some(o) => match self.predictor.predict(o - n_static, tk) {
