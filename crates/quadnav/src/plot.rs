@@ -450,50 +450,49 @@ pub fn clearance(
         .map_err(err)?
         .label(format!("clearance (min {lowest:.3} m)"))
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[0].stroke_width(2)));
-    chart
-        .draw_series(DashedLineSeries::new(
-            [(0.0, margin), (t_max, margin)],
-            8,
-            6,
-            PALETTE[1].stroke_width(2),
-        ))
-        .map_err(err)?
-        .label(format!(
-            "MPC margin (controller.mpc.obstacle_margin = {margin} m)"
-        ))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
+    // Level lines: the margin, and the room kept from people and the berth of fixed obstacles
+    // when the MPC keeps them (dash and gap lengths tell them apart in grey print).
+    let mut levels = vec![(
+        margin,
+        8,
+        6,
+        PALETTE[1],
+        format!("MPC margin (controller.mpc.obstacle_margin = {margin} m)"),
+    )];
     if personal_space > 0.0 {
         let room = margin + personal_space;
-        chart
-            .draw_series(DashedLineSeries::new(
-                [(0.0, room), (t_max, room)],
-                3,
-                5,
-                PALETTE[2].stroke_width(2),
-            ))
-            .map_err(err)?
-            .label(format!(
-                "room kept from people when it can (margin + controller.mpc.personal_space = {room:.2} m)"
-            ))
-            .legend(|(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[2].stroke_width(2))
-            });
+        levels.push((
+            room,
+            3,
+            5,
+            PALETTE[2],
+            format!("room kept from people when it can (margin + controller.mpc.personal_space = {room:.2} m)"),
+        ));
     }
     if static_margin > 0.0 {
         let berth = margin + static_margin;
+        levels.push((
+            berth,
+            14,
+            4,
+            PALETTE[3],
+            format!(
+                "kept from fixed obstacles (margin + controller.mpc.static_margin = {berth:.2} m)"
+            ),
+        ));
+    }
+    for (y, dash, gap, colour, label) in levels {
         chart
             .draw_series(DashedLineSeries::new(
-                [(0.0, berth), (t_max, berth)],
-                14,
-                4,
-                PALETTE[3].stroke_width(2),
+                [(0.0, y), (t_max, y)],
+                dash,
+                gap,
+                colour.stroke_width(2),
             ))
             .map_err(err)?
-            .label(format!(
-                "kept from fixed obstacles (margin + controller.mpc.static_margin = {berth:.2} m)"
-            ))
-            .legend(|(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[3].stroke_width(2))
+            .label(label)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
             });
     }
     chart

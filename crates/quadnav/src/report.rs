@@ -490,18 +490,14 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
                 p.rate_hz, p.noise_std, p.latency, p.dropout
             )
         };
-        let room = scn.file.controller.mpc.personal_space;
-        let room = if room > 0.0 {
-            format!("; personal space {room} m")
-        } else {
-            String::new()
-        };
-        let berth = scn.file.controller.mpc.static_margin;
-        let room = if berth > 0.0 {
-            format!("{room}; static margin {berth} m")
-        } else {
-            room
-        };
+        let mpc = &scn.file.controller.mpc;
+        let mut room = String::new();
+        if mpc.personal_space > 0.0 {
+            let _ = write!(room, "; personal space {} m", mpc.personal_space);
+        }
+        if mpc.static_margin > 0.0 {
+            let _ = write!(room, "; static margin {} m", mpc.static_margin);
+        }
         let _ = writeln!(
             s,
             "prediction             {:>12}   ({sensing}{room})",

@@ -502,6 +502,8 @@ impl Mpc {
         } else {
             f64::INFINITY
         };
+        // Fixed obstacles' planes keep the static margin too (people's keep `inflate`).
+        let static_inflate = self.inflate + self.cfg.static_margin;
         let world = Arc::clone(&self.world);
         let bounds = world.bounds();
         let mut lo = Vector3::from(bounds.min).add_scalar(self.inflate);
@@ -518,11 +520,10 @@ impl Mpc {
                     // The box distance bounds the true one from below: far by the box means
                     // far, without the exact projection.
                     Some(o) if o < n_static => {
-                        let inflate = self.inflate + self.cfg.static_margin;
-                        if world.obstacle_aabb(o, tk).distance_to_point(&p) - inflate > far {
+                        if world.obstacle_aabb(o, tk).distance_to_point(&p) - static_inflate > far {
                             HalfSpace::UNUSED
                         } else {
-                            halfspaces::half_space(&world, o, &p, inflate)
+                            halfspaces::half_space(&world, o, &p, static_inflate)
                         }
                     }
                     Some(o) => match self.predictor.predict(o - n_static, tk) {
