@@ -367,15 +367,23 @@ impl BoxIndex {
         b: &Vector3<f64>,
         mut hit: impl FnMut(usize) -> bool,
     ) -> bool {
+        let d = b - a;
         if self.boxes.len() < LINEAR_BELOW {
             // Few boxes: the exact test on each is cheaper than visiting cells (measured with
-            // 10 boxes: 56 vs 82 ns).
-            return (0..self.boxes.len()).any(hit);
+            // 10 boxes: 56 vs 82 ns), offered only to the boxes that meet the segment's bounding
+            // box (six comparisons turn most of them away; written as "not apart" so that a
+            // segment with a NaN end is offered every box, as on the grid path).
+            let apart = |bx: &Aabb| {
+                (0..3).any(|k| {
+                    let (below, above) = (bx.min[k] - EPS, bx.max[k] + EPS);
+                    (a[k] < below && b[k] < below) || (a[k] > above && b[k] > above)
+                })
+            };
+            return (0..self.boxes.len()).any(|i| !apart(&self.boxes[i]) && hit(i));
         }
         let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
             return false;
         };
-        let d = b - a;
         let cells2 = d.norm_squared() * grid.inv * grid.inv;
         if !cells2.is_finite() {
             // Nothing to cut: every box is offered (the exact test decides).

@@ -6,7 +6,7 @@ use std::time::Instant;
 use kiddo::{KdTree, SquaredEuclidean};
 use nalgebra::Vector3;
 use quadnav_core::{Aabb, Path};
-use rand::Rng;
+use rand::distributions::{Distribution, Uniform};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -163,9 +163,26 @@ impl Clock {
     }
 }
 
-/// A point drawn uniformly in `bounds`.
-pub(crate) fn sample_uniform(bounds: &Aabb, rng: &mut ChaCha8Rng) -> Vector3<f64> {
-    Vector3::from_fn(|i, _| rng.gen_range(bounds.min[i]..=bounds.max[i]))
+/// Points drawn uniformly in a box. The same numbers as `rng.gen_range(min..=max)` on each axis
+/// (rand's inclusive float range is `Uniform::new_inclusive(..).sample(..)`), with each axis's
+/// scale worked out once per plan instead of once per draw.
+pub(crate) struct BoxSampler([Uniform<f64>; 3]);
+
+impl BoxSampler {
+    /// For `bounds` already checked by [`PlanProblem::check`] (finite, min < max, finite extent).
+    pub(crate) fn new(bounds: &Aabb) -> Self {
+        Self([0, 1, 2].map(|i| Uniform::new_inclusive(bounds.min[i], bounds.max[i])))
+    }
+
+    /// A point drawn uniformly in the box.
+    #[inline]
+    pub(crate) fn sample(&self, rng: &mut ChaCha8Rng) -> Vector3<f64> {
+        Vector3::new(
+            self.0[0].sample(rng),
+            self.0[1].sample(rng),
+            self.0[2].sample(rng),
+        )
+    }
 }
 
 /// `from` moved toward `to` by at most `step` (m).
@@ -182,6 +199,9 @@ pub(crate) fn steer(from: &Vector3<f64>, to: &Vector3<f64>, step: f64) -> Vector
 /// Marks a tree root.
 pub(crate) const NO_PARENT: usize = usize::MAX;
 
+/// Nodes a [`Tree`] holds before its first reallocation.
+const TREE_CAPACITY: usize = 512;
+
 /// A tree of positions with parents and a kd-tree for nearest-neighbour queries.
 pub(crate) struct Tree {
     pub(crate) pos: Vec<Vector3<f64>>,
@@ -191,10 +211,11 @@ pub(crate) struct Tree {
 
 impl Tree {
     pub(crate) fn new(root: Vector3<f64>) -> Self {
+        // Room for the trees of the usual plan, so that growing one rarely reallocates.
         let mut t = Self {
-            pos: Vec::new(),
-            parent: Vec::new(),
-            kd: KdTree::new(),
+            pos: Vec::with_capacity(TREE_CAPACITY),
+            parent: Vec::with_capacity(TREE_CAPACITY),
+            kd: KdTree::with_capacity(TREE_CAPACITY),
         };
         t.add(root, NO_PARENT);
         t
@@ -251,5 +272,25 @@ impl Tree {
             .enumerate()
             .filter(|(_, &p)| p != NO_PARENT)
             .map(|(i, &p)| [self.pos[i].into(), self.pos[p].into()])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn the_box_sampler_draws_what_gen_range_draws() {
+        // Plans stay the same numbers as before the sampler kept its scales.
+        let bounds = Aabb::new([-0.5, -1.25, 0.1], [12.0, 1.25, 2.9]);
+        let sampler = BoxSampler::new(&bounds);
+        let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(7), ChaCha8Rng::seed_from_u64(7));
+        for _ in 0..10_000 {
+            let p = sampler.sample(&mut a);
+            let q = Vector3::from_fn(|i, _| b.gen_range(bounds.min[i]..=bounds.max[i]));
+            assert_eq!(p, q);
+            assert!(bounds.contains(&p));
+        }
     }
 }

@@ -22,7 +22,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::astar::{astar, Search};
 use crate::error::PlanError;
-use crate::planner::{sample_uniform, Clock, Plan, PlanStatus, Planner};
+use crate::planner::{BoxSampler, Clock, Plan, PlanStatus, Planner};
 use crate::problem::PlanProblem;
 use crate::validity::Validity;
 
@@ -82,6 +82,7 @@ impl Planner for Prm {
     ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
+        let sampler = BoxSampler::new(&problem.bounds);
         // Samples are checked exactly (the BVH makes a point check cheap), so no occupancy grid
         // has to be built first.
         let free = |p: &Vector3<f64>| validity.point_valid(p);
@@ -110,7 +111,7 @@ impl Planner for Prm {
                     return Ok(clock.finish(status, Vec::new(), it, pts.len() as u64, validity));
                 }
                 it += 1;
-                let p = sample_uniform(&problem.bounds, rng);
+                let p = sampler.sample(rng);
                 let node = if rng.gen::<f64>() < self.bridge_fraction {
                     // Bridge test (Hsu et al. 2003): two invalid points close together whose
                     // midpoint is valid lie across a narrow passage.

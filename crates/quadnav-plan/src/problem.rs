@@ -33,11 +33,11 @@ impl PlanProblem {
     /// invalid (outside the bounds or inside an inflated obstacle). Every planner calls this first.
     pub fn check(&self, validity: &dyn Validity) -> Result<(), PlanError> {
         let b = &self.bounds;
-        if !(0..3).all(|i| b.min[i].is_finite() && b.max[i].is_finite() && b.min[i] < b.max[i]) {
+        if !(0..3).all(|i| (b.max[i] - b.min[i]).is_finite() && b.min[i] < b.max[i]) {
             return Err(PlanError::config(
                 "bounds",
                 format!(
-                    "min must be below max on every axis, got min {:?} max {:?}",
+                    "min must be below max on every axis, with a finite extent, got min {:?} max {:?}",
                     b.min, b.max
                 ),
             ));

@@ -6,7 +6,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::PlanError;
-use crate::planner::{sample_uniform, steer, Clock, Plan, PlanStatus, Planner, Tree};
+use crate::planner::{steer, BoxSampler, Clock, Plan, PlanStatus, Planner, Tree};
 use crate::problem::PlanProblem;
 use crate::validity::Validity;
 
@@ -34,6 +34,7 @@ impl Planner for Rrt {
     ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
+        let sampler = BoxSampler::new(&problem.bounds);
         let goal = problem.goal;
         let mut tree = Tree::new(problem.start);
         // The start within the tolerance ends the search only when it sees the goal: a path of
@@ -54,7 +55,7 @@ impl Planner for Rrt {
             let sample = if rng.gen::<f64>() < self.goal_bias {
                 goal
             } else {
-                sample_uniform(&problem.bounds, rng)
+                sampler.sample(rng)
             };
             let near = tree.nearest(&sample);
             let new = steer(&tree.pos[near], &sample, self.step);

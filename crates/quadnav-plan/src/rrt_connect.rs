@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::PlanError;
-use crate::planner::{sample_uniform, steer, Clock, Plan, PlanStatus, Planner, Tree};
+use crate::planner::{steer, BoxSampler, Clock, Plan, PlanStatus, Planner, Tree};
 use crate::problem::PlanProblem;
 use crate::validity::Validity;
 
@@ -62,6 +62,7 @@ impl Planner for RrtConnect {
     ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
+        let sampler = BoxSampler::new(&problem.bounds);
         let mut a = Tree::new(problem.start);
         let mut b = Tree::new(problem.goal);
         // `a_is_start` tracks which tree grew from the start after the swaps.
@@ -75,7 +76,7 @@ impl Planner for RrtConnect {
                     .with_tree(a.edges().chain(b.edges())));
             }
             it += 1;
-            let sample = sample_uniform(&problem.bounds, rng);
+            let sample = sampler.sample(rng);
             let near = a.nearest(&sample);
             let new = steer(&a.pos[near], &sample, self.step);
             if new != a.pos[near] && validity.segment_valid(&a.pos[near], &new) {

@@ -10,7 +10,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::PlanError;
-use crate::planner::{sample_uniform, steer, Clock, Plan, PlanStatus, Planner, Tree};
+use crate::planner::{steer, BoxSampler, Clock, Plan, PlanStatus, Planner, Tree};
 use crate::problem::PlanProblem;
 use crate::validity::Validity;
 
@@ -74,6 +74,7 @@ impl Planner for RrtStar {
     ) -> Result<Plan, PlanError> {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
+        let sampler = BoxSampler::new(&problem.bounds);
         let goal = problem.goal;
         let size = Vector3::from(problem.bounds.max) - Vector3::from(problem.bounds.min);
         let gamma = self.gamma(size.x * size.y * size.z);
@@ -98,7 +99,7 @@ impl Planner for RrtStar {
             let sample = if rng.gen::<f64>() < self.goal_bias {
                 goal
             } else {
-                sample_uniform(&problem.bounds, rng)
+                sampler.sample(rng)
             };
             let near = tree.nearest(&sample);
             let new = steer(&tree.pos[near], &sample, self.step);
