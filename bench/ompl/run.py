@@ -139,7 +139,7 @@ def main():
                     for side, r in (("OMPL", orow), ("quadnav", qrow)):
                         label = setting + (f" (step {r['step']} m)" if "step" in r else "")
                         print(f"| {name} | {nboxes} | {planner} | {label} | {side} | {r['success']}/{r['runs']} "
-                              f"| {r['time_ms']:.3f} | {r['checks']:.0f} | {r['length']:.2f} | "
+                              f"| {r['time_ms']:.4g} | {r['checks']:.0f} | {r['length']:.2f} | "
                               f"{f'{ratio:.1f}×' if side == 'quadnav' else ''} |")
             sys.stdout.flush()
 

@@ -47,12 +47,16 @@ impl Search {
 }
 
 /// A* from `source` to `target` over `n` nodes; `neighbours(i, out)` lists (j, edge length),
-/// `pos(i)` gives positions for the heuristic. Expansions count against the clock's budget.
+/// `edge_ok(i, j)` says whether that edge may be used (asked only of an edge that would lower
+/// j's cost, so closed and no-better neighbours cost no check), `pos(i)` gives positions for the
+/// heuristic. Expansions count against the clock's budget.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn astar(
     n: usize,
     source: usize,
     target: usize,
     mut neighbours: impl FnMut(usize, &mut Vec<(usize, f64)>),
+    mut edge_ok: impl FnMut(usize, usize) -> bool,
     pos: impl Fn(usize) -> Vector3<f64>,
     clock: &Clock,
     expansions: &mut u64,
@@ -87,7 +91,7 @@ pub(crate) fn astar(
         neighbours(i, &mut buf);
         for &(j, len) in &buf {
             let cand = g[i] + len;
-            if !closed[j] && cand < g[j] {
+            if !closed[j] && cand < g[j] && edge_ok(i, j) {
                 g[j] = cand;
                 parent[j] = i;
                 open.push(Reverse((
@@ -190,10 +194,8 @@ impl Planner for GridAstar {
                 grid.len(),
                 s,
                 t,
-                |i, out| {
-                    grid.neighbours(i, out);
-                    out.retain(|&(j, _)| !grid.is_blocked(j) && grid.edge_valid(i, j, validity));
-                },
+                |i, out| grid.neighbours(i, out),
+                |i, j| !grid.is_blocked(j) && grid.edge_valid(i, j, validity),
                 |i| grid.center(i),
                 &clock,
                 &mut expansions,

@@ -369,22 +369,29 @@ impl OccupancyGrid {
         !self.covers(p) || !self.blocked[self.index(self.cell_of(p))]
     }
 
-    /// The up to 26 neighbours of cell `idx` with their step lengths, m.
+    /// The up to 26 neighbours of cell `idx` with their step lengths, m (in z, y, x order; the
+    /// offsets that leave the grid skipped).
     pub fn neighbours(&self, idx: usize, out: &mut Vec<(usize, f64)>) {
         out.clear();
         let c = self.coords(idx);
-        for dz in -1i64..=1 {
-            for dy in -1i64..=1 {
-                for dx in -1i64..=1 {
+        // Step lengths by the number of axes moved along.
+        let lens = [0.0, 1.0, 2.0, 3.0].map(|d2: f64| d2.sqrt() * self.resolution);
+        // Per axis, the offsets that stay on the grid: no bounds test per neighbour.
+        let lo = |i: usize| if c[i] == 0 { 0 } else { -1 };
+        let hi = |i: usize| if c[i] + 1 >= self.dims[i] { 0 } else { 1 };
+        let (sy, sz) = (
+            self.dims[0] as isize,
+            (self.dims[0] * self.dims[1]) as isize,
+        );
+        for dz in lo(2)..=hi(2) {
+            for dy in lo(1)..=hi(1) {
+                for dx in lo(0)..=hi(0) {
                     if dx == 0 && dy == 0 && dz == 0 {
                         continue;
                     }
-                    let n = [c[0] as i64 + dx, c[1] as i64 + dy, c[2] as i64 + dz];
-                    if (0..3).any(|i| n[i] < 0 || n[i] >= self.dims[i] as i64) {
-                        continue;
-                    }
-                    let len = ((dx * dx + dy * dy + dz * dz) as f64).sqrt() * self.resolution;
-                    out.push((self.index(n.map(|v| v as usize)), len));
+                    let j = idx as isize + dx + dy * sy + dz * sz;
+                    let len = lens[(dx * dx + dy * dy + dz * dz) as usize];
+                    out.push((j as usize, len));
                 }
             }
         }
@@ -443,6 +450,34 @@ mod tests {
         assert!(!g.is_blocked(g.index([11, 0, 0])));
         assert!(g.is_blocked(g.index([10, 0, 0])));
         assert!(!g.is_occupied(g.index([12, 0, 0])));
+    }
+
+    #[test]
+    fn neighbours_are_the_cells_one_step_away_on_the_grid() {
+        let bounds = Aabb::new([0.0, 0.0, 0.0], [0.65, 0.55, 0.45]);
+        let v = BoxValidity::new(bounds, vec![], 0.0);
+        let g = OccupancyGrid::build(&bounds, 0.1, &v).expect("small grid");
+        assert_eq!(g.dims(), [6, 5, 4]);
+        let mut out = Vec::new();
+        for idx in 0..g.len() {
+            g.neighbours(idx, &mut out);
+            let c = g.coords(idx).map(|v| v as i64);
+            // Brute force: every other cell within one step on each axis, in index order.
+            let mut want = Vec::new();
+            for j in 0..g.len() {
+                let d = g.coords(j).map(|v| v as i64);
+                let steps: Vec<i64> = (0..3).map(|i| (d[i] - c[i]).abs()).collect();
+                if j != idx && steps.iter().all(|&s| s <= 1) {
+                    let n = steps.iter().sum::<i64>() as f64;
+                    want.push((j, n.sqrt() * 0.1));
+                }
+            }
+            assert_eq!(out, want, "cell {c:?}");
+        }
+        g.neighbours(g.index([0, 0, 0]), &mut out);
+        assert_eq!(out.len(), 7);
+        g.neighbours(g.index([2, 2, 2]), &mut out);
+        assert_eq!(out.len(), 26);
     }
 
     /// Hides the boxes, so the grid asks every cell.

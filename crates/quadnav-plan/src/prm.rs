@@ -196,6 +196,7 @@ impl Planner for Prm {
                         out.clear();
                         out.extend(adj[i].iter().map(|&(j, d, _)| (j, d)));
                     },
+                    |_, _| true,
                     |i| pts[i],
                     &clock,
                     &mut expansions,

@@ -535,7 +535,9 @@ impl Mpc {
                                 (at.center + he).into(),
                             );
                             let inflate = self.inflate + at.inflation;
-                            if aabb.distance_to_point(&p) - inflate > far {
+                            // Its personal-space row lies `personal` further out: kept while
+                            // that row is within `far`.
+                            if aabb.distance_to_point(&p) - inflate > far + personal {
                                 HalfSpace::UNUSED
                             } else {
                                 halfspaces::half_space_at(o, shape, &at.center, &p, inflate)
@@ -545,7 +547,9 @@ impl Mpc {
                     },
                     None => HalfSpace::UNUSED,
                 };
-                let hs = if hs.obstacle.is_some() && hs.normal.dot(&p) - hs.offset > far {
+                let observed = hs.obstacle.is_some_and(|o| o >= n_static);
+                let reach = if observed { far + personal } else { far };
+                let hs = if hs.obstacle.is_some() && hs.normal.dot(&p) - hs.offset > reach {
                     HalfSpace::UNUSED
                 } else {
                     hs
@@ -558,7 +562,6 @@ impl Mpc {
                     });
                     self.owners.push(RowOwner::Obstacle(idx));
                     // An observed obstacle's personal space: the same plane, pushed out.
-                    let observed = hs.obstacle.is_some_and(|o| o >= n_static);
                     if observed && personal > 0.0 {
                         self.qp.states[k - 1].soft.push(SoftHalfSpace {
                             n: hs.normal,
