@@ -3,7 +3,8 @@
 //! 0.14 m from the person; with 0.45 m it swings out and keeps about half a metre, then returns
 //! to the line and reaches its end. A pillar in the same place gets no personal space (the room
 //! is for observed obstacles, i.e. people), so the flight past it does not change; the static
-//! margin is the reverse (a wider berth of the pillar, none of the person).
+//! margin is the reverse (a wider berth of the pillar, none of the person). A person's rows are
+//! kept while the personal-space row is within the MPC's 1 m far test.
 mod common;
 
 use std::sync::Arc;
@@ -155,4 +156,69 @@ fn the_static_margin_widens_the_berth_of_a_pillar_not_of_a_person() {
         (end - Vector3::new(LENGTH, 0.0, 0.9)).norm() < 0.1,
         "did not reach the end of the line: {end:?}"
     );
+}
+
+/// Soft rows per stage of the MPC's second step (a plan exists, so far half-spaces are left out)
+/// for a drone hovering `clear` m beyond the inflated surface of a person observed standing
+/// straight ahead of it, with `personal_space`.
+fn rows_per_stage(clear: f64, personal_space: f64) -> Vec<usize> {
+    use quadnav_control::{Mpc, MpcConfig, PredictionConfig};
+    use quadnav_core::{Hover, Observation, Vehicle};
+    let world = Arc::new(
+        World::new(
+            Aabb::new([-4.0, -4.0, -4.0], [8.0, 4.0, 6.0]),
+            false,
+            G,
+            vec![person()],
+        )
+        .expect("valid"),
+    );
+    let cfg = MpcConfig {
+        personal_space,
+        ..MpcConfig::default()
+    };
+    let mut mpc = Mpc::new(
+        &cfg,
+        &Vehicle::cf2x(),
+        world.clone(),
+        world.tracked(),
+        &PredictionConfig::default(),
+    )
+    .expect("builds");
+    // The person's axis at x = 2; the drone on the x axis, `clear` beyond 0.25 m + inflation.
+    let x = 2.0 - 0.25 - mpc.inflation() - clear;
+    let here = Vector3::new(x, 0.45, 0.9);
+    let hover = Hover {
+        pos: here,
+        duration: 10.0,
+    };
+    let s = State::at_rest(here);
+    for t in [0.0, mpc.dt()] {
+        mpc.observe(&[Observation {
+            id: 0,
+            stamp: t,
+            pos: Vector3::new(2.0, 0.45, 0.9),
+            vel: Vector3::zeros(),
+            accel_rms: 0.0,
+            pos_std: 0.0,
+            velocity_known: true,
+        }]);
+        mpc.step(t, &s, &hover).expect("step");
+    }
+    mpc.problem()
+        .states
+        .iter()
+        .map(|st| st.soft.len())
+        .collect()
+}
+
+#[test]
+fn a_personal_space_row_stays_while_it_is_within_the_far_test() {
+    // 1.2 m beyond the person's half-space: past the 1 m far test of the first row, but 0.75 m
+    // from its personal-space row (0.45 m further out), so both rows are kept at every step.
+    assert!(rows_per_stage(1.2, 0.45).iter().all(|&n| n == 2));
+    // Without personal space the first row alone is tested and left out.
+    assert!(rows_per_stage(1.2, 0.0).iter().all(|&n| n == 0));
+    // More than 1 m beyond the personal-space row too: both left out.
+    assert!(rows_per_stage(1.6, 0.45).iter().all(|&n| n == 0));
 }
