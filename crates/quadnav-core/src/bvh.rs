@@ -371,8 +371,9 @@ impl BoxIndex {
         if self.boxes.len() < LINEAR_BELOW {
             // Few boxes: the exact test on each is cheaper than visiting cells (measured with
             // 10 boxes: 56 vs 82 ns), offered only to the boxes that meet the segment's bounding
-            // box (six comparisons turn most of them away; written as "not apart" so that a
-            // segment with a NaN end is offered every box, as on the grid path).
+            // box (up to four comparisons per axis turn most of them away; written as "not
+            // apart", so an axis with a NaN end never turns a box away, and on the finite axes
+            // the test agrees with the exact one, which skips NaN axes too).
             let apart = |bx: &Aabb| {
                 (0..3).any(|k| {
                     let (below, above) = (bx.min[k] - EPS, bx.max[k] + EPS);

@@ -33,7 +33,9 @@ impl PlanProblem {
     /// invalid (outside the bounds or inside an inflated obstacle). Every planner calls this first.
     pub fn check(&self, validity: &dyn Validity) -> Result<(), PlanError> {
         let b = &self.bounds;
-        if !(0..3).all(|i| (b.max[i] - b.min[i]).is_finite() && b.min[i] < b.max[i]) {
+        // The extent must stay finite through the uniform sampler's scale, extent / (1 − 2⁻⁵²).
+        let sampleable = |i: usize| ((b.max[i] - b.min[i]) / (1.0 - f64::EPSILON)).is_finite();
+        if !(0..3).all(|i| sampleable(i) && b.min[i] < b.max[i]) {
             return Err(PlanError::config(
                 "bounds",
                 format!(

@@ -99,21 +99,25 @@ fn bad_config_is_rejected_with_its_key() {
 
 #[test]
 fn bounds_whose_extent_overflows_are_rejected_by_every_planner() {
-    // Finite corners 2e308 apart: sampling them would overflow, so the problem is refused.
+    // Finite corners 2e308 apart (an infinite extent), and exactly f64::MAX apart (a finite
+    // extent whose sampling scale overflows): both refused, not a panic in the sampler.
     let world = common::corridor();
     let v = common::validity(&world);
-    let problem = PlanProblem {
-        bounds: quadnav_core::Aabb::new([-1e308, -1.0, 0.0], [1e308, 1.0, 3.0]),
-        ..common::problem()
-    };
-    for alg in Algorithm::ALL {
-        let e = planner_for(alg, &PlannerConfig::default())
-            .plan(&problem, &v, &mut ChaCha8Rng::seed_from_u64(0))
-            .expect_err("an overflowing extent must be refused");
-        assert!(
-            e.to_string().contains("finite extent"),
-            "{}: {e}",
-            alg.name()
-        );
+    let half = f64::MAX / 2.0;
+    for (lo, hi) in [(-1e308, 1e308), (-half, half)] {
+        let problem = PlanProblem {
+            bounds: quadnav_core::Aabb::new([lo, -1.0, 0.0], [hi, 1.0, 3.0]),
+            ..common::problem()
+        };
+        for alg in Algorithm::ALL {
+            let e = planner_for(alg, &PlannerConfig::default())
+                .plan(&problem, &v, &mut ChaCha8Rng::seed_from_u64(0))
+                .expect_err("an overflowing extent must be refused");
+            assert!(
+                e.to_string().contains("finite extent"),
+                "{}: {e}",
+                alg.name()
+            );
+        }
     }
 }

@@ -7,7 +7,7 @@
 //!
 //! - obstacles: for the M nearest convex parts and k = 1 … N, the separating plane nᵀp_k ≥ b
 //!   around the linearisation point (left out at a step where that point is more than
-//!   `FAR_HALF_SPACE` clear of it);
+//!   `FAR_HALF_SPACE` clear of it, or of an observed obstacle's personal-space row);
 //! - the floor (with ground) and the flight box: p_k within the world bounds shrunk by the
 //!   drone's radius, each side present at the steps where the linearisation point comes within
 //!   `BOUND_NEAR` of it.
@@ -37,7 +37,9 @@ pub use predict::{Predicted, Predictor};
 pub const ACTIVE_SLACK: f64 = 1e-6;
 /// A half-space whose linearisation point p̄_k lies farther than this (m) on its free side is
 /// left out at that step, when p̄ is the previous plan: the plan moves far less than this between
-/// steps, so such a row never binds, but it cost clarabel ~1 interior-point iteration in 8.
+/// steps, so such a row never binds, but it cost clarabel ~1 interior-point iteration in 8. For
+/// an observed obstacle the distance is taken to its personal-space row (the plane pushed out by
+/// `personal_space`), so that row is kept wherever it is within this.
 const FAR_HALF_SPACE: f64 = 1.0;
 /// A side of the flight box (or the floor) enters a step's problem when the linearisation point
 /// is within this distance (m) of it.
