@@ -367,7 +367,6 @@ impl BoxIndex {
         b: &Vector3<f64>,
         mut hit: impl FnMut(usize) -> bool,
     ) -> bool {
-        let d = b - a;
         if self.boxes.len() < LINEAR_BELOW {
             // Few boxes: the exact test on each is cheaper than visiting cells (measured with
             // 10 boxes: 56 vs 82 ns), offered only to the boxes that meet the segment's bounding
@@ -385,6 +384,7 @@ impl BoxIndex {
         let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
             return false;
         };
+        let d = b - a;
         let cells2 = d.norm_squared() * grid.inv * grid.inv;
         if !cells2.is_finite() {
             // Nothing to cut: every box is offered (the exact test decides).
