@@ -280,6 +280,13 @@ pub struct MpcConfig {
     /// lag, so a plan that brakes hard along a fixed obstacle's plane is flown a few centimetres
     /// past it; this keeps that overshoot off the obstacle without pushing people's planes out.
     pub static_margin: f64,
+    /// Barrier time τ of observed obstacles (people), s (default 0: off). Each observed
+    /// obstacle's half-space nᵀp ≥ b gets a row on the state too, nᵀ(v − v_o) ≥ −(nᵀp − b)/τ
+    /// (v_o: the obstacle's predicted velocity at that stage), priced like the half-space: the
+    /// plan may close on a person only as fast as its distance allows (a discrete control
+    /// barrier function), so it does not dart through a gap or flee at speed along a crowd.
+    pub barrier_time: f64,
+
     /// Personal space kept around observed obstacles (people) beyond `obstacle_margin`, m
     /// (default 0: off). Each observed obstacle's half-space gets a second, cheaper row pushed
     /// out by this much: the drone keeps its distance from people when it can, and gives the
@@ -320,6 +327,8 @@ impl Default for MpcConfig {
             obstacle_range: 3.0,
             obstacle_margin: 0.05,
             static_margin: 0.0,
+            barrier_time: 0.0,
+
             slack_linear: 1000.0,
             slack_quadratic: 1000.0,
             personal_space: 0.0,
@@ -389,6 +398,7 @@ impl MpcConfig {
         range(&k("obstacle_range"), self.obstacle_range, 0.0, 1e4, "m")?;
         range(&k("obstacle_margin"), self.obstacle_margin, 0.0, 10.0, "m")?;
         range(&k("static_margin"), self.static_margin, 0.0, 10.0, "m")?;
+        range(&k("barrier_time"), self.barrier_time, 0.0, 10.0, "s")?;
         range(
             &k("slack_linear"),
             self.slack_linear,

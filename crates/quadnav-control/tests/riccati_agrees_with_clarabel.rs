@@ -32,6 +32,13 @@ const PRICE: SlackWeight = SlackWeight {
 /// half-space binds), a far wall (inactive) and a floor row with its own (higher) price; with
 /// `full_r`, an input weight with off-diagonal terms.
 fn staged(n: usize, obstacles: bool, full_r: bool) -> OcpQp {
+    staged_with(n, obstacles, full_r, false)
+}
+
+/// [`staged`], with `velocity` rows on the state too: a speed cap v_x ≤ 0.4 m/s (the reference
+/// flies at 0.5) and a barrier-style row on the pillar, nᵀp + τ nᵀv ≥ b (τ = 0.5 s): the plan
+/// may close on the pillar's plane only as fast as its distance allows. Both bind.
+fn staged_with(n: usize, obstacles: bool, full_r: bool, velocity: bool) -> OcpQp {
     let dt = 1.0 / 48.0;
     let mut a = Matrix6::identity();
     for i in 0..3 {
@@ -63,7 +70,11 @@ fn staged(n: usize, obstacles: bool, full_r: bool) -> OcpQp {
     };
     let mut qp = OcpQp::new(n, input, state);
     qp.states[n - 1].q = q * 5.0;
-    qp.x0 = Vector6::new(0.0, 0.05, 0.5, 0.3, 0.0, 0.0);
+    // With velocity rows the start is at the reference height: the climb at full thrust of the
+    // other cases ends with one thrust bound met only to the mean-complementarity tolerance
+    // (7.8e-5 off it, λ = 0.017), which is the same in every case and not what these rows test.
+    let z0 = if velocity { 0.6 } else { 0.5 };
+    qp.x0 = Vector6::new(0.0, 0.05, z0, 0.3, 0.0, 0.0);
     for k in 0..n {
         let t = (k + 1) as f64 * dt;
         qp.states[k].x_ref = Vector6::new(0.5 * t, 0.0, 0.6, 0.5, 0.0, 0.0);
@@ -71,24 +82,36 @@ fn staged(n: usize, obstacles: bool, full_r: bool) -> OcpQp {
             let p = Vector3::new(0.5 * t, 0.02, 0.6);
             let c = Vector3::new(0.4, -0.1, 0.6);
             let nrm = (p - c).normalize();
-            qp.states[k].soft.push(SoftHalfSpace {
-                n: nrm,
-                b: nrm.dot(&c) + 0.3,
-                weight: PRICE,
-            });
-            qp.states[k].soft.push(SoftHalfSpace {
-                n: Vector3::new(0.0, -1.0, 0.0),
-                b: -1.4,
-                weight: PRICE,
-            });
-            qp.states[k].soft.push(SoftHalfSpace {
-                n: Vector3::z(),
-                b: 0.55,
-                weight: SlackWeight {
+            qp.states[k]
+                .soft
+                .push(SoftHalfSpace::on_position(nrm, nrm.dot(&c) + 0.3, PRICE));
+            if velocity {
+                qp.states[k].soft.push(SoftHalfSpace {
+                    n: Vector3::zeros(),
+                    nv: -Vector3::x(),
+                    b: -0.4,
+                    weight: PRICE,
+                });
+                qp.states[k].soft.push(SoftHalfSpace {
+                    n: nrm,
+                    nv: nrm * 0.5,
+                    b: nrm.dot(&c) + 0.3,
+                    weight: PRICE,
+                });
+            }
+            qp.states[k].soft.push(SoftHalfSpace::on_position(
+                Vector3::new(0.0, -1.0, 0.0),
+                -1.4,
+                PRICE,
+            ));
+            qp.states[k].soft.push(SoftHalfSpace::on_position(
+                Vector3::z(),
+                0.55,
+                SlackWeight {
                     linear: 1e4,
                     quadratic: 1e4,
                 },
-            });
+            ));
         }
     }
     qp
@@ -156,6 +179,7 @@ fn clarabel_inputs(qp: &OcpQp) -> Vec<f64> {
             p[si][si] = 2.0 * h.weight.quadratic;
             q[si] = h.weight.linear;
             let mut r: Vec<(usize, f64)> = (0..3).map(|i| (ix(k) + i, -h.n[i])).collect();
+            r.extend((0..3).map(|i| (ix(k) + 3 + i, -h.nv[i])));
             r.push((si, -1.0));
             rows.push(r);
             rhs.push(-h.b);
@@ -214,8 +238,14 @@ fn worst_difference(qp: &OcpQp, sol: &OcpSolution, reference: &[f64]) -> f64 {
 
 #[test]
 fn same_minimiser_as_clarabel_with_and_without_half_spaces() {
-    for (obstacles, full_r) in [(false, false), (true, false), (true, true)] {
-        let qp = staged(48, obstacles, full_r);
+    for (obstacles, full_r, velocity) in [
+        (false, false, false),
+        (true, false, false),
+        (true, true, false),
+        (true, false, true),
+        (true, true, true),
+    ] {
+        let qp = staged_with(48, obstacles, full_r, velocity);
         let mut ric = RiccatiSolver::new(IpmSettings::default());
         let sol = ric.solve(&qp, None).expect("solves").clone();
         assert_eq!(sol.status, Some(QpStatus::Solved));
@@ -228,13 +258,13 @@ fn same_minimiser_as_clarabel_with_and_without_half_spaces() {
         let kkt = kkt_residuals(&qp, &sol);
         assert!(
             kkt.primal < 1e-6 && kkt.dual < 1e-6 && kkt.gap < 1e-8,
-            "obstacles {obstacles}, full R {full_r}: {kkt:?}"
+            "obstacles {obstacles}, full R {full_r}, velocity {velocity}: {kkt:?}"
         );
         let reference = clarabel_inputs(&qp);
         let worst = worst_difference(&qp, &sol, &reference);
         assert!(
             worst < 1e-5,
-            "obstacles {obstacles}, full R {full_r}: worst input difference {worst}"
+            "obstacles {obstacles}, full R {full_r}, velocity {velocity}: worst input difference {worst}"
         );
         // The crate's adapter hands the same problem to clarabel: same minimiser, and its
         // solution passes the same check.
@@ -261,6 +291,37 @@ fn same_minimiser_as_clarabel_with_and_without_half_spaces() {
                 sol.u.iter().any(|u| u[1].abs() > 1e-3),
                 "the plan should steer"
             );
+        }
+        // The velocity rows bind: the cap holds the plan at 0.4 m/s (without it, it flies
+        // faster), and the barrier row has a multiplier.
+        let vx_max = sol.x.iter().map(|x| x[3]).fold(f64::MIN, f64::max);
+        let mut without = qp.clone();
+        for st in &mut without.states {
+            st.soft.retain(|h| h.nv == Vector3::zeros());
+        }
+        let free = RiccatiSolver::new(IpmSettings::default())
+            .solve(&without, None)
+            .expect("solves")
+            .x
+            .iter()
+            .map(|x| x[3])
+            .fold(f64::MIN, f64::max);
+        if velocity {
+            assert!(
+                (vx_max - 0.4).abs() < 1e-4,
+                "full R {full_r}: capped at {vx_max}"
+            );
+            assert!(free > 0.45, "uncapped {free}");
+            let slack = sol.slack.iter().copied().fold(0.0, f64::max);
+            assert!(slack < 1e-6, "the rows can be met exactly: {slack}");
+            // Rows per stage: pillar, cap, barrier, wall, floor.
+            let barrier = (0..48).map(|k| sol.lam_soft[5 * k + 2]).fold(0.0, f64::max);
+            assert!(
+                barrier > 1e-3,
+                "the barrier row binds somewhere: λ {barrier}"
+            );
+        } else {
+            assert_eq!(vx_max, free);
         }
     }
 }

@@ -120,6 +120,8 @@ pub struct PredictionJson<'a> {
     pub perception: &'a quadnav_sim::perception::PerceptionConfig,
     /// The MPC's personal space around observed obstacles (`controller.mpc.personal_space`), m.
     pub personal_space_m: f64,
+    /// τ of the MPC's barrier rows on observed obstacles (`controller.mpc.barrier_time`; 0: none), s.
+    pub barrier_time_s: f64,
 }
 
 /// Planner summary in `metrics.json`.
@@ -256,6 +258,7 @@ pub fn metrics_json<'a>(scn: &'a Scenario, ep: &'a Episode, seed: u64) -> Metric
             config: &scn.file.controller.prediction,
             perception: &scn.file.perception,
             personal_space_m: scn.file.controller.mpc.personal_space,
+            barrier_time_s: scn.file.controller.mpc.barrier_time,
         },
         replans: &ep.replans,
         wall_time_s: WallJson {
@@ -497,6 +500,9 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
         }
         if mpc.static_margin > 0.0 {
             let _ = write!(room, "; static margin {} m", mpc.static_margin);
+        }
+        if mpc.barrier_time > 0.0 {
+            let _ = write!(room, "; barrier rows τ {} s", mpc.barrier_time);
         }
         let _ = writeln!(
             s,

@@ -85,6 +85,11 @@ case!(bad_vehicle_file, "vehicle.mass");
 case!(unknown_planner, "dijkstra");
 case!(bad_planner_step, "planner.rrt.step");
 case!(bad_controller_horizon, "controller.mpc.horizon");
+case!(
+    bad_barrier_time,
+    "controller.mpc.barrier_time",
+    "must be in"
+);
 case!(bad_sim_dt, "sim.dt");
 case!(unknown_sim_switch, "wind");
 case!(

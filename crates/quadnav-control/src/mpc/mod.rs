@@ -2,12 +2,14 @@
 //! x_1 … x_N and inputs u_0 … u_{N−1}:
 //! minimise Σ_{k<N} ‖x_k − r_k‖²_Q + ‖u_k‖²_R + ‖x_N − r_N‖²_P + Σ (ρ₁ s + ρ₂ s²)
 //! subject to x_0 = measured state, x_{k+1} = A x_k + B u_k, input bounds consistent with the
-//! vehicle (see [`Mpc::input_bounds`]), and soft half-spaces on the positions, every one with its
+//! vehicle (see [`Mpc::input_bounds`]), and soft half-spaces on the states, every one with its
 //! own slack prices:
 //!
 //! - obstacles: for the M nearest convex parts and k = 1 … N, the separating plane nᵀp_k ≥ b
 //!   around the linearisation point (left out at a step where that point is more than
-//!   `FAR_HALF_SPACE` clear of it, or of an observed obstacle's personal-space row);
+//!   `FAR_HALF_SPACE` clear of it, or of an observed obstacle's personal-space row); an observed
+//!   obstacle's plane may carry a personal-space row (pushed out) and a barrier row on the
+//!   state, nᵀ(v_k − v_o) ≥ −(nᵀp_k − b)/τ (`barrier_time`);
 //! - the floor (with ground) and the flight box: p_k within the world bounds shrunk by the
 //!   drone's radius, each side present at the steps where the linearisation point comes within
 //!   `BOUND_NEAR` of it.
@@ -70,6 +72,8 @@ enum RowOwner {
     Bound,
     /// The personal-space row of an observed obstacle's half-space (never counted active).
     PersonalSpace,
+    /// The barrier row of an observed obstacle's half-space (never counted active).
+    Barrier,
 }
 
 /// The MPC position controller.
@@ -154,7 +158,7 @@ impl Mpc {
         let state = StateStage {
             q: q_mat * 2.0,
             x_ref: Vector6::zeros(),
-            soft: Vec::with_capacity(2 * slots + 6),
+            soft: Vec::with_capacity(3 * slots + 6),
         };
         let mut qp = OcpQp::new(n, input, state);
         if let Some(last) = qp.states.last_mut() {
@@ -193,7 +197,7 @@ impl Mpc {
             selected: vec![None; slots],
             planes: vec![HalfSpace::UNUSED; slots * n],
             plane_slack: vec![0.0; slots * n],
-            owners: Vec::with_capacity(n * (2 * slots + 6)),
+            owners: Vec::with_capacity(n * (3 * slots + 6)),
             active: 0,
             active_bounds: 0,
             fallbacks: 0,
@@ -409,7 +413,7 @@ impl Mpc {
                     match owner {
                         RowOwner::Obstacle(_) => self.active += 1,
                         RowOwner::Bound => self.active_bounds += 1,
-                        RowOwner::PersonalSpace => {}
+                        RowOwner::PersonalSpace | RowOwner::Barrier => {}
                     }
                 }
             }
@@ -506,6 +510,7 @@ impl Mpc {
         };
         // Fixed obstacles' planes keep the static margin too (people's keep `inflate`).
         let static_inflate = self.inflate + self.cfg.static_margin;
+        let barrier = self.cfg.barrier_time;
         let world = Arc::clone(&self.world);
         let bounds = world.bounds();
         let mut lo = Vector3::from(bounds.min).add_scalar(self.inflate);
@@ -518,6 +523,7 @@ impl Mpc {
             let p = self.lin[k];
             for i in 0..self.slots {
                 let idx = (k - 1) * self.slots + i;
+                let mut obstacle_vel = None;
                 let hs = match self.selected[i] {
                     // The box distance bounds the true one from below: far by the box means
                     // far, without the exact projection.
@@ -537,6 +543,12 @@ impl Mpc {
                                 (at.center + he).into(),
                             );
                             let inflate = self.inflate + at.inflation;
+                            if barrier > 0.0 {
+                                obstacle_vel = self
+                                    .predictor
+                                    .predict(o - n_static, tk + self.dt)
+                                    .map(|next| (next.center - at.center) / self.dt);
+                            }
                             // Its personal-space row lies `personal` further out: kept while
                             // that row is within `far`.
                             if aabb.distance_to_point(&p) - inflate > far + personal {
@@ -557,20 +569,31 @@ impl Mpc {
                     hs
                 };
                 if hs.obstacle.is_some() {
-                    self.qp.states[k - 1].soft.push(SoftHalfSpace {
-                        n: hs.normal,
-                        b: hs.offset,
-                        weight: obstacle_price,
-                    });
+                    self.qp.states[k - 1].soft.push(SoftHalfSpace::on_position(
+                        hs.normal,
+                        hs.offset,
+                        obstacle_price,
+                    ));
                     self.owners.push(RowOwner::Obstacle(idx));
                     // An observed obstacle's personal space: the same plane, pushed out.
                     if observed && personal > 0.0 {
+                        self.qp.states[k - 1].soft.push(SoftHalfSpace::on_position(
+                            hs.normal,
+                            hs.offset + personal,
+                            personal_price,
+                        ));
+                        self.owners.push(RowOwner::PersonalSpace);
+                    }
+                    // Its barrier row: nᵀp + τ nᵀv ≥ b + τ nᵀv_o, the plan closing on the
+                    // plane no faster than its distance to it over τ.
+                    if let Some(v_o) = obstacle_vel.filter(|v| v.iter().all(|c| c.is_finite())) {
                         self.qp.states[k - 1].soft.push(SoftHalfSpace {
                             n: hs.normal,
-                            b: hs.offset + personal,
-                            weight: personal_price,
+                            nv: hs.normal * barrier,
+                            b: hs.offset + barrier * hs.normal.dot(&v_o),
+                            weight: obstacle_price,
                         });
-                        self.owners.push(RowOwner::PersonalSpace);
+                        self.owners.push(RowOwner::Barrier);
                     }
                 }
                 self.planes[idx] = hs;
@@ -579,19 +602,19 @@ impl Mpc {
                 let mut e = Vector3::zeros();
                 e[axis] = 1.0;
                 if p[axis] - lo[axis] < BOUND_NEAR {
-                    self.qp.states[k - 1].soft.push(SoftHalfSpace {
-                        n: e,
-                        b: lo[axis],
-                        weight: bound_price,
-                    });
+                    self.qp.states[k - 1].soft.push(SoftHalfSpace::on_position(
+                        e,
+                        lo[axis],
+                        bound_price,
+                    ));
                     self.owners.push(RowOwner::Bound);
                 }
                 if hi[axis] - p[axis] < BOUND_NEAR {
-                    self.qp.states[k - 1].soft.push(SoftHalfSpace {
-                        n: -e,
-                        b: -hi[axis],
-                        weight: bound_price,
-                    });
+                    self.qp.states[k - 1].soft.push(SoftHalfSpace::on_position(
+                        -e,
+                        -hi[axis],
+                        bound_price,
+                    ));
                     self.owners.push(RowOwner::Bound);
                 }
             }

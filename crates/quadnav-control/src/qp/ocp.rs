@@ -4,7 +4,8 @@
 //! ```text
 //! min  Σ_{k=0}^{N−1} ½‖u_k − ū_k‖²_{R_k} + Σ_{k=1}^{N} ½‖x_k − x̄_k‖²_{Q_k} + Σ_{k,j} (ρ₁ s_kj + ρ₂ s_kj²)
 //! s.t. x_0 given,   x_{k+1} = A_k x_k + B_k u_k + c_k,   u_lo,k ≤ u_k ≤ u_hi,k,
-//!      n_kjᵀ p_k ≥ b_kj − s_kj,   s_kj ≥ 0          (p_k = x_k[0..3], the position)
+//!      n_kjᵀ p_k + m_kjᵀ v_k ≥ b_kj − s_kj,   s_kj ≥ 0   (x_k = [p_k, v_k]; m = 0 for a row on
+//!                                                     the position only)
 //! ```
 //!
 //! Stage N's Q is the terminal weight. Every soft half-space carries its own slack weights (ρ₁,
@@ -29,15 +30,38 @@ pub struct SlackWeight {
     pub quadratic: f64,
 }
 
-/// A soft half-space nᵀp ≥ b − s on the position of one state stage.
+/// A soft half-space nᵀp + mᵀv ≥ b − s on the state of one state stage (its position p and
+/// velocity v; most rows have m = 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SoftHalfSpace {
     /// Normal (unit or not), acting on p = x[0..3].
     pub n: Vector3<f64>,
+    /// Velocity part m, acting on v = x[3..6] (zero for a row on the position only), s.
+    pub nv: Vector3<f64>,
     /// Offset, m.
     pub b: f64,
     /// Slack prices.
     pub weight: SlackWeight,
+}
+
+impl SoftHalfSpace {
+    /// A row on the position only: nᵀp ≥ b − s.
+    pub fn on_position(n: Vector3<f64>, b: f64, weight: SlackWeight) -> Self {
+        Self {
+            n,
+            nv: Vector3::zeros(),
+            b,
+            weight,
+        }
+    }
+
+    /// nᵀp + mᵀv at state `x`.
+    #[inline]
+    pub fn value(&self, x: &Vector6<f64>) -> f64 {
+        let p = x.fixed_rows::<3>(0);
+        let v = x.fixed_rows::<3>(3);
+        self.n.dot(&p) + self.nv.dot(&v)
+    }
 }
 
 /// Dynamics, input cost and input bounds of input stage k (x_k, u_k → x_{k+1}).
@@ -66,7 +90,7 @@ pub struct StateStage {
     pub q: Matrix6<f64>,
     /// State reference x̄_k.
     pub x_ref: Vector6<f64>,
-    /// Soft half-spaces on p_k.
+    /// Soft half-spaces on x_k.
     pub soft: Vec<SoftHalfSpace>,
 }
 
@@ -149,7 +173,7 @@ impl OcpQp {
                 return Err(bad(format!("state stage {} has a non-finite value", k + 1)));
             }
             for h in &s.soft {
-                let ok = h.n.iter().all(|v| v.is_finite())
+                let ok = h.n.iter().chain(h.nv.iter()).all(|v| v.is_finite())
                     && h.b.is_finite()
                     && h.weight.linear.is_finite()
                     && h.weight.linear >= 0.0
@@ -305,7 +329,7 @@ pub trait OcpSolver: Send {
 }
 
 /// Costates π_1..π_N of `sol` (index k − 1): the multipliers of the dynamics that make the
-/// states' stationarity hold exactly, π_k = Q_k(x_k − x̄_k) − Σ_j λ_kj n_kj + A_kᵀ π_{k+1}.
+/// states' stationarity hold exactly, π_k = Q_k(x_k − x̄_k) − Σ_j λ_kj [n_kj; m_kj] + A_kᵀ π_{k+1}.
 pub fn costates(qp: &OcpQp, sol: &OcpSolution) -> Vec<Vector6<f64>> {
     let n = qp.horizon();
     let mut pi = vec![Vector6::zeros(); n];
@@ -321,6 +345,7 @@ pub fn costates(qp: &OcpQp, sol: &OcpSolution) -> Vec<Vector6<f64>> {
             let l = sol.lam_soft[start[k] + j];
             for i in 0..3 {
                 g[i] -= l * h.n[i];
+                g[3 + i] -= l * h.nv[i];
             }
         }
         if k + 1 < n {
@@ -400,14 +425,13 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &OcpSolution) -> Residuals {
             .max(bpi.amax())
             .max(sol.lam_hi[k].amax())
             .max(sol.lam_lo[k].amax());
-        let p = sol.x[k].fixed_rows::<3>(0).into_owned();
         for (j, h) in qp.states[k].soft.iter().enumerate() {
             let (s, la, lb) = (
                 sol.slack[j0 + j],
                 sol.lam_soft[j0 + j],
                 sol.lam_slack[j0 + j],
             );
-            let margin = h.n.dot(&p) + s - h.b;
+            let margin = h.value(&sol.x[k]) + s - h.b;
             rp = rp.max(-margin).max(-s);
             sp = sp.max(h.b.abs());
             rd = rd.max(-la).max(-lb);

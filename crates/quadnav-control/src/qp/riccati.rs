@@ -64,10 +64,14 @@ const COLD_SLACK: f64 = 0.1;
 /// See [`COLD_SLACK`].
 const COLD_SOFT_MULTIPLIER: f64 = 10.0;
 
-/// One soft half-space row pair: A (b − nᵀp − s + w_A = 0) and B (−s + w_B = 0), with its slack s.
+/// One soft half-space row pair: A (b − nᵀp − mᵀv − s + w_A = 0) and B (−s + w_B = 0), with its
+/// slack s.
 #[derive(Debug, Clone, Copy, Default)]
 struct SoftRow {
     n: Vector3<f64>,
+    /// Velocity part m (used only when `has_v`: rows on the position alone keep the 3 × 3 work).
+    nv: Vector3<f64>,
+    has_v: bool,
     b: f64,
     rho1: f64,
     rho2: f64,
@@ -169,6 +173,8 @@ impl Workspace {
             self.soft_start.push(self.soft.len());
             self.soft.extend(st.soft.iter().map(|h| SoftRow {
                 n: h.n,
+                nv: h.nv,
+                has_v: h.nv != Vector3::zeros(),
                 b: h.b,
                 rho1: h.weight.linear,
                 rho2: h.weight.quadratic,
@@ -511,9 +517,9 @@ fn ipm(
     }
     rollout(qp, sh, ws);
     for k in 0..n {
-        let p = ws.x[k].fixed_rows::<3>(0).into_owned();
+        let x = ws.x[k];
         for r in &mut ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
-            let viol = r.b - r.n.dot(&p);
+            let viol = r.b - r.value(&x);
             if mu0 > 0.0 {
                 // Warm: centred at μ₀ with the slack's own stationarity 2ρ₂s + ρ₁ = λ_A + λ_B
                 // holding. A satisfied half-space (viol ≤ 0) has s ≈ 0 and λ_B ≈ ρ₁, a violated
@@ -677,10 +683,23 @@ fn box_residuals(
     (u + b.whi - is.u_hi, is.u_lo - u + b.wlo)
 }
 
-/// Row residuals of a soft row pair at position p: (A, B).
+impl SoftRow {
+    /// nᵀp (+ mᵀv) at state `x`.
+    #[inline]
+    fn value(&self, x: &Vector6<f64>) -> f64 {
+        let p = self.n.dot(&x.fixed_rows::<3>(0));
+        if self.has_v {
+            p + self.nv.dot(&x.fixed_rows::<3>(3))
+        } else {
+            p
+        }
+    }
+}
+
+/// Row residuals of a soft row pair at state x: (A, B).
 #[inline]
-fn soft_residuals(r: &SoftRow, p: &Vector3<f64>) -> (f64, f64) {
-    (r.b - r.n.dot(p) - r.s + r.wa, -r.s + r.wb)
+fn soft_residuals(r: &SoftRow, x: &Vector6<f64>) -> (f64, f64) {
+    (r.b - r.value(x) - r.s + r.wa, -r.s + r.wb)
 }
 
 /// The residuals of the current iterate, scaled as [`ocp::kkt_residuals`] scales them: primal
@@ -699,12 +718,17 @@ fn residuals(qp: &OcpQp, sh: &[StageShape], ws: &mut Workspace, m_rows: f64) -> 
         } else {
             st.q * e
         };
-        let p = ws.x[k].fixed_rows::<3>(0).into_owned();
+        let x = ws.x[k];
         for r in &ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
             for i in 0..3 {
                 g[i] -= r.la * r.n[i];
             }
-            let (ra, rb) = soft_residuals(r, &p);
+            if r.has_v {
+                for i in 0..3 {
+                    g[3 + i] -= r.la * r.nv[i];
+                }
+            }
+            let (ra, rb) = soft_residuals(r, &x);
             rp = rp.max(ra.abs()).max(rb.abs());
             sp = sp.max(r.b.abs());
             let total = 2.0 * r.rho2 * r.s + r.rho1;
@@ -785,9 +809,14 @@ fn factor(qp: &OcpQp, shapes: &[StageShape], ws: &mut Workspace) -> bool {
             let hs = 2.0 * r.rho2 + da + r.lb / r.wb;
             // d_A·(1 − d_A/h_s), written without the cancellation when d_A ≫ 2ρ₂ + d_B.
             let coef = da * (2.0 * r.rho2 + r.lb / r.wb) / hs;
-            let nn = r.n * r.n.transpose() * coef;
-            let mut blk = Qt.fixed_view_mut::<3, 3>(0, 0);
-            blk += nn;
+            if r.has_v {
+                let row = Vector6::new(r.n.x, r.n.y, r.n.z, r.nv.x, r.nv.y, r.nv.z);
+                Qt += row * row.transpose() * coef;
+            } else {
+                let nn = r.n * r.n.transpose() * coef;
+                let mut blk = Qt.fixed_view_mut::<3, 3>(0, 0);
+                blk += nn;
+            }
         }
         ws.Qt[k + 1] = Qt;
     }
@@ -868,10 +897,11 @@ fn direction(qp: &OcpQp, shapes: &[StageShape], ws: &mut Workspace, target: f64,
         } else {
             st.q * e
         };
-        let p = ws.x[k].fixed_rows::<3>(0).into_owned();
+        let x = ws.x[k];
         let mut gp = Vector3::zeros();
+        let mut gv = Vector3::zeros();
         for r in &mut ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
-            let (rp_a, rp_b) = soft_residuals(r, &p);
+            let (rp_a, rp_b) = soft_residuals(r, &x);
             let mut rc_a = r.wa * r.la - target;
             let mut rc_b = r.wb * r.lb - target;
             if corrector {
@@ -885,10 +915,16 @@ fn direction(qp: &OcpQp, shapes: &[StageShape], ws: &mut Workspace, target: f64,
             r.rts = rd_s - t_a - t_b;
             let hs = 2.0 * r.rho2 + da + r.lb / r.wb;
             (r.rpa, r.rpb, r.rca, r.rcb, r.da, r.hs) = (rp_a, rp_b, rc_a, rc_b, da, hs);
-            gp -= r.n * (r.la + t_a + (da / hs) * r.rts);
+            let f = r.la + t_a + (da / hs) * r.rts;
+            gp -= r.n * f;
+            if r.has_v {
+                gv -= r.nv * f;
+            }
         }
         let mut top = g.fixed_rows_mut::<3>(0);
         top += gp;
+        let mut bottom = g.fixed_rows_mut::<3>(3);
+        bottom += gv;
         ws.qx[k + 1] = g;
     }
     // Backward pass for the affine terms.
@@ -920,9 +956,8 @@ fn direction(qp: &OcpQp, shapes: &[StageShape], ws: &mut Workspace, target: f64,
         b.dllo = (-b.rclo - b.llo.component_mul(&dw_lo)).component_div(&b.wlo);
         b.dwhi = dw_hi;
         b.dwlo = dw_lo;
-        let dp = dx.fixed_rows::<3>(0).into_owned();
         for r in &mut ws.soft[ws.soft_start[k]..ws.soft_start[k + 1]] {
-            let ndp = r.n.dot(&dp);
+            let ndp = r.value(&dx);
             let ds = (-r.rts - r.da * ndp) / r.hs;
             let dwa = -r.rpa + ndp + ds;
             let dwb = -r.rpb + ds;

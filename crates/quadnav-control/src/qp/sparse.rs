@@ -5,7 +5,8 @@
 //!
 //! - P = blkdiag(Q_1 … Q_N, R_0 … R_{N−1}, 2ρ₂ per slot), q = (−Q_k x̄_k, −R_k ū_k, ρ₁);
 //! - rows: dynamics x_{k+1} − A_k x_k − B_k u_k = c_k (+ A_0 x_0 at k = 0), input boxes,
-//!   soft rows nᵀp_k + s ≥ b and s ≥ 0.
+//!   soft rows nᵀp_k + mᵀv_k + s ≥ b and s ≥ 0 (all six state columns in the pattern, so that
+//!   a row gaining a velocity part keeps it).
 //!
 //! The problem is assembled every solve in a fixed order; while its pattern (the non-zeros of
 //! A_k, B_k, Q_k, R_k and the capacity) stays the same, only values are handed to the backend,
@@ -165,13 +166,16 @@ fn assemble(qp: &OcpQp, lay: Layout, setup: bool, out: &mut Assembly) {
         let soft = &qp.states[k - 1].soft;
         for i in 0..lay.cap {
             let ra = lay.row_a(k, i);
-            let (normal, b) = match soft.get(i) {
-                Some(h) => (h.n, h.b),
-                None if setup => (Vector3::repeat(unit), INACTIVE_BOUND),
-                None => (Vector3::zeros(), INACTIVE_BOUND),
+            let (normal, nv, b) = match soft.get(i) {
+                Some(h) => (h.n, h.nv, h.b),
+                None if setup => (Vector3::repeat(unit), Vector3::zeros(), INACTIVE_BOUND),
+                None => (Vector3::zeros(), Vector3::zeros(), INACTIVE_BOUND),
             };
             for j in 0..3 {
                 out.a.push((ra, lay.x(k) + j, normal[j]));
+            }
+            for j in 0..3 {
+                out.a.push((ra, lay.x(k) + 3 + j, nv[j]));
             }
             out.a.push((ra, lay.s(k, i), 1.0));
             out.l[ra] = b;
@@ -272,9 +276,8 @@ impl SparseOcp {
             x = is.a * x + is.b * guess[k] + is.c;
             self.warm_x[lay.x(k + 1)..lay.x(k + 1) + 6].copy_from_slice(x.as_slice());
             self.warm_x[lay.u(k)..lay.u(k) + 3].copy_from_slice(guess[k].as_slice());
-            let p = x.fixed_rows::<3>(0).into_owned();
             for (i, h) in qp.states[k].soft.iter().enumerate() {
-                self.warm_x[lay.s(k + 1, i)] = (h.b - h.n.dot(&p)).max(0.0);
+                self.warm_x[lay.s(k + 1, i)] = (h.b - h.value(&x)).max(0.0);
             }
         }
         self.warm_y.clear();

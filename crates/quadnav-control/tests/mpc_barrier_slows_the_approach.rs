@@ -1,0 +1,132 @@
+//! `controller.mpc.barrier_time` τ: each observed obstacle's half-space nᵀp ≥ b gets a row on the
+//! state, nᵀ(v − v_o) ≥ −(nᵀp − b)/τ, so that the plan closes on a person only as fast as its
+//! distance allows. A reference runs at 1.5 m/s straight through a person standing on it: with
+//! position rows only the drone runs up to the person's plane and brakes at the last moment (1.36
+//! m/s toward the person within 0.3 m of it, 0.058 m closest); with τ = 0.5 s it slows as it
+//! nears (0.68 m/s, 0.132 m). Either way it passes untouched.
+mod common;
+
+use std::sync::Arc;
+
+use common::*;
+use quadnav_control::{ControllerConfig, ControllerKind};
+use quadnav_core::nalgebra::Vector3;
+use quadnav_core::{Aabb, Motion, Obstacle, Shape, State, World};
+use quadnav_sim::PlantConfig;
+
+const PERSON_X: f64 = 2.5;
+
+/// A person on the line (shuffling 5 cm sideways, so that it is observed, not mapped).
+fn person() -> Obstacle {
+    Obstacle {
+        spawn_at: None,
+        name: "person".into(),
+        shape: Shape::Cylinder {
+            radius: 0.25,
+            height: 1.8,
+        },
+        rpy: [0.0; 3],
+        motion: Motion::PingPong {
+            from: [PERSON_X, 0.0, 0.9],
+            to: [PERSON_X, 0.05, 0.9],
+            speed: 0.02,
+            s0: 0.0,
+        },
+    }
+}
+
+/// What one approach measured.
+struct Approach {
+    /// Fastest closing speed on the person while the body was within 0.3 m of it, m/s.
+    closing_near: f64,
+    /// Closest body clearance, m.
+    closest: f64,
+    /// Fastest flight speed, m/s.
+    top_speed: f64,
+}
+
+fn approach(barrier_time: f64) -> Approach {
+    let world = Arc::new(
+        World::new(
+            Aabb::new([-1.0, -3.0, 0.0], [6.0, 3.0, 3.0]),
+            false,
+            G,
+            vec![person()],
+        )
+        .expect("valid"),
+    );
+    let mut cfg = ControllerConfig::default();
+    cfg.mpc.barrier_time = barrier_time;
+    let vehicle = quadnav_core::Vehicle::cf2x();
+    let mut out = Approach {
+        closing_near: 0.0,
+        closest: f64::INFINITY,
+        top_speed: 0.0,
+    };
+    fly_in(
+        &world,
+        controller_with(ControllerKind::Mpc, &cfg, world.clone()),
+        Arc::new(Line {
+            a: Vector3::new(0.0, 0.0, 0.9),
+            speed: 1.5,
+            length: 4.0,
+        }),
+        State::at_rest(Vector3::new(0.0, 0.0, 0.9)),
+        6.0,
+        PlantConfig::default(),
+        |tick| {
+            let c = world
+                .clearance(tick.t, tick.state, &vehicle)
+                .expect("supported")
+                .map_or(f64::INFINITY, |c| c.distance);
+            out.closest = out.closest.min(c);
+            let v = tick.state.vel_world;
+            out.top_speed = out.top_speed.max(v.norm());
+            let to_person = world.obstacle_position(0, tick.t) - tick.state.pos_world;
+            let d = Vector3::new(to_person.x, to_person.y, 0.0).normalize();
+            if c < 0.3 {
+                out.closing_near = out.closing_near.max(v.dot(&d));
+            }
+        },
+    );
+    out
+}
+
+#[test]
+fn the_barrier_row_slows_the_drone_as_it_nears_a_person() {
+    let plain = approach(0.0);
+    let barrier = approach(0.5);
+    println!(
+        "position rows only: closing {:.3} m/s within 0.3 m, closest {:.3} m, top speed {:.2} m/s; \
+         barrier 0.5 s: {:.3} m/s, {:.3} m, {:.2} m/s",
+        plain.closing_near,
+        plain.closest,
+        plain.top_speed,
+        barrier.closing_near,
+        barrier.closest,
+        barrier.top_speed
+    );
+    for a in [&plain, &barrier] {
+        assert!(a.closest > 0.0, "touched the person: {} m", a.closest);
+    }
+    assert!(
+        plain.closing_near > 0.8,
+        "without the barrier the drone should run up fast ({} m/s within 0.3 m)",
+        plain.closing_near
+    );
+    // Within 0.3 m of the body the plane is nearer still, so the plan closes at most 0.3 / τ =
+    // 0.6 m/s; the flown drone lags its plan (no attitude lag in the MPC's model): 25 % allowed.
+    assert!(
+        barrier.closing_near < 1.25 * 0.3 / 0.5,
+        "the barrier should hold the closing speed near the person to about 0.6 m/s: {} m/s \
+         (without it {} m/s)",
+        barrier.closing_near,
+        plain.closing_near
+    );
+    assert!(
+        barrier.closest > plain.closest,
+        "arriving slower, the drone should stop farther off: {} vs {} m",
+        barrier.closest,
+        plain.closest
+    );
+}
