@@ -284,9 +284,9 @@ pub struct MpcConfig {
     /// obstacle's half-space nᵀp ≥ b gets a row on the state too, nᵀ(v − v_o) ≥ −(nᵀp − b)/τ
     /// (v_o: the obstacle's predicted velocity at that stage), priced like the half-space: the
     /// plan may close on a person only as fast as its distance allows (a discrete control
-    /// barrier function), so it does not dart through a gap or flee at speed along a crowd.
+    /// barrier function). In `scenarios/crowd.toml` it cost more collisions than it saved
+    /// (BENCHMARKS.md), so the crowd leaves it off.
     pub barrier_time: f64,
-
     /// Personal space kept around observed obstacles (people) beyond `obstacle_margin`, m
     /// (default 0: off). Each observed obstacle's half-space gets a second, cheaper row pushed
     /// out by this much: the drone keeps its distance from people when it can, and gives the
@@ -328,7 +328,6 @@ impl Default for MpcConfig {
             obstacle_margin: 0.05,
             static_margin: 0.0,
             barrier_time: 0.0,
-
             slack_linear: 1000.0,
             slack_quadratic: 1000.0,
             personal_space: 0.0,

@@ -3,7 +3,9 @@
 //! distance allows. A reference runs at 1.5 m/s straight through a person standing on it: with
 //! position rows only the drone runs up to the person's plane and brakes at the last moment (1.36
 //! m/s toward the person within 0.3 m of it, 0.058 m closest); with τ = 0.5 s it slows as it
-//! nears (0.68 m/s, 0.132 m). Either way it passes untouched.
+//! nears (0.68 m/s, and comes no closer than 0.132 m). Either way it passes untouched. And the
+//! rows as written: a person walking at the drone gets a barrier row whose offset carries its
+//! velocity, kept beyond the 1 m far test while the barrier can bind there.
 mod common;
 
 use std::sync::Arc;
@@ -128,5 +130,49 @@ fn the_barrier_row_slows_the_drone_as_it_nears_a_person() {
         "arriving slower, the drone should stop farther off: {} vs {} m",
         barrier.closest,
         plain.closest
+    );
+}
+
+/// The first stage's soft rows of the MPC's second step (a plan exists) for a drone hovering
+/// 1.2 m beyond the inflated surface of a person observed walking straight at it at 1.5 m/s.
+fn first_stage_rows(barrier_time: f64) -> Vec<quadnav_control::qp::ocp::SoftHalfSpace> {
+    let cfg = quadnav_control::MpcConfig {
+        barrier_time,
+        ..Default::default()
+    };
+    let here = Vector3::new(PERSON_X - 0.25 - default_inflation() - 1.2, 0.0, 0.9);
+    let qp = mpc_problem_near(
+        person(),
+        &cfg,
+        here,
+        Vector3::new(PERSON_X, 0.0, 0.9),
+        Vector3::new(-1.5, 0.0, 0.0),
+    );
+    qp.states[0].soft.clone()
+}
+
+#[test]
+fn a_person_walking_at_the_drone_gets_a_barrier_row_with_its_velocity() {
+    // Without the barrier the person's plane is 1.2 − 1.5·dt ≈ 1.17 m off at stage 1: beyond
+    // the far test, left out.
+    assert!(first_stage_rows(0.0).is_empty());
+    // With τ = 0.5 s the barrier binds out to τ × 1.5 m/s = 0.75 m beyond the 1 m test: the
+    // plane and its barrier row are kept.
+    let rows = first_stage_rows(0.5);
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    let (plane, barrier) = (rows[0], rows[1]);
+    assert_eq!(plane.nv, Vector3::zeros());
+    assert!(
+        (plane.n - Vector3::new(-1.0, 0.0, 0.0)).norm() < 1e-9,
+        "{plane:?}"
+    );
+    // nᵀp + τ nᵀv ≥ b + τ nᵀv_o, with nᵀv_o = 1.5 m/s (the person closes along −n).
+    assert_eq!(barrier.n, plane.n);
+    assert!((barrier.nv - plane.n * 0.5).norm() < 1e-12, "{barrier:?}");
+    assert!(
+        (barrier.b - plane.b - 0.5 * 1.5).abs() < 1e-9,
+        "offset {} against the plane's {}",
+        barrier.b,
+        plane.b
     );
 }

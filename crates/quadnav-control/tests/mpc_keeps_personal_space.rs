@@ -162,54 +162,23 @@ fn the_static_margin_widens_the_berth_of_a_pillar_not_of_a_person() {
 /// for a drone hovering `clear` m beyond the inflated surface of a person observed standing
 /// straight ahead of it, with `personal_space`.
 fn rows_per_stage(clear: f64, personal_space: f64) -> Vec<usize> {
-    use quadnav_control::{Mpc, MpcConfig, PredictionConfig};
-    use quadnav_core::{Hover, Observation, Vehicle};
-    let world = Arc::new(
-        World::new(
-            Aabb::new([-4.0, -4.0, -4.0], [8.0, 4.0, 6.0]),
-            false,
-            G,
-            vec![person()],
-        )
-        .expect("valid"),
-    );
-    let cfg = MpcConfig {
+    let cfg = quadnav_control::MpcConfig {
         personal_space,
-        ..MpcConfig::default()
+        ..Default::default()
     };
-    let mut mpc = Mpc::new(
-        &cfg,
-        &Vehicle::cf2x(),
-        world.clone(),
-        world.tracked(),
-        &PredictionConfig::default(),
-    )
-    .expect("builds");
     // The person's axis at x = 2; the drone on the x axis, `clear` beyond 0.25 m + inflation.
-    let x = 2.0 - 0.25 - mpc.inflation() - clear;
-    let here = Vector3::new(x, 0.45, 0.9);
-    let hover = Hover {
-        pos: here,
-        duration: 10.0,
-    };
-    let s = State::at_rest(here);
-    for t in [0.0, mpc.dt()] {
-        mpc.observe(&[Observation {
-            id: 0,
-            stamp: t,
-            pos: Vector3::new(2.0, 0.45, 0.9),
-            vel: Vector3::zeros(),
-            accel_rms: 0.0,
-            pos_std: 0.0,
-            velocity_known: true,
-        }]);
-        mpc.step(t, &s, &hover).expect("step");
-    }
-    mpc.problem()
-        .states
-        .iter()
-        .map(|st| st.soft.len())
-        .collect()
+    let x = 2.0 - 0.25 - default_inflation() - clear;
+    mpc_problem_near(
+        person(),
+        &cfg,
+        Vector3::new(x, 0.45, 0.9),
+        Vector3::new(2.0, 0.45, 0.9),
+        Vector3::zeros(),
+    )
+    .states
+    .iter()
+    .map(|st| st.soft.len())
+    .collect()
 }
 
 #[test]

@@ -70,9 +70,11 @@ fn staged_with(n: usize, obstacles: bool, full_r: bool, velocity: bool) -> OcpQp
     };
     let mut qp = OcpQp::new(n, input, state);
     qp.states[n - 1].q = q * 5.0;
-    // With velocity rows the start is at the reference height: the climb at full thrust of the
-    // other cases ends with one thrust bound met only to the mean-complementarity tolerance
-    // (7.8e-5 off it, λ = 0.017), which is the same in every case and not what these rows test.
+    // With velocity rows the start is at the reference height: from 0.5 m the climb at full
+    // thrust then ends with one thrust bound met only to the mean-complementarity tolerance
+    // (7.8e-5 off it, with λ = 0.017, above this test's 1e-3 threshold for a weakly active
+    // input), which the comparison below does not allow for; without the velocity rows the same
+    // climb converges closer.
     let z0 = if velocity { 0.6 } else { 0.5 };
     qp.x0 = Vector6::new(0.0, 0.05, z0, 0.3, 0.0, 0.0);
     for k in 0..n {
@@ -236,6 +238,14 @@ fn worst_difference(qp: &OcpQp, sol: &OcpSolution, reference: &[f64]) -> f64 {
     worst
 }
 
+/// Largest input difference between two solutions.
+fn input_difference(a: &OcpSolution, b: &OcpSolution) -> f64 {
+    a.u.iter()
+        .zip(&b.u)
+        .map(|(x, y)| (x - y).amax())
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn same_minimiser_as_clarabel_with_and_without_half_spaces() {
     for (obstacles, full_r, velocity) in [
@@ -279,11 +289,7 @@ fn same_minimiser_as_clarabel_with_and_without_half_spaces() {
         assert_eq!(sc.status, Some(QpStatus::Solved));
         let kc = kkt_residuals(&qp, &sc);
         assert!(kc.primal < 1e-6 && kc.dual < 1e-5, "clarabel: {kc:?}");
-        let worst_adapter =
-            sc.u.iter()
-                .zip(&sol.u)
-                .map(|(a, b)| (a - b).amax())
-                .fold(0.0, f64::max);
+        let worst_adapter = input_difference(&sc, &sol);
         assert!(worst_adapter < 1e-4, "adapter: {worst_adapter}");
         if obstacles {
             // The pillar's half-space binds: the plan bends round it.
@@ -291,6 +297,9 @@ fn same_minimiser_as_clarabel_with_and_without_half_spaces() {
                 sol.u.iter().any(|u| u[1].abs() > 1e-3),
                 "the plan should steer"
             );
+        }
+        if !velocity {
+            continue;
         }
         // The velocity rows bind: the cap holds the plan at 0.4 m/s (without it, it flies
         // faster), and the barrier row has a multiplier.
@@ -306,22 +315,47 @@ fn same_minimiser_as_clarabel_with_and_without_half_spaces() {
             .iter()
             .map(|x| x[3])
             .fold(f64::MIN, f64::max);
-        if velocity {
-            assert!(
-                (vx_max - 0.4).abs() < 1e-4,
-                "full R {full_r}: capped at {vx_max}"
+        assert!(
+            (vx_max - 0.4).abs() < 1e-4,
+            "full R {full_r}: capped at {vx_max}"
+        );
+        assert!(free > 0.45, "uncapped {free}");
+        let slack = sol.slack.iter().copied().fold(0.0, f64::max);
+        assert!(slack < 1e-6, "the rows can be met exactly: {slack}");
+        // Rows per stage: pillar, cap, barrier, wall, floor.
+        let barrier = (0..48).map(|k| sol.lam_soft[5 * k + 2]).fold(0.0, f64::max);
+        assert!(
+            barrier > 1e-3,
+            "the barrier row binds somewhere: λ {barrier}"
+        );
+        // Warm-started from the solution shifted one stage (what the MPC hands it), riccati
+        // converges to the same inputs.
+        let shifted: Vec<Vector3<f64>> = (0..48).map(|k| sol.u[(k + 1).min(47)]).collect();
+        let warm = RiccatiSolver::new(IpmSettings::default())
+            .solve(&qp, Some(&shifted))
+            .expect("solves")
+            .clone();
+        assert_eq!(warm.status, Some(QpStatus::Solved));
+        let kw = kkt_residuals(&qp, &warm);
+        assert!(kw.primal < 1e-6 && kw.dual < 1e-6, "warm: {kw:?}");
+        let worst_warm = input_difference(&warm, &sol);
+        assert!(worst_warm < 1e-4, "warm start: {worst_warm}");
+        // OSQP through the adapter, when built: the same minimiser to its tolerance.
+        #[cfg(feature = "osqp")]
+        {
+            let mut osqp = SparseOcp::new(
+                Backend::Osqp,
+                QpSettings {
+                    max_iter: 20_000,
+                    eps: 1e-6,
+                },
             );
-            assert!(free > 0.45, "uncapped {free}");
-            let slack = sol.slack.iter().copied().fold(0.0, f64::max);
-            assert!(slack < 1e-6, "the rows can be met exactly: {slack}");
-            // Rows per stage: pillar, cap, barrier, wall, floor.
-            let barrier = (0..48).map(|k| sol.lam_soft[5 * k + 2]).fold(0.0, f64::max);
-            assert!(
-                barrier > 1e-3,
-                "the barrier row binds somewhere: λ {barrier}"
-            );
-        } else {
-            assert_eq!(vx_max, free);
+            let so = osqp.solve(&qp, None).expect("solves").clone();
+            assert_eq!(so.status, Some(QpStatus::Solved));
+            let ko = kkt_residuals(&qp, &so);
+            assert!(ko.primal < 1e-3 && ko.dual < 1e-2, "osqp: {ko:?}");
+            let worst_osqp = input_difference(&so, &sol);
+            assert!(worst_osqp < 1e-3, "osqp: {worst_osqp}");
         }
     }
 }

@@ -7,7 +7,7 @@
 //!
 //! - obstacles: for the M nearest convex parts and k = 1 … N, the separating plane nᵀp_k ≥ b
 //!   around the linearisation point (left out at a step where that point is more than
-//!   `FAR_HALF_SPACE` clear of it, or of an observed obstacle's personal-space row); an observed
+//!   `FAR_HALF_SPACE` clear of it, or of an observed obstacle's outermost row); an observed
 //!   obstacle's plane may carry a personal-space row (pushed out) and a barrier row on the
 //!   state, nᵀ(v_k − v_o) ≥ −(nᵀp_k − b)/τ (`barrier_time`);
 //! - the floor (with ground) and the flight box: p_k within the world bounds shrunk by the
@@ -40,8 +40,10 @@ pub const ACTIVE_SLACK: f64 = 1e-6;
 /// A half-space whose linearisation point p̄_k lies farther than this (m) on its free side is
 /// left out at that step, when p̄ is the previous plan: the plan moves far less than this between
 /// steps, so such a row never binds, but it cost clarabel ~1 interior-point iteration in 8. For
-/// an observed obstacle the distance is taken to its personal-space row (the plane pushed out by
-/// `personal_space`), so that row is kept wherever it is within this.
+/// an observed obstacle the distance is taken to its outermost row: its personal-space row (the
+/// plane pushed out by `personal_space`) or, with `barrier_time` τ, the distance at which its
+/// barrier row starts to bind, τ × the closing speed (bounded by |v̄_k − v_o|), whichever is
+/// farther; so those rows are kept wherever they are within this.
 const FAR_HALF_SPACE: f64 = 1.0;
 /// A side of the flight box (or the floor) enters a step's problem when the linearisation point
 /// is within this distance (m) of it.
@@ -524,6 +526,10 @@ impl Mpc {
             for i in 0..self.slots {
                 let idx = (k - 1) * self.slots + i;
                 let mut obstacle_vel = None;
+                // An observed obstacle's rows are kept this much farther out (m): its
+                // personal-space row, and a barrier row, which binds wherever the plane is
+                // nearer than τ × the closing speed (bounded by |v̄_k − v_o|).
+                let mut extra = personal;
                 let hs = match self.selected[i] {
                     // The box distance bounds the true one from below: far by the box means
                     // far, without the exact projection.
@@ -548,10 +554,16 @@ impl Mpc {
                                     .predictor
                                     .predict(o - n_static, tk + self.dt)
                                     .map(|next| (next.center - at.center) / self.dt);
+                                if let Some(v_o) = obstacle_vel {
+                                    let x = self.plan_x[k.min(n - 1)];
+                                    let v = Vector3::new(x[3], x[4], x[5]);
+                                    let closing = (v - v_o).norm();
+                                    if closing.is_finite() {
+                                        extra = extra.max(barrier * closing);
+                                    }
+                                }
                             }
-                            // Its personal-space row lies `personal` further out: kept while
-                            // that row is within `far`.
-                            if aabb.distance_to_point(&p) - inflate > far + personal {
+                            if aabb.distance_to_point(&p) - inflate > far + extra {
                                 HalfSpace::UNUSED
                             } else {
                                 halfspaces::half_space_at(o, shape, &at.center, &p, inflate)
@@ -562,7 +574,7 @@ impl Mpc {
                     None => HalfSpace::UNUSED,
                 };
                 let observed = hs.obstacle.is_some_and(|o| o >= n_static);
-                let reach = if observed { far + personal } else { far };
+                let reach = if observed { far + extra } else { far };
                 let hs = if hs.obstacle.is_some() && hs.normal.dot(&p) - hs.offset > reach {
                     HalfSpace::UNUSED
                 } else {

@@ -216,3 +216,60 @@ pub fn fly(
         |_, _, _| {},
     )
 }
+
+/// The MPC's problem after its second step (a plan exists, so far half-spaces are left out),
+/// built with `cfg` in a world of `obstacle` alone and hovering at `here`, the obstacle observed
+/// at `pos + vel·t` moving at `vel`.
+pub fn mpc_problem_near(
+    obstacle: quadnav_core::Obstacle,
+    cfg: &quadnav_control::MpcConfig,
+    here: Vector3<f64>,
+    pos: Vector3<f64>,
+    vel: Vector3<f64>,
+) -> quadnav_control::qp::ocp::OcpQp {
+    use quadnav_control::{Mpc, PredictionConfig};
+    use quadnav_core::{Hover, Observation};
+    let world = Arc::new(
+        World::new(
+            Aabb::new([-4.0, -4.0, -4.0], [8.0, 4.0, 6.0]),
+            false,
+            G,
+            vec![obstacle],
+        )
+        .expect("valid"),
+    );
+    let mut mpc = Mpc::new(
+        cfg,
+        &Vehicle::cf2x(),
+        world.clone(),
+        world.tracked(),
+        &PredictionConfig::default(),
+    )
+    .expect("builds");
+    let hover = Hover {
+        pos: here,
+        duration: 10.0,
+    };
+    let s = State::at_rest(here);
+    for t in [0.0, mpc.dt()] {
+        mpc.observe(&[Observation {
+            id: 0,
+            stamp: t,
+            pos: pos + vel * t,
+            vel,
+            accel_rms: 0.0,
+            pos_std: 0.0,
+            velocity_known: true,
+        }]);
+        mpc.step(t, &s, &hover).expect("step");
+    }
+    mpc.problem().clone()
+}
+
+/// The sphere radius the default MPC keeps off obstacles for the cf2x (bounding radius +
+/// default margin), m.
+pub fn default_inflation() -> f64 {
+    let v = Vehicle::cf2x();
+    v.collision_radius.hypot(0.5 * v.collision_height)
+        + quadnav_control::MpcConfig::default().obstacle_margin
+}
