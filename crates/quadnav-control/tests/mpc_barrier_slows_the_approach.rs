@@ -13,28 +13,14 @@ use std::sync::Arc;
 use common::*;
 use quadnav_control::{ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
-use quadnav_core::{Aabb, Motion, Obstacle, Shape, State, World};
+use quadnav_core::{Aabb, Obstacle, State, World};
 use quadnav_sim::PlantConfig;
 
 const PERSON_X: f64 = 2.5;
 
-/// A person on the line (shuffling 5 cm sideways, so that it is observed, not mapped).
+/// A person on the line (shuffling 5 cm sideways).
 fn person() -> Obstacle {
-    Obstacle {
-        spawn_at: None,
-        name: "person".into(),
-        shape: Shape::Cylinder {
-            radius: 0.25,
-            height: 1.8,
-        },
-        rpy: [0.0; 3],
-        motion: Motion::PingPong {
-            from: [PERSON_X, 0.0, 0.9],
-            to: [PERSON_X, 0.05, 0.9],
-            speed: 0.02,
-            s0: 0.0,
-        },
-    }
+    shuffling_person([PERSON_X, 0.0, 0.9], [PERSON_X, 0.05, 0.9])
 }
 
 /// What one approach measured.
@@ -43,8 +29,6 @@ struct Approach {
     closing_near: f64,
     /// Closest body clearance, m.
     closest: f64,
-    /// Fastest flight speed, m/s.
-    top_speed: f64,
 }
 
 fn approach(barrier_time: f64) -> Approach {
@@ -63,7 +47,6 @@ fn approach(barrier_time: f64) -> Approach {
     let mut out = Approach {
         closing_near: 0.0,
         closest: f64::INFINITY,
-        top_speed: 0.0,
     };
     fly_in(
         &world,
@@ -83,7 +66,6 @@ fn approach(barrier_time: f64) -> Approach {
                 .map_or(f64::INFINITY, |c| c.distance);
             out.closest = out.closest.min(c);
             let v = tick.state.vel_world;
-            out.top_speed = out.top_speed.max(v.norm());
             let to_person = world.obstacle_position(0, tick.t) - tick.state.pos_world;
             let d = Vector3::new(to_person.x, to_person.y, 0.0).normalize();
             if c < 0.3 {
@@ -99,14 +81,9 @@ fn the_barrier_row_slows_the_drone_as_it_nears_a_person() {
     let plain = approach(0.0);
     let barrier = approach(0.5);
     println!(
-        "position rows only: closing {:.3} m/s within 0.3 m, closest {:.3} m, top speed {:.2} m/s; \
-         barrier 0.5 s: {:.3} m/s, {:.3} m, {:.2} m/s",
-        plain.closing_near,
-        plain.closest,
-        plain.top_speed,
-        barrier.closing_near,
-        barrier.closest,
-        barrier.top_speed
+        "position rows only: closing {:.3} m/s within 0.3 m, closest {:.3} m; \
+         barrier 0.5 s: {:.3} m/s, {:.3} m",
+        plain.closing_near, plain.closest, barrier.closing_near, barrier.closest
     );
     for a in [&plain, &barrier] {
         assert!(a.closest > 0.0, "touched the person: {} m", a.closest);

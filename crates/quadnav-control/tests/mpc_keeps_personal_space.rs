@@ -12,7 +12,7 @@ use std::sync::Arc;
 use common::*;
 use quadnav_control::{ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
-use quadnav_core::{Aabb, Motion, Obstacle, Shape, State, World};
+use quadnav_core::{Aabb, Obstacle, Shape, State, World};
 use quadnav_sim::PlantConfig;
 
 /// The reference: x = 0 to 4 m at 0.5 m/s, z = 0.9 m, held at its end.
@@ -20,21 +20,7 @@ const SPEED: f64 = 0.5;
 const LENGTH: f64 = 4.0;
 
 fn person() -> Obstacle {
-    Obstacle {
-        spawn_at: None,
-        name: "person".into(),
-        shape: Shape::Cylinder {
-            radius: 0.25,
-            height: 1.8,
-        },
-        rpy: [0.0; 3],
-        motion: Motion::PingPong {
-            from: [2.0, 0.45, 0.9],
-            to: [2.1, 0.45, 0.9],
-            speed: 0.02,
-            s0: 0.0,
-        },
-    }
+    shuffling_person([2.0, 0.45, 0.9], [2.1, 0.45, 0.9])
 }
 
 fn pillar() -> Obstacle {

@@ -238,6 +238,14 @@ fn worst_difference(qp: &OcpQp, sol: &OcpSolution, reference: &[f64]) -> f64 {
     worst
 }
 
+/// `qp` solved cold through the crate's sparse adapter by `backend`; must end `Solved`.
+fn through_adapter(backend: Backend, max_iter: u32, eps: f64, qp: &OcpQp) -> OcpSolution {
+    let mut solver = SparseOcp::new(backend, QpSettings { max_iter, eps });
+    let sol = solver.solve(qp, None).expect("solves").clone();
+    assert_eq!(sol.status, Some(QpStatus::Solved), "{backend:?}");
+    sol
+}
+
 /// Largest input difference between two solutions.
 fn input_difference(a: &OcpSolution, b: &OcpSolution) -> f64 {
     a.u.iter()
@@ -278,15 +286,7 @@ fn same_minimiser_as_clarabel_with_and_without_half_spaces() {
         );
         // The crate's adapter hands the same problem to clarabel: same minimiser, and its
         // solution passes the same check.
-        let mut cla = SparseOcp::new(
-            Backend::Clarabel,
-            QpSettings {
-                max_iter: 200,
-                eps: 1e-4,
-            },
-        );
-        let sc = cla.solve(&qp, None).expect("solves").clone();
-        assert_eq!(sc.status, Some(QpStatus::Solved));
+        let sc = through_adapter(Backend::Clarabel, 200, 1e-4, &qp);
         let kc = kkt_residuals(&qp, &sc);
         assert!(kc.primal < 1e-6 && kc.dual < 1e-5, "clarabel: {kc:?}");
         let worst_adapter = input_difference(&sc, &sol);
@@ -343,15 +343,7 @@ fn same_minimiser_as_clarabel_with_and_without_half_spaces() {
         // OSQP through the adapter, when built: the same minimiser to its tolerance.
         #[cfg(feature = "osqp")]
         {
-            let mut osqp = SparseOcp::new(
-                Backend::Osqp,
-                QpSettings {
-                    max_iter: 20_000,
-                    eps: 1e-6,
-                },
-            );
-            let so = osqp.solve(&qp, None).expect("solves").clone();
-            assert_eq!(so.status, Some(QpStatus::Solved));
+            let so = through_adapter(Backend::Osqp, 20_000, 1e-6, &qp);
             let ko = kkt_residuals(&qp, &so);
             assert!(ko.primal < 1e-3 && ko.dual < 1e-2, "osqp: {ko:?}");
             let worst_osqp = input_difference(&so, &sol);

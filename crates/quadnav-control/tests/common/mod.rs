@@ -273,3 +273,23 @@ pub fn default_inflation() -> f64 {
     v.collision_radius.hypot(0.5 * v.collision_height)
         + quadnav_control::MpcConfig::default().obstacle_margin
 }
+
+/// A person (a 0.25 m × 1.8 m cylinder) shuffling at 2 cm/s between `from` and `to`: moving, so
+/// that the MPC observes it instead of mapping it.
+pub fn shuffling_person(from: [f64; 3], to: [f64; 3]) -> quadnav_core::Obstacle {
+    quadnav_core::Obstacle {
+        spawn_at: None,
+        name: "person".into(),
+        shape: quadnav_core::Shape::Cylinder {
+            radius: 0.25,
+            height: 1.8,
+        },
+        rpy: [0.0; 3],
+        motion: quadnav_core::Motion::PingPong {
+            from,
+            to,
+            speed: 0.02,
+            s0: 0.0,
+        },
+    }
+}
