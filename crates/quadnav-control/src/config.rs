@@ -287,6 +287,12 @@ pub struct MpcConfig {
     /// barrier function). In `scenarios/crowd.toml` it cost more collisions than it saved
     /// (BENCHMARKS.md), so the crowd leaves it off.
     pub barrier_time: f64,
+    /// People closer together than this, edge to edge (m, default 0: off), are one obstacle:
+    /// each one's half-space takes the normal of the group's convex hull toward the
+    /// linearisation point (out through the nearest side where that point is between them),
+    /// so the plan passes the group instead of threading a gap between two of its members that
+    /// the prediction shows open while the people close it.
+    pub group_gap: f64,
     /// Personal space kept around observed obstacles (people) beyond `obstacle_margin`, m
     /// (default 0: off). Each observed obstacle's half-space gets a second, cheaper row pushed
     /// out by this much: the drone keeps its distance from people when it can, and gives the
@@ -328,6 +334,7 @@ impl Default for MpcConfig {
             obstacle_margin: 0.05,
             static_margin: 0.0,
             barrier_time: 0.0,
+            group_gap: 0.0,
             slack_linear: 1000.0,
             slack_quadratic: 1000.0,
             personal_space: 0.0,
@@ -398,6 +405,7 @@ impl MpcConfig {
         range(&k("obstacle_margin"), self.obstacle_margin, 0.0, 10.0, "m")?;
         range(&k("static_margin"), self.static_margin, 0.0, 10.0, "m")?;
         range(&k("barrier_time"), self.barrier_time, 0.0, 10.0, "s")?;
+        range(&k("group_gap"), self.group_gap, 0.0, 10.0, "m")?;
         range(
             &k("slack_linear"),
             self.slack_linear,

@@ -11,10 +11,9 @@ mod common;
 use std::sync::Arc;
 
 use common::*;
-use quadnav_control::{ControllerConfig, ControllerKind};
+use quadnav_control::ControllerConfig;
 use quadnav_core::nalgebra::Vector3;
-use quadnav_core::{Aabb, Obstacle, State, World};
-use quadnav_sim::PlantConfig;
+use quadnav_core::{Aabb, Obstacle, World};
 
 const PERSON_X: f64 = 2.5;
 
@@ -43,27 +42,18 @@ fn approach(barrier_time: f64) -> Approach {
     );
     let mut cfg = ControllerConfig::default();
     cfg.mpc.barrier_time = barrier_time;
-    let vehicle = quadnav_core::Vehicle::cf2x();
     let mut out = Approach {
         closing_near: 0.0,
         closest: f64::INFINITY,
     };
-    fly_in(
+    fly_mpc_along_x(
         &world,
-        controller_with(ControllerKind::Mpc, &cfg, world.clone()),
-        Arc::new(Line {
-            a: Vector3::new(0.0, 0.0, 0.9),
-            speed: 1.5,
-            length: 4.0,
-        }),
-        State::at_rest(Vector3::new(0.0, 0.0, 0.9)),
+        &cfg,
+        Vector3::new(0.0, 0.0, 0.9),
+        1.5,
+        4.0,
         6.0,
-        PlantConfig::default(),
-        |tick| {
-            let c = world
-                .clearance(tick.t, tick.state, &vehicle)
-                .expect("supported")
-                .map_or(f64::INFINITY, |c| c.distance);
+        |tick, c| {
             out.closest = out.closest.min(c);
             let v = tick.state.vel_world;
             let to_person = world.obstacle_position(0, tick.t) - tick.state.pos_world;

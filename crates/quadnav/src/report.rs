@@ -122,6 +122,9 @@ pub struct PredictionJson<'a> {
     pub personal_space_m: f64,
     /// τ of the MPC's barrier rows on observed obstacles (`controller.mpc.barrier_time`; 0: none), s.
     pub barrier_time_s: f64,
+    /// Gap (edge to edge) below which the MPC takes people as one obstacle
+    /// (`controller.mpc.group_gap`; 0: never), m.
+    pub group_gap_m: f64,
 }
 
 /// Planner summary in `metrics.json`.
@@ -259,6 +262,7 @@ pub fn metrics_json<'a>(scn: &'a Scenario, ep: &'a Episode, seed: u64) -> Metric
             perception: &scn.file.perception,
             personal_space_m: scn.file.controller.mpc.personal_space,
             barrier_time_s: scn.file.controller.mpc.barrier_time,
+            group_gap_m: scn.file.controller.mpc.group_gap,
         },
         replans: &ep.replans,
         wall_time_s: WallJson {
@@ -503,6 +507,9 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
         }
         if mpc.barrier_time > 0.0 {
             let _ = write!(room, "; barrier rows τ {} s", mpc.barrier_time);
+        }
+        if mpc.group_gap > 0.0 {
+            let _ = write!(room, "; people nearer than {} m grouped", mpc.group_gap);
         }
         let _ = writeln!(
             s,

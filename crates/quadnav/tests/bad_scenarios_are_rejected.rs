@@ -90,6 +90,7 @@ case!(
     "controller.mpc.barrier_time",
     "must be in"
 );
+case!(bad_group_gap, "controller.mpc.group_gap", "must be in");
 case!(bad_sim_dt, "sim.dt");
 case!(unknown_sim_switch, "wind");
 case!(

@@ -5,7 +5,7 @@
 //! pushed out by the inflation radius. For a convex obstacle the plane supports it, so
 //! nᵀp_k ≥ b always keeps a sphere of the inflation radius around p_k off the obstacle.
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use quadnav_core::world::Projection;
 use quadnav_core::{Obstacle, World};
 
@@ -105,6 +105,174 @@ pub(crate) fn half_space_at(
         p_bar,
         inflate,
     )
+}
+
+/// Most observed obstacles one stage groups (the MPC's obstacle slots are fewer).
+const MAX_MEMBERS: usize = 16;
+
+/// An observed obstacle of one stage as the grouping sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Member {
+    /// Index into the predictor's tracked obstacles.
+    pub(crate) tracked: usize,
+    /// Predicted centre, m.
+    pub(crate) center: Vector3<f64>,
+    /// Inflation of its half-space, m.
+    pub(crate) inflate: f64,
+}
+
+/// Makes people standing or walking close together one obstacle (one stage): `planes[i]` is
+/// slot i's half-space from [`half_space_at`], `members[i]` its observed obstacle. Two of them
+/// whose horizontal footprints leave less than `gap` (m) between them, edge to edge, are in one
+/// group (transitively); a lone one keeps its plane. Each group gets one horizontal normal: from
+/// the nearest point of the convex hull of its members' centres to `p_bar` or, where `p_bar` is
+/// inside that hull (between them), the outward normal of the hull's nearest edge; each
+/// member's plane is then the supporting plane of its shape with that normal, inflated as
+/// before. Together they support the group's hull: the plan may pass the group but not thread
+/// the gap between two of its members, which constant-velocity prediction can show open while
+/// the people close it. Only mostly horizontal planes take part. Pushes (slot, new plane) onto
+/// `out`.
+pub(crate) fn group_planes(
+    planes: &[HalfSpace],
+    members: &[Option<Member>],
+    tracked: &[quadnav_core::observe::Tracked],
+    p_bar: &Vector3<f64>,
+    gap: f64,
+    out: &mut Vec<(usize, HalfSpace)>,
+) {
+    let radius = |m: &Member| {
+        let he = tracked[m.tracked].silhouette.half_extents();
+        he.x.max(he.y)
+    };
+    // The members that take part: (slot, member).
+    let mut parts: [(usize, Member); MAX_MEMBERS] = [(0, Member::default()); MAX_MEMBERS];
+    let mut count = 0;
+    for (i, (hs, m)) in planes.iter().zip(members).enumerate() {
+        let Some(m) = m else { continue };
+        // (Written so that a NaN normal takes no part.)
+        if count < MAX_MEMBERS && hs.obstacle.is_some() && hs.normal.z.abs() <= 0.5 {
+            parts[count] = (i, *m);
+            count += 1;
+        }
+    }
+    let parts = &parts[..count];
+    // Groups by union-find over "less than `gap` apart".
+    let mut group: [usize; MAX_MEMBERS] = std::array::from_fn(|j| j);
+    fn root(group: &mut [usize], mut j: usize) -> usize {
+        while group[j] != j {
+            group[j] = group[group[j]];
+            j = group[j];
+        }
+        j
+    }
+    for a in 0..count {
+        for b in a + 1..count {
+            let (ma, mb) = (&parts[a].1, &parts[b].1);
+            let apart = (ma.center - mb.center).xy().norm() - radius(ma) - radius(mb);
+            if apart < gap {
+                let (ra, rb) = (root(&mut group, a), root(&mut group, b));
+                group[ra.max(rb)] = ra.min(rb);
+            }
+        }
+    }
+    let far = |m: &Member| 100.0 + tracked[m.tracked].silhouette.half_extents().norm();
+    for g in 0..count {
+        if root(&mut group, g) != g {
+            continue;
+        }
+        let mut centers = [Vector2::zeros(); MAX_MEMBERS];
+        let mut slots = [0usize; MAX_MEMBERS];
+        let mut size = 0;
+        for (j, part) in parts.iter().enumerate() {
+            if root(&mut group, j) == g {
+                centers[size] = part.1.center.xy();
+                slots[size] = j;
+                size += 1;
+            }
+        }
+        if size < 2 {
+            continue;
+        }
+        let Some(n) = hull_normal(&mut centers[..size], &p_bar.xy()) else {
+            continue;
+        };
+        let n = Vector3::new(n.x, n.y, 0.0);
+        for &j in &slots[..size] {
+            let (slot, m) = parts[j];
+            let shape = &tracked[m.tracked].silhouette;
+            let id = planes[slot].obstacle.unwrap_or(usize::MAX);
+            out.push((
+                slot,
+                half_space_at(id, shape, &m.center, &(m.center + n * far(&m)), m.inflate),
+            ));
+        }
+    }
+}
+
+/// The unit normal from the convex hull of `points` (reordered in place) to `p`: from the
+/// hull's nearest point, or, with `p` inside the hull, the outward normal of its nearest edge.
+/// `None` when the points all coincide or a value is not finite.
+fn hull_normal(points: &mut [Vector2<f64>], p: &Vector2<f64>) -> Option<Vector2<f64>> {
+    if points.iter().any(|q| !q.iter().all(|v| v.is_finite())) || !p.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    // Andrew's monotone chain: the hull counter-clockwise, collinear points dropped.
+    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
+        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
+    };
+    let mut hull = [Vector2::zeros(); 2 * MAX_MEMBERS];
+    let mut h = 0;
+    for pass in 0..2 {
+        let start = h;
+        for i in 0..points.len() {
+            let q = if pass == 0 {
+                points[i]
+            } else {
+                points[points.len() - 1 - i]
+            };
+            while h >= start + 2 && cross(&hull[h - 2], &hull[h - 1], &q) <= 0.0 {
+                h -= 1;
+            }
+            hull[h] = q;
+            h += 1;
+        }
+        // The last point of each chain is the first of the other.
+        h -= 1;
+    }
+    let hull = &hull[..h];
+    if h < 2 {
+        return None;
+    }
+    // Nearest boundary point, and whether p is inside every edge.
+    let mut inside = true;
+    let (mut best, mut best_d, mut best_edge) = (Vector2::zeros(), f64::INFINITY, 0);
+    for e in 0..h {
+        let (a, b) = (hull[e], hull[(e + 1) % h]);
+        let ab = b - a;
+        let len2 = ab.norm_squared();
+        if len2 <= NORMAL_EPS * NORMAL_EPS {
+            continue;
+        }
+        if cross(&a, &b, p) < 0.0 {
+            inside = false;
+        }
+        let s = ((p - a).dot(&ab) / len2).clamp(0.0, 1.0);
+        let q = a + ab * s;
+        let d = (p - q).norm();
+        if d < best_d {
+            (best, best_d, best_edge) = (q, d, e);
+        }
+    }
+    // (A hull of two points is a segment: nothing is inside it.)
+    if (!inside || h == 2) && best_d > NORMAL_EPS {
+        return Some((p - best) / best_d);
+    }
+    // Inside (between the members): out through the nearest edge (counter-clockwise hull, so
+    // its outward normal is the edge direction turned clockwise).
+    let ab = hull[(best_edge + 1) % h] - hull[best_edge];
+    let norm = ab.norm();
+    (norm > NORMAL_EPS).then(|| Vector2::new(ab.y, -ab.x) / norm)
 }
 
 /// The plane through the projection `proj` of `p_bar`, normal from the obstacle to `p_bar`.

@@ -9,7 +9,8 @@
 //!   around the linearisation point (left out at a step where that point is more than
 //!   `FAR_HALF_SPACE` clear of it, or of an observed obstacle's outermost row); an observed
 //!   obstacle's plane may carry a personal-space row (pushed out) and a barrier row on the
-//!   state, nᵀ(v_k − v_o) ≥ −(nᵀp_k − b)/τ (`barrier_time`);
+//!   state, nᵀ(v_k − v_o) ≥ −(nᵀp_k − b)/τ (`barrier_time`), and people close together may
+//!   share one plane, their group's (`group_gap`);
 //! - the floor (with ground) and the flight box: p_k within the world bounds shrunk by the
 //!   drone's radius, each side present at the steps where the linearisation point comes within
 //!   `BOUND_NEAR` of it.
@@ -104,6 +105,12 @@ pub struct Mpc {
     candidates: Vec<(f64, usize)>,
     selected: Vec<Option<usize>>,
     planes: Vec<HalfSpace>,
+    /// Per slot of the stage being written: the barrier row's obstacle velocity.
+    stage_vel: Vec<Option<Vector3<f64>>>,
+    /// Per slot of the stage being written: the observed obstacle, for the grouping.
+    stage_members: Vec<Option<halfspaces::Member>>,
+    /// Group half-spaces of the stage being written, by slot.
+    grouped: Vec<(usize, HalfSpace)>,
     /// Slack of each half-space of `planes` in the plan in force (0 for unused slots; NaN after
     /// a fallback, whose plan is not the solution of these rows).
     plane_slack: Vec<f64>,
@@ -198,6 +205,9 @@ impl Mpc {
             candidates: Vec::with_capacity(CANDIDATES_CAPACITY),
             selected: vec![None; slots],
             planes: vec![HalfSpace::UNUSED; slots * n],
+            stage_vel: vec![None; slots],
+            stage_members: vec![None; slots],
+            grouped: Vec::with_capacity(slots),
             plane_slack: vec![0.0; slots * n],
             owners: Vec::with_capacity(n * (3 * slots + 6)),
             active: 0,
@@ -513,6 +523,7 @@ impl Mpc {
         // Fixed obstacles' planes keep the static margin too (people's keep `inflate`).
         let static_inflate = self.inflate + self.cfg.static_margin;
         let barrier = self.cfg.barrier_time;
+        let group_gap = self.cfg.group_gap;
         let world = Arc::clone(&self.world);
         let bounds = world.bounds();
         let mut lo = Vector3::from(bounds.min).add_scalar(self.inflate);
@@ -526,6 +537,7 @@ impl Mpc {
             for i in 0..self.slots {
                 let idx = (k - 1) * self.slots + i;
                 let mut obstacle_vel = None;
+                let mut member = None;
                 // An observed obstacle's rows are kept this much farther out (m): its
                 // personal-space row, and a barrier row, which binds wherever the plane is
                 // nearer than τ × the closing speed (bounded by |v̄_k − v_o|).
@@ -566,6 +578,13 @@ impl Mpc {
                             if aabb.distance_to_point(&p) - inflate > far + extra {
                                 HalfSpace::UNUSED
                             } else {
+                                if group_gap > 0.0 {
+                                    member = Some(halfspaces::Member {
+                                        tracked: o - n_static,
+                                        center: at.center,
+                                        inflate,
+                                    });
+                                }
                                 halfspaces::half_space_at(o, shape, &at.center, &p, inflate)
                             }
                         }
@@ -580,6 +599,31 @@ impl Mpc {
                 } else {
                     hs
                 };
+                self.planes[idx] = hs;
+                self.stage_vel[i] = obstacle_vel;
+                self.stage_members[i] = member.filter(|_| hs.obstacle.is_some());
+            }
+            // People close together: one plane each, their group's.
+            if group_gap > 0.0 {
+                let row = (k - 1) * self.slots;
+                self.grouped.clear();
+                halfspaces::group_planes(
+                    &self.planes[row..row + self.slots],
+                    &self.stage_members,
+                    self.predictor.tracked(),
+                    &p,
+                    group_gap,
+                    &mut self.grouped,
+                );
+                for &(i, hs) in &self.grouped {
+                    self.planes[row + i] = hs;
+                }
+            }
+            for i in 0..self.slots {
+                let idx = (k - 1) * self.slots + i;
+                let hs = self.planes[idx];
+                let obstacle_vel = self.stage_vel[i];
+                let observed = hs.obstacle.is_some_and(|o| o >= n_static);
                 if hs.obstacle.is_some() {
                     self.qp.states[k - 1].soft.push(SoftHalfSpace::on_position(
                         hs.normal,
@@ -608,7 +652,6 @@ impl Mpc {
                         self.owners.push(RowOwner::Barrier);
                     }
                 }
-                self.planes[idx] = hs;
             }
             for axis in 0..3 {
                 let mut e = Vector3::zeros();

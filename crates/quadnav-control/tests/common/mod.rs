@@ -179,6 +179,40 @@ pub fn fly_paced(
     }
 }
 
+/// Flies the MPC built with `cfg` in `world` along a [`Line`] from `start` (`speed` m/s,
+/// `length` m) for `duration` s on the default plant, calling `inspect` with every tick and the
+/// drone's clearance then (m; infinite with nothing near).
+pub fn fly_mpc_along_x(
+    world: &Arc<World>,
+    cfg: &ControllerConfig,
+    start: Vector3<f64>,
+    speed: f64,
+    length: f64,
+    duration: f64,
+    mut inspect: impl FnMut(&Tick<'_>, f64),
+) -> Flight {
+    let vehicle = Vehicle::cf2x();
+    fly_in(
+        world,
+        controller_with(ControllerKind::Mpc, cfg, world.clone()),
+        Arc::new(Line {
+            a: start,
+            speed,
+            length,
+        }),
+        State::at_rest(start),
+        duration,
+        PlantConfig::default(),
+        |tick| {
+            let c = world
+                .clearance(tick.t, tick.state, &vehicle)
+                .expect("supported")
+                .map_or(f64::INFINITY, |c| c.distance);
+            inspect(tick, c);
+        },
+    )
+}
+
 /// Flies `controller` from `start` for `duration` s with plant switches `plant` in an empty
 /// world, calling `inspect` after every controller update.
 pub fn fly_with(
@@ -227,6 +261,17 @@ pub fn mpc_problem_near(
     pos: Vector3<f64>,
     vel: Vector3<f64>,
 ) -> quadnav_control::qp::ocp::OcpQp {
+    mpc_problem_among(vec![obstacle], cfg, here, &[(pos, vel)])
+}
+
+/// [`mpc_problem_near`] with several obstacles, obstacle j observed at `seen[j].0 + seen[j].1·t`
+/// moving at `seen[j].1`.
+pub fn mpc_problem_among(
+    obstacles: Vec<quadnav_core::Obstacle>,
+    cfg: &quadnav_control::MpcConfig,
+    here: Vector3<f64>,
+    seen: &[(Vector3<f64>, Vector3<f64>)],
+) -> quadnav_control::qp::ocp::OcpQp {
     use quadnav_control::{Mpc, PredictionConfig};
     use quadnav_core::{Hover, Observation};
     let world = Arc::new(
@@ -234,7 +279,7 @@ pub fn mpc_problem_near(
             Aabb::new([-4.0, -4.0, -4.0], [8.0, 4.0, 6.0]),
             false,
             G,
-            vec![obstacle],
+            obstacles,
         )
         .expect("valid"),
     );
@@ -252,15 +297,20 @@ pub fn mpc_problem_near(
     };
     let s = State::at_rest(here);
     for t in [0.0, mpc.dt()] {
-        mpc.observe(&[Observation {
-            id: 0,
-            stamp: t,
-            pos: pos + vel * t,
-            vel,
-            accel_rms: 0.0,
-            pos_std: 0.0,
-            velocity_known: true,
-        }]);
+        let observed: Vec<Observation> = seen
+            .iter()
+            .enumerate()
+            .map(|(id, &(pos, vel))| Observation {
+                id,
+                stamp: t,
+                pos: pos + vel * t,
+                vel,
+                accel_rms: 0.0,
+                pos_std: 0.0,
+                velocity_known: true,
+            })
+            .collect();
+        mpc.observe(&observed);
         mpc.step(t, &s, &hover).expect("step");
     }
     mpc.problem().clone()
