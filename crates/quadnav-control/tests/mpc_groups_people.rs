@@ -2,7 +2,8 @@
 //! MPC. Their half-spaces share the normal of the group's convex hull (out of it through the
 //! nearest side when the drone is between them), so the plan passes the group instead of
 //! threading the gap between two of them. The rows as written (a pair, a pair wider apart than
-//! the gap, a drone inside a triangle of three) and a drone whose reference runs through a gap.
+//! the gap, a chain of three, a drone inside a triangle of three) and a drone whose reference runs
+//! through a gap.
 mod common;
 
 use std::sync::Arc;
@@ -79,6 +80,29 @@ fn two_people_closer_than_the_gap_share_the_plane_of_their_pair() {
     for row in plain.iter().chain(&grouped) {
         assert!(row.n.dot(&here) > row.b, "{row:?}");
     }
+}
+
+#[test]
+fn a_chain_of_people_is_one_group() {
+    // Three in a row along y, 0.25 m between neighbours, 1.0 m between the ends; the drone in
+    // front of the row, level with the gap between the middle one and the last.
+    let row = [[2.5, -0.75], [2.5, 0.0], [2.5, 0.75]];
+    let here = Vector3::new(2.5 - PERSON_RADIUS - default_inflation() - 0.2, 0.4, 0.9);
+    let plain = first_stage_rows(0.0, &row, here);
+    let grouped = first_stage_rows(0.3, &row, here);
+    assert_eq!(plain.len(), 3, "{plain:?}");
+    assert_eq!(grouped.len(), 3, "{grouped:?}");
+    // The first and the last are farther apart than the gap, but each is within it of the
+    // middle one: all three face −x, the row's normal (a pair of the first two alone would
+    // face the drone from the middle one's centre, tilted toward +y).
+    for r in &grouped {
+        assert!((r.n + Vector3::x()).norm() < 1e-9, "{r:?}");
+        assert_supports_one(r, &row);
+    }
+    assert!(
+        plain.iter().all(|r| (r.n + Vector3::x()).norm() > 0.1),
+        "{plain:?}"
+    );
 }
 
 #[test]

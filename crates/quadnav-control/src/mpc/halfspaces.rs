@@ -107,8 +107,8 @@ pub(crate) fn half_space_at(
     )
 }
 
-/// Most observed obstacles one stage groups (the MPC's obstacle slots are fewer).
-const MAX_MEMBERS: usize = 16;
+/// Most observed obstacles one stage groups: every obstacle slot the MPC can have.
+const MAX_MEMBERS: usize = crate::config::MAX_OBSTACLES;
 
 /// An observed obstacle of one stage as the grouping sees it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -124,11 +124,13 @@ pub(crate) struct Member {
 /// Makes people standing or walking close together one obstacle (one stage): `planes[i]` is
 /// slot i's half-space from [`half_space_at`], `members[i]` its observed obstacle. Two of them
 /// whose horizontal footprints leave less than `gap` (m) between them, edge to edge, are in one
-/// group (transitively); a lone one keeps its plane. Each group gets one horizontal normal: from
+/// group (transitively); a lone one keeps its plane. A footprint is the circle of the larger
+/// horizontal half-extent: exact for an upright cylinder (a person), a box's bounding circle. Each group gets one horizontal normal: from
 /// the nearest point of the convex hull of its members' centres to `p_bar` or, where `p_bar` is
 /// inside that hull (between them), the outward normal of the hull's nearest edge; each
-/// member's plane is then the supporting plane of its shape with that normal, inflated as
-/// before. Together they support the group's hull: the plan may pass the group but not thread
+/// member's plane is then its half-space linearised 100 m out along that normal (for a round
+/// shape the supporting plane with that normal; for a box within |he|/100 rad of it), inflated
+/// as before. Together they support the group's hull: the plan may pass the group but not thread
 /// the gap between two of its members, which constant-velocity prediction can show open while
 /// the people close it. Only mostly horizontal planes take part. Pushes (slot, new plane) onto
 /// `out`.
@@ -211,8 +213,11 @@ pub(crate) fn group_planes(
 
 /// The unit normal from the convex hull of `points` (reordered in place) to `p`: from the
 /// hull's nearest point, or, with `p` inside the hull, the outward normal of its nearest edge.
-/// `None` when the points all coincide or a value is not finite.
+/// `None` for fewer than two points, points that all coincide, or a value that is not finite.
 fn hull_normal(points: &mut [Vector2<f64>], p: &Vector2<f64>) -> Option<Vector2<f64>> {
+    if points.len() < 2 {
+        return None;
+    }
     if points.iter().any(|q| !q.iter().all(|v| v.is_finite())) || !p.iter().all(|v| v.is_finite()) {
         return None;
     }
@@ -263,6 +268,10 @@ fn hull_normal(points: &mut [Vector2<f64>], p: &Vector2<f64>) -> Option<Vector2<
         if d < best_d {
             (best, best_d, best_edge) = (q, d, e);
         }
+    }
+    if !best_d.is_finite() {
+        // Every edge degenerate: the points coincide.
+        return None;
     }
     // (A hull of two points is a segment: nothing is inside it.)
     if (!inside || h == 2) && best_d > NORMAL_EPS {
