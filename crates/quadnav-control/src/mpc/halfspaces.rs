@@ -121,26 +121,25 @@ pub(crate) struct Member {
     pub(crate) inflate: f64,
 }
 
-/// Makes people standing or walking close together one obstacle (one stage): `planes[i]` is
-/// slot i's half-space from [`half_space_at`], `members[i]` its observed obstacle. Two of them
-/// whose horizontal footprints leave less than `gap` (m) between them, edge to edge, are in one
-/// group (transitively); a lone one keeps its plane. A footprint is the circle of the larger
-/// horizontal half-extent: exact for an upright cylinder (a person), a box's bounding circle. Each group gets one horizontal normal: from
-/// the nearest point of the convex hull of its members' centres to `p_bar` or, where `p_bar` is
-/// inside that hull (between them), the outward normal of the hull's nearest edge; each
-/// member's plane is then its half-space linearised 100 m out along that normal (for a round
-/// shape the supporting plane with that normal; for a box within |he|/100 rad of it), inflated
-/// as before. Together they support the group's hull: the plan may pass the group but not thread
-/// the gap between two of its members, which constant-velocity prediction can show open while
-/// the people close it. Only mostly horizontal planes take part. Pushes (slot, new plane) onto
-/// `out`.
+/// Makes people standing or walking close together one obstacle (one stage), in place:
+/// `planes[i]` is slot i's half-space from [`half_space_at`], `members[i]` its observed
+/// obstacle. Two of them whose horizontal footprints leave less than `gap` (m) between them,
+/// edge to edge, are in one group (transitively); a lone one keeps its plane. A footprint is the
+/// circle of the larger horizontal half-extent: exact for an upright cylinder (a person), a
+/// box's bounding circle. Each group gets one horizontal normal: from the nearest point of the
+/// convex hull of its members' centres to `p_bar` or, where `p_bar` is inside that hull (between
+/// them), the outward normal of the hull's nearest edge; each member's plane becomes its
+/// half-space linearised 100 m out along that normal (for a round shape the supporting plane
+/// with that normal; for a box within |he|/100 rad of it), inflated as before. Together they
+/// support the group's hull: the plan may pass the group but not thread the gap between two of
+/// its members, which constant-velocity prediction can show open while the people close it.
+/// Only mostly horizontal planes take part.
 pub(crate) fn group_planes(
-    planes: &[HalfSpace],
+    planes: &mut [HalfSpace],
     members: &[Option<Member>],
     tracked: &[quadnav_core::observe::Tracked],
     p_bar: &Vector3<f64>,
     gap: f64,
-    out: &mut Vec<(usize, HalfSpace)>,
 ) {
     let radius = |m: &Member| {
         let he = tracked[m.tracked].silhouette.half_extents();
@@ -203,10 +202,8 @@ pub(crate) fn group_planes(
             let (slot, m) = parts[j];
             let shape = &tracked[m.tracked].silhouette;
             let id = planes[slot].obstacle.unwrap_or(usize::MAX);
-            out.push((
-                slot,
-                half_space_at(id, shape, &m.center, &(m.center + n * far(&m)), m.inflate),
-            ));
+            planes[slot] =
+                half_space_at(id, shape, &m.center, &(m.center + n * far(&m)), m.inflate);
         }
     }
 }

@@ -109,8 +109,6 @@ pub struct Mpc {
     stage_vel: Vec<Option<Vector3<f64>>>,
     /// Per slot of the stage being written: the observed obstacle, for the grouping.
     stage_members: Vec<Option<halfspaces::Member>>,
-    /// Group half-spaces of the stage being written, by slot.
-    grouped: Vec<(usize, HalfSpace)>,
     /// Slack of each half-space of `planes` in the plan in force (0 for unused slots; NaN after
     /// a fallback, whose plan is not the solution of these rows).
     plane_slack: Vec<f64>,
@@ -207,7 +205,6 @@ impl Mpc {
             planes: vec![HalfSpace::UNUSED; slots * n],
             stage_vel: vec![None; slots],
             stage_members: vec![None; slots],
-            grouped: Vec::with_capacity(slots),
             plane_slack: vec![0.0; slots * n],
             owners: Vec::with_capacity(n * (3 * slots + 6)),
             active: 0,
@@ -606,18 +603,13 @@ impl Mpc {
             // People close together: one plane each, their group's.
             if group_gap > 0.0 {
                 let row = (k - 1) * self.slots;
-                self.grouped.clear();
                 halfspaces::group_planes(
-                    &self.planes[row..row + self.slots],
+                    &mut self.planes[row..row + self.slots],
                     &self.stage_members,
                     self.predictor.tracked(),
                     &p,
                     group_gap,
-                    &mut self.grouped,
                 );
-                for &(i, hs) in &self.grouped {
-                    self.planes[row + i] = hs;
-                }
             }
             for i in 0..self.slots {
                 let idx = (k - 1) * self.slots + i;
