@@ -350,6 +350,35 @@ impl BoxIndex {
         grid.items[s..e].iter().any(|&i| hit(i as usize))
     }
 
+    /// True when `p` is strictly inside one of the boxes (on a face is outside). Every box listed
+    /// in `p`'s grid cell is tested, without an early exit and without a branch per comparison:
+    /// where boxes pack a hall, whether a point is inside each is a coin toss, and mispredicted
+    /// branches cost more than testing one box more (`validity_interleaved`, fixed hall of 1000
+    /// boxes: 29.9 ns per check with [`BoxIndex::any_at_point`]'s early exit, 21.8 ns so).
+    #[inline]
+    pub fn strictly_inside_any(&self, p: &Vector3<f64>) -> bool {
+        let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
+            return false;
+        };
+        if !extent.contains(p) {
+            return false;
+        }
+        let c = (grid.coord(p.z, 2) * grid.dims[1] + grid.coord(p.y, 1)) * grid.dims[0]
+            + grid.coord(p.x, 0);
+        let (s, e) = (grid.start[c] as usize, grid.start[c + 1] as usize);
+        let mut inside = false;
+        for &i in &grid.items[s..e] {
+            let b = &self.boxes[i as usize];
+            inside |= (p.x > b.min[0])
+                & (p.x < b.max[0])
+                & (p.y > b.min[1])
+                & (p.y < b.max[1])
+                & (p.z > b.min[2])
+                & (p.z < b.max[2]);
+        }
+        inside
+    }
+
     /// Calls `f(i)` for every box whose closed box meets the closed `region`.
     pub fn for_each_in(&self, region: &Aabb, mut f: impl FnMut(usize)) {
         self.any_in(region, |i| {
@@ -492,6 +521,11 @@ mod tests {
                     for i in (0..boxes.len()).filter(|&i| boxes[i].contains(&p)) {
                         assert!(at.contains(&i), "point {p:?} misses box {i}");
                     }
+                    // On a face is outside; half a cell in is inside.
+                    let inside = |p: &Vector3<f64>| boxes.iter().any(|b| b.contains_strict(p));
+                    assert_eq!(index.strictly_inside_any(&p), inside(&p), "point {p:?}");
+                    let c = p + Vector3::new(0.25, 0.25, 0.25);
+                    assert_eq!(index.strictly_inside_any(&c), inside(&c), "point {c:?}");
                     // Along a face: touching does not count, crossing does.
                     let q = p + Vector3::new(0.7, 0.3, 0.0);
                     let hit =
@@ -601,6 +635,8 @@ mod tests {
                 at.sort_unstable();
                 let expected_at: Vec<usize> = (0..n).filter(|&i| boxes[i].contains(&p)).collect();
                 assert_eq!(at, expected_at, "point, {n} boxes");
+                let inside = boxes.iter().any(|b| b.contains_strict(&p));
+                assert_eq!(index.strictly_inside_any(&p), inside, "inside, {n} boxes");
                 // A small region (the grid's path) and a short segment (RRT's step).
                 let s = p + (q - p) * 0.05;
                 let small = Aabb::new(

@@ -12,6 +12,7 @@ pub mod astar;
 pub mod config;
 pub mod error;
 pub mod grid;
+mod nn;
 pub mod pchip;
 pub mod planner;
 pub mod plot;

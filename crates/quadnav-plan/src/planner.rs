@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PlanError;
+use crate::nn::NodeIndex;
 use crate::problem::{Budget, PlanProblem};
 use crate::validity::Validity;
 
@@ -202,20 +203,33 @@ pub(crate) const NO_PARENT: usize = usize::MAX;
 /// Nodes a [`Tree`] holds before its first reallocation.
 const TREE_CAPACITY: usize = 512;
 
-/// A tree of positions with parents and a kd-tree for nearest-neighbour queries.
+/// A tree of positions with parents, a nearest-node index ([`NodeIndex`]) and, for RRT\*'s
+/// rewiring, a kiddo k-d tree for radius queries.
 pub(crate) struct Tree {
     pub(crate) pos: Vec<Vector3<f64>>,
     pub(crate) parent: Vec<usize>,
-    kd: KdTree<f64, 3>,
+    index: NodeIndex,
+    kd: Option<KdTree<f64, 3>>,
 }
 
 impl Tree {
+    /// A tree of `root` answering [`Tree::nearest`].
     pub(crate) fn new(root: Vector3<f64>) -> Self {
+        Self::build(root, false)
+    }
+
+    /// A tree of `root` answering [`Tree::nearest`] and [`Tree::within`].
+    pub(crate) fn with_radius_queries(root: Vector3<f64>) -> Self {
+        Self::build(root, true)
+    }
+
+    fn build(root: Vector3<f64>, radius: bool) -> Self {
         // Room for the trees of the usual plan, so that growing one rarely reallocates.
         let mut t = Self {
             pos: Vec::with_capacity(TREE_CAPACITY),
             parent: Vec::with_capacity(TREE_CAPACITY),
-            kd: KdTree::with_capacity(TREE_CAPACITY),
+            index: NodeIndex::with_capacity(TREE_CAPACITY),
+            kd: radius.then(|| KdTree::with_capacity(TREE_CAPACITY)),
         };
         t.add(root, NO_PARENT);
         t
@@ -223,31 +237,36 @@ impl Tree {
 
     pub(crate) fn add(&mut self, p: Vector3<f64>, parent: usize) -> usize {
         let i = self.pos.len();
-        self.kd.add(&[p.x, p.y, p.z], i as u64);
+        if let Some(kd) = &mut self.kd {
+            kd.add(&[p.x, p.y, p.z], i as u64);
+        }
         self.pos.push(p);
         self.parent.push(parent);
+        self.index.add(&self.pos, i as u32);
         i
     }
 
-    pub(crate) fn nearest(&self, p: &Vector3<f64>) -> usize {
-        self.kd
-            .nearest_one::<SquaredEuclidean>(&[p.x, p.y, p.z])
-            .item as usize
+    /// The node nearest `p` (the lowest index among equally near ones).
+    pub(crate) fn nearest(&mut self, p: &Vector3<f64>) -> usize {
+        // A tree always holds its root.
+        self.index.nearest(&self.pos, p).map_or(0, |i| i as usize)
     }
 
     /// Indices of the nodes within `radius` (m) of `p`, nearest first, at most `max` of them (a
-    /// cap on the work per sample, however large the radius).
+    /// cap on the work per sample, however large the radius); empty for a tree made without
+    /// radius queries.
     pub(crate) fn within(
         &self,
         p: &Vector3<f64>,
         radius: f64,
         max: std::num::NonZeroUsize,
     ) -> Vec<usize> {
-        self.kd
-            .nearest_n_within::<SquaredEuclidean>(&[p.x, p.y, p.z], radius * radius, max, true)
-            .into_iter()
-            .map(|n| n.item as usize)
-            .collect()
+        self.kd.as_ref().map_or_else(Vec::new, |kd| {
+            kd.nearest_n_within::<SquaredEuclidean>(&[p.x, p.y, p.z], radius * radius, max, true)
+                .into_iter()
+                .map(|n| n.item as usize)
+                .collect()
+        })
     }
 
     /// Positions from the root to node `i`.

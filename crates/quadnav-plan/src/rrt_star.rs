@@ -78,7 +78,7 @@ impl Planner for RrtStar {
         let goal = problem.goal;
         let size = Vector3::from(problem.bounds.max) - Vector3::from(problem.bounds.min);
         let gamma = self.gamma(size.x * size.y * size.z);
-        let mut tree = Tree::new(problem.start);
+        let mut tree = Tree::with_radius_queries(problem.start);
         let mut cost = vec![0.0];
         let mut children: Vec<Vec<usize>> = vec![Vec::new()];
         // Nodes with a valid straight link to the goal.

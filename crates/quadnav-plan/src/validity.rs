@@ -145,8 +145,7 @@ impl Validity for BoxValidity {
 
     fn point_valid(&self, p: &Vector3<f64>) -> bool {
         self.count();
-        let boxes = self.index.boxes();
-        self.bounds.contains(p) && !self.index.any_at_point(p, |i| boxes[i].contains_strict(p))
+        self.bounds.contains(p) && !self.index.strictly_inside_any(p)
     }
 
     fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
