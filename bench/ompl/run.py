@@ -8,6 +8,11 @@ segment-vs-box motion checks, like quadnav's), then N times with `quadnav plan`,
 Markdown table: success, median time to solution, median validity checks per solution, median
 simplified/smoothed path length, and the time ratio OMPL / quadnav.
 
+Noise: this machine is shared and its speed drifts over minutes, for both sides alike. With
+`--repeat R` (default 3) every measurement (each side, planner and setting) is taken R times,
+alternating the two sides, and the table shows the median over the R of each side's median time
+(success: the least of the R; checks and length: the median).
+
 Settings: "matched" gives both sides the scenario's own step, goal bias and goal tolerance (and
 RRT* the scenario's iteration budget on both sides: it refines until then);
 "best" gives each side the fastest of a few extension steps (the scenario's, 1 m, and OMPL's
@@ -15,7 +20,7 @@ default range, 20 % of the bounds' largest extent).
 
 Needs OMPL's C++ library (Debian: apt-get install -y libompl-dev), g++, and a release build of
 quadnav (cargo build --release). Run from the repository root:
-    python3 bench/ompl/run.py [--runs 50] [SCENARIO ...]
+    python3 bench/ompl/run.py [--runs 50] [--repeat 3] [SCENARIO ...]
 """
 import argparse
 import json
@@ -107,10 +112,20 @@ def quadnav_plan(quadnav, path, planners, runs, tmp, sets=()):
                            "length": r["smoothed_length_m"]} for r in rows}
 
 
+def combine(results):
+    """One row from repeated measurements of the same thing (see the module's "Noise")."""
+    out = dict(results[0])
+    out["success"] = min(r["success"] for r in results)
+    for key in ("time_ms", "checks", "length"):
+        out[key] = statistics.median(r[key] for r in results)
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenarios", nargs="*", default=DEFAULT_SCENARIOS)
     ap.add_argument("--runs", type=int, default=50)
+    ap.add_argument("--repeat", type=int, default=3, help="measurements per row (median taken)")
     ap.add_argument("--quadnav", default=os.path.join(ROOT, "target", "release", "quadnav"))
     args = ap.parse_args()
     build_driver()
@@ -120,20 +135,34 @@ def main():
         for name in args.scenarios:
             path = name if name.endswith(".toml") else os.path.join(ROOT, "scenarios", name + ".toml")
             world, s, nboxes, extent = export_world(args.quadnav, path, tmp)
-            q = quadnav_plan(args.quadnav, path, PLANNERS, args.runs, tmp)
+            rep = max(1, args.repeat)
+            # quadnav plans all four planners in one process; OMPL one planner per process.
+            qs = []
+            os_ = {planner: [] for planner in PLANNERS}
+            for _ in range(rep):
+                qs.append(quadnav_plan(args.quadnav, path, PLANNERS, args.runs, tmp))
+                for planner in PLANNERS:
+                    step, bias, tol = s[planner]
+                    iters = s["rrt_star_iterations"] if planner == "rrt_star" else 0
+                    os_[planner].append(ompl(world, planner, args.runs, step, bias, tol, iters))
             for planner in PLANNERS:
                 step, bias, tol = s[planner]
-                iters = s["rrt_star_iterations"] if planner == "rrt_star" else 0
-                o = ompl(world, planner, args.runs, step, bias, tol, iters)
-                rows = [("own settings" if planner == "prm" else "matched", o, q[planner])]
+                o = combine(os_[planner])
+                q = combine([qq[planner] for qq in qs])
+                rows = [("own settings" if planner == "prm" else "matched", o, q)]
                 if planner in ("rrt", "rrt_connect"):
                     steps = sorted({step, 1.0, round(0.2 * extent, 3)})
-                    best_o = min((ompl(world, planner, args.runs, st, bias, tol) | {"step": st}
-                                  for st in steps), key=lambda r: (-r["success"], r["time_ms"]))
-                    best_q = min((quadnav_plan(args.quadnav, path, [planner], args.runs, tmp,
-                                               [f"planner.{planner}.step={st}"])[planner] | {"step": st}
-                                  for st in steps), key=lambda r: (-r["success"], r["time_ms"]))
-                    rows.append(("best", best_o, best_q))
+                    ompl_at, quad_at = {}, {}
+                    for st in steps:
+                        o_r, q_r = [], []
+                        for _ in range(rep):
+                            o_r.append(ompl(world, planner, args.runs, st, bias, tol))
+                            q_r.append(quadnav_plan(args.quadnav, path, [planner], args.runs, tmp,
+                                                    [f"planner.{planner}.step={st}"])[planner])
+                        ompl_at[st] = combine(o_r) | {"step": st}
+                        quad_at[st] = combine(q_r) | {"step": st}
+                    pick = lambda r: (-r["success"], r["time_ms"])
+                    rows.append(("best", min(ompl_at.values(), key=pick), min(quad_at.values(), key=pick)))
                 for setting, orow, qrow in rows:
                     ratio = orow["time_ms"] / qrow["time_ms"] if qrow["time_ms"] > 0 else float("nan")
                     for side, r in (("OMPL", orow), ("quadnav", qrow)):

@@ -74,6 +74,8 @@ pub(crate) struct NodeIndex {
     max_abs: f64,
     /// The traversal's stack, kept between queries.
     stack: Vec<Pending>,
+    /// A leaf's squared `f32` distances, kept between queries (not filled anew for each).
+    dist: Vec<[f32; LANES]>,
 }
 
 fn dist2(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
@@ -94,6 +96,7 @@ impl NodeIndex {
             leaves: leaf_vec,
             max_abs: 0.0,
             stack: Vec::with_capacity(64),
+            dist: vec![[0.0; LANES]; BUCKET / LANES],
         }
     }
 
@@ -240,7 +243,7 @@ impl NodeIndex {
             };
             let leaf = &self.leaves[l as usize];
             if query.fast {
-                scan_f32(leaf, &query, &mut best);
+                scan_f32(leaf, &query, &mut self.dist, &mut best);
             } else {
                 for &id in &leaf.id[..leaf.len] {
                     consider(id, pos, q, &mut best);
@@ -317,11 +320,10 @@ fn consider(id: u32, pos: &[Vector3<f64>], q: &Vector3<f64>, best: &mut (f64, u3
 /// `e = 2·delta + 16u·s_j` (above twice the two terms): every point beyond `(r + 2e)²` is farther
 /// than `j`, and no point is nearer than `r − e`.
 #[inline]
-fn scan_f32(leaf: &Leaf, query: &Query, best: &mut (f64, u32)) {
+fn scan_f32(leaf: &Leaf, query: &Query, d: &mut [[f32; LANES]], best: &mut (f64, u32)) {
     let (q32, delta) = (&query.q32, query.delta);
     // Only the chunks that hold points (a young tree's leaves are part full).
     let chunks = leaf.len.div_ceil(LANES);
-    let mut d = [[0.0f32; LANES]; BUCKET / LANES];
     let mut lanes = [f32::INFINITY; LANES];
     for (c, dc) in d.iter_mut().enumerate().take(chunks) {
         for (j, (dk, m)) in dc.iter_mut().zip(lanes.iter_mut()).enumerate() {

@@ -271,7 +271,14 @@ impl Tree {
 
     /// Positions from the root to node `i`.
     pub(crate) fn path_to(&self, mut i: usize) -> Vec<Vector3<f64>> {
-        let mut out = vec![self.pos[i]];
+        let mut len = 1;
+        let mut j = i;
+        while self.parent[j] != NO_PARENT {
+            j = self.parent[j];
+            len += 1;
+        }
+        let mut out = Vec::with_capacity(len);
+        out.push(self.pos[i]);
         while self.parent[i] != NO_PARENT {
             i = self.parent[i];
             out.push(self.pos[i]);
