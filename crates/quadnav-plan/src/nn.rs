@@ -203,12 +203,14 @@ impl NodeIndex {
         // hall is deep: no recursion).
         let stack = &mut self.stack;
         stack.clear();
-        stack.push(Pending {
+        // The root is visited first without going through the stack (its pop would wait on the
+        // push's stores).
+        let mut next = Some(Pending {
             node: 0,
             rd: 0.0,
             off: [0.0; 3],
         });
-        while let Some(Pending { mut node, rd, off }) = stack.pop() {
+        while let Some(Pending { mut node, rd, off }) = next.take().or_else(|| stack.pop()) {
             if rd > best.0 {
                 continue;
             }
@@ -226,10 +228,22 @@ impl NodeIndex {
                     (right, left)
                 };
                 let new = (q[dim] - split).abs();
-                let far_rd = rd - off[dim] * off[dim] + new * new;
+                // Selects, not `off[dim]`: indexing by `dim` would send `off` through memory.
+                let [o0, o1, o2] = off;
+                let old = if dim == 0 {
+                    o0
+                } else if dim == 1 {
+                    o1
+                } else {
+                    o2
+                };
+                let far_rd = rd - old * old + new * new;
                 if far_rd <= best.0 {
-                    let mut far_off = off;
-                    far_off[dim] = new;
+                    let far_off = [
+                        if dim == 0 { new } else { o0 },
+                        if dim == 1 { new } else { o1 },
+                        if dim == 2 { new } else { o2 },
+                    ];
                     stack.push(Pending {
                         node: far,
                         rd: far_rd,
@@ -316,8 +330,8 @@ fn consider(id: u32, pos: &[Vector3<f64>], q: &Vector3<f64>, best: &mut (f64, u3
 ///
 /// With `s` a computed distance (`√d₃₂`) and `t` the exact one, `|s − t| ≤ √3·delta/2 + 3u·t`
 /// (per-axis error, then the sum's and root's relative error). The exact nearest `i` of the
-/// leaf has `t_i ≤ t_j` for the point `j` of least `s`, so `s_i ≤ s_j + 2e` with
-/// `e = 2·delta + 16u·s_j` (above twice the two terms): every point beyond `(r + 2e)²` is farther
+/// leaf has `t_i ≤ t_j` for the point `j` of least `s` (`r = s_j`), so `s_i ≤ r + 2e` with
+/// `e = 2·delta + 16u·r` (above twice the two terms): every point beyond `(r + 2e)²` is farther
 /// than `j`, and no point is nearer than `r − e`.
 #[inline]
 fn scan_f32(leaf: &Leaf, query: &Query, d: &mut [[f32; LANES]], best: &mut (f64, u32)) {
@@ -340,13 +354,15 @@ fn scan_f32(leaf: &Leaf, query: &Query, d: &mut [[f32; LANES]], best: &mut (f64,
     if !least.is_finite() {
         return; // an empty leaf
     }
-    let r = least.sqrt();
-    let e = 2.0 * delta + 16.0 * U * r;
-    let lower = f64::from((r - e).max(0.0));
-    if lower * lower > best.0 {
+    // The bounds below in squared form, with √least ≤ max(least, 1) in place of the root (no
+    // square root on the query's critical path): (r + 2e)² ≤ reach, (r − e)² ≥ lower.
+    let rb = if least > 1.0 { least } else { 1.0 };
+    let (grow, shrink) = (1.0 + 32.0 * U, 1.0 - 16.0 * U);
+    let lower = least * shrink * shrink - 4.0 * delta * rb;
+    if f64::from(lower) > best.0 {
         return;
     }
-    let reach = (r + 2.0 * e) * (r + 2.0 * e);
+    let reach = least * grow * grow + 8.0 * delta * rb * grow + 16.0 * delta * delta;
     for (c, chunk) in d.iter().enumerate().take(chunks) {
         if chunk.iter().fold(false, |a, &v| a | (v <= reach)) {
             for (j, &v) in chunk.iter().enumerate() {
