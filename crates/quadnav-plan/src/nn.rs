@@ -410,7 +410,7 @@ mod tests {
             (1e-3, 1e3),
             (1e6, 0.0),
         ] {
-            let mut draw = |rng: &mut ChaCha8Rng| {
+            let draw = |rng: &mut ChaCha8Rng| {
                 Vector3::from_fn(|k, _| offset + scale * rng.gen_range(0.0..[1.0, 0.2, 0.1][k]))
             };
             let pos: Vec<Vector3<f64>> = (0..2000).map(|_| draw(&mut rng)).collect();
