@@ -19,6 +19,9 @@ const BUCKET: usize = 128;
 const LANES: usize = 8;
 /// `f32`'s unit roundoff, 2⁻²⁴.
 const U: f32 = f32::EPSILON / 2.0;
+/// A cell's computed squared distance times this is below its true one, and below the computed
+/// distance of every point in it.
+const CELL_SHRINK: f64 = 1.0 - 16.0 * f64::EPSILON;
 /// Beyond this magnitude (m) the `f32` lanes could overflow: leaves are scanned in `f64`.
 const F32_SAFE: f64 = 1e15;
 
@@ -230,20 +233,18 @@ impl NodeIndex {
                 let new = (q[dim] - split).abs();
                 // Selects, not `off[dim]`: indexing by `dim` would send `off` through memory.
                 let [o0, o1, o2] = off;
-                let old = if dim == 0 {
-                    o0
-                } else if dim == 1 {
-                    o1
-                } else {
-                    o2
-                };
-                let far_rd = rd - old * old + new * new;
+                let far_off = [
+                    if dim == 0 { new } else { o0 },
+                    if dim == 1 { new } else { o1 },
+                    if dim == 2 { new } else { o2 },
+                ];
+                // The far cell's squared distance, summed afresh and shrunk by more than its
+                // rounding (each offset within 1 ulp, each square and sum within 1 more): no
+                // point whose computed distance is below the best is ever cut off.
+                let far_rd =
+                    (far_off[0] * far_off[0] + far_off[1] * far_off[1] + far_off[2] * far_off[2])
+                        * CELL_SHRINK;
                 if far_rd <= best.0 {
-                    let far_off = [
-                        if dim == 0 { new } else { o0 },
-                        if dim == 1 { new } else { o1 },
-                        if dim == 2 { new } else { o2 },
-                    ];
                     stack.push(Pending {
                         node: far,
                         rd: far_rd,
