@@ -485,6 +485,44 @@ mod tests {
         check(&pos, &queries);
     }
 
+    /// A tie on a cell's corner: both points are 1 + 2⁻⁵² away (squared) and the earlier must
+    /// win, though the corner's cell bound, built split by split, rounds to 1 + 2⁻⁵¹ (found by a
+    /// review's search; the bound is now summed afresh and shrunk).
+    #[test]
+    fn a_tie_on_a_cell_corner_keeps_the_earlier_point() {
+        let s = (0.6 * f64::EPSILON).sqrt();
+        let mut pos = vec![Vector3::new(s, s, 1.0), Vector3::new(1.0, s, 0.0)];
+        pos.extend((0..63).map(|i| Vector3::new(5.0, 5.0, -3.0 + 0.05 * i as f64)));
+        pos.extend((0..64).map(|i| Vector3::new(5.0, 5.0, 1.5 + 0.05 * i as f64)));
+        pos.extend(
+            (0..64).map(|i| Vector3::new(-10.0 + 0.1 * i as f64, 5.0, 1.5 + 0.01 * i as f64)),
+        );
+        pos.extend(
+            (0..64).map(|i| Vector3::new(5.0, -20.0 + 0.2 * i as f64, 1.5 + 0.01 * i as f64)),
+        );
+        let mut index = NodeIndex::with_capacity(16);
+        for i in 0..pos.len() {
+            index.add(&pos, i as u32);
+        }
+        let q = Vector3::zeros();
+        assert_eq!(dist2(&pos[0], &q), dist2(&pos[1], &q));
+        assert_eq!(index.nearest(&pos, &q), brute(&pos, &q));
+        assert_eq!(index.nearest(&pos, &q), Some(0));
+    }
+
+    /// Distances that overflow to infinity all tie: the earliest point answers (a bound of
+    /// ∞ − ∞ once pruned every subtree).
+    #[test]
+    fn overflowing_distances_tie_and_the_earliest_answers() {
+        let mut pos = vec![Vector3::new(3e154, 0.0, 0.0)];
+        pos.extend((1..400).map(|i| Vector3::new(2e154 + i as f64 * 1e150, 0.0, 0.0)));
+        let mut index = NodeIndex::with_capacity(16);
+        for i in 0..pos.len() {
+            index.add(&pos, i as u32);
+        }
+        assert_eq!(index.nearest(&pos, &Vector3::zeros()), Some(0));
+    }
+
     #[test]
     fn huge_coordinates_fall_back_to_exact_scans() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
