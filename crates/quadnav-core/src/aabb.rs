@@ -74,10 +74,16 @@ impl Aabb {
         (0..3).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
     }
 
-    /// True when `p` lies strictly inside the box.
+    /// True when `p` lies strictly inside the box. All six comparisons are made, without a branch
+    /// between them (a point check among packed boxes cannot predict them).
     #[inline]
     pub fn contains_strict(&self, p: &Vector3<f64>) -> bool {
-        (0..3).all(|i| p[i] > self.min[i] && p[i] < self.max[i])
+        (p.x > self.min[0])
+            & (p.x < self.max[0])
+            & (p.y > self.min[1])
+            & (p.y < self.max[1])
+            & (p.z > self.min[2])
+            & (p.z < self.max[2])
     }
 
     /// Euclidean distance from `p` to the box (0 inside), m.

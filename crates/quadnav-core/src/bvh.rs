@@ -334,49 +334,38 @@ impl BoxIndex {
         !finished
     }
 
+    /// The boxes listed in the grid cell of `p` (none when `p` is outside every box's extent).
+    #[inline]
+    fn cell_items(&self, p: &Vector3<f64>) -> &[u32] {
+        let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
+            return &[];
+        };
+        if !extent.contains(p) {
+            return &[];
+        }
+        let c = (grid.coord(p.z, 2) * grid.dims[1] + grid.coord(p.y, 1)) * grid.dims[0]
+            + grid.coord(p.x, 0);
+        &grid.items[grid.start[c] as usize..grid.start[c + 1] as usize]
+    }
+
     /// Calls `hit(i)` for the boxes whose closed box may hold the point `p` (those listed in its
     /// grid cell; the caller tests each exactly) until it returns true; returns whether one did.
     #[inline]
     pub fn any_at_point(&self, p: &Vector3<f64>, mut hit: impl FnMut(usize) -> bool) -> bool {
-        let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
-            return false;
-        };
-        if !extent.contains(p) {
-            return false;
-        }
-        let c = (grid.coord(p.z, 2) * grid.dims[1] + grid.coord(p.y, 1)) * grid.dims[0]
-            + grid.coord(p.x, 0);
-        let (s, e) = (grid.start[c] as usize, grid.start[c + 1] as usize);
-        grid.items[s..e].iter().any(|&i| hit(i as usize))
+        self.cell_items(p).iter().any(|&i| hit(i as usize))
     }
 
     /// True when `p` is strictly inside one of the boxes (on a face is outside). Every box listed
-    /// in `p`'s grid cell is tested, without an early exit and without a branch per comparison:
-    /// where boxes pack a hall, whether a point is inside each is a coin toss, and mispredicted
-    /// branches cost more than testing one box more (`validity_interleaved`, fixed hall of 1000
-    /// boxes: 29.9 ns per check with [`BoxIndex::any_at_point`]'s early exit, 21.8 ns so).
+    /// in `p`'s grid cell is tested, without an early exit (and [`Aabb::contains_strict`] without a
+    /// branch per comparison): where boxes pack a hall, whether a point is inside each is a coin
+    /// toss, and mispredicted branches cost more than testing one box more (`validity_interleaved`,
+    /// fixed hall of 1000 boxes: 29.9 ns per check with [`BoxIndex::any_at_point`]'s early exit,
+    /// 21.8 ns so).
     #[inline]
     pub fn strictly_inside_any(&self, p: &Vector3<f64>) -> bool {
-        let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
-            return false;
-        };
-        if !extent.contains(p) {
-            return false;
-        }
-        let c = (grid.coord(p.z, 2) * grid.dims[1] + grid.coord(p.y, 1)) * grid.dims[0]
-            + grid.coord(p.x, 0);
-        let (s, e) = (grid.start[c] as usize, grid.start[c + 1] as usize);
-        let mut inside = false;
-        for &i in &grid.items[s..e] {
-            let b = &self.boxes[i as usize];
-            inside |= (p.x > b.min[0])
-                & (p.x < b.max[0])
-                & (p.y > b.min[1])
-                & (p.y < b.max[1])
-                & (p.z > b.min[2])
-                & (p.z < b.max[2]);
-        }
-        inside
+        self.cell_items(p).iter().fold(false, |inside, &i| {
+            inside | self.boxes[i as usize].contains_strict(p)
+        })
     }
 
     /// Calls `f(i)` for every box whose closed box meets the closed `region`.
