@@ -87,6 +87,17 @@ fn dist2(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
 }
 
 impl NodeIndex {
+    /// An index without buffers (it allocates nothing; [`NodeIndex::clear`] makes it usable).
+    pub(crate) fn empty() -> Self {
+        Self {
+            nodes: Vec::new(),
+            leaves: Vec::new(),
+            max_abs: 0.0,
+            stack: Vec::new(),
+            dist: Vec::new(),
+        }
+    }
+
     /// An empty index with room for about `points` points.
     pub(crate) fn with_capacity(points: usize) -> Self {
         let leaves = points / (BUCKET / 2) + 1;
@@ -101,6 +112,25 @@ impl NodeIndex {
             stack: Vec::with_capacity(64),
             dist: vec![[0.0; LANES]; BUCKET / LANES],
         }
+    }
+
+    /// Empties the index, keeping its buffers (a spare tree's, for the next plan).
+    pub(crate) fn clear(&mut self) {
+        self.nodes.clear();
+        self.nodes.push(Node::Leaf(0));
+        self.leaves.truncate(1);
+        if self.leaves.is_empty() {
+            self.leaves.push(Leaf::new());
+        }
+        self.dist.resize(BUCKET / LANES, [0.0; LANES]);
+        let leaf = &mut self.leaves[0];
+        // Lanes from `len` on are already unused (infinitely far).
+        let len = leaf.len;
+        for lane in [&mut leaf.x, &mut leaf.y, &mut leaf.z] {
+            lane[..len].fill(f32::INFINITY);
+        }
+        leaf.len = 0;
+        self.max_abs = 0.0;
     }
 
     /// Indexes `pos[id]` (every earlier `pos[i]` it was given stays as it was).
@@ -398,6 +428,33 @@ mod tests {
             }
             let held = &pos[..(i + 1).min(pos.len())];
             assert_eq!(index.nearest(held, q), brute(held, q), "query {i} {q:?}");
+        }
+    }
+
+    #[test]
+    fn a_cleared_index_answers_as_a_new_one() {
+        // A spare tree's index: grown past a split, cleared, grown again on other points.
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut draw = |n: usize| -> Vec<Vector3<f64>> {
+            (0..n)
+                .map(|_| Vector3::from_fn(|_, _| rng.gen_range(-5.0..5.0)))
+                .collect()
+        };
+        let (first, pos, queries) = (draw(700), draw(300), draw(400));
+        for reuse in [NodeIndex::with_capacity(16), NodeIndex::empty()] {
+            let mut index = reuse;
+            index.clear();
+            for i in 0..first.len() {
+                index.add(&first, i as u32);
+            }
+            index.clear();
+            for (i, q) in queries.iter().enumerate() {
+                if i < pos.len() {
+                    index.add(&pos, i as u32);
+                }
+                let held = &pos[..(i + 1).min(pos.len())];
+                assert_eq!(index.nearest(held, q), brute(held, q), "query {i} {q:?}");
+            }
         }
     }
 

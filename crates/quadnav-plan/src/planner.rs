@@ -203,6 +203,49 @@ pub(crate) const NO_PARENT: usize = usize::MAX;
 /// Nodes a [`Tree`] holds before its first reallocation.
 const TREE_CAPACITY: usize = 512;
 
+/// Spare trees kept per thread at most (two for RRT-Connect, and one more).
+const SPARES: usize = 3;
+/// Trees holding more nodes than this are not kept as spares (their memory is given back).
+const SPARE_MAX_NODES: usize = 4096;
+
+/// The emptied buffers of a finished tree.
+struct Spare {
+    pos: Vec<Vector3<f64>>,
+    parent: Vec<usize>,
+    index: NodeIndex,
+}
+
+thread_local! {
+    /// Emptied trees of this thread's finished plans: making a tree's buffers (and its index's
+    /// first leaf) anew costs ≈ 0.2 µs, a twentieth of a small plan.
+    static SPARE_TREES: std::cell::RefCell<Vec<Spare>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+impl Drop for Tree {
+    /// Keeps the buffers of a tree without radius queries for this thread's next plan.
+    fn drop(&mut self) {
+        if self.kd.is_some() || self.pos.capacity() > SPARE_MAX_NODES {
+            return;
+        }
+        // During the thread's exit the list may be gone: the buffers are then simply freed.
+        let _ = SPARE_TREES.try_with(|s| {
+            if let Ok(mut s) = s.try_borrow_mut() {
+                if s.len() < SPARES {
+                    let mut spare = Spare {
+                        pos: std::mem::take(&mut self.pos),
+                        parent: std::mem::take(&mut self.parent),
+                        index: std::mem::replace(&mut self.index, NodeIndex::empty()),
+                    };
+                    spare.pos.clear();
+                    spare.parent.clear();
+                    spare.index.clear();
+                    s.push(spare);
+                }
+            }
+        });
+    }
+}
+
 /// A tree of positions with parents, a nearest-node index ([`NodeIndex`]) and, for RRT\*'s
 /// rewiring, a kiddo k-d tree for radius queries.
 pub(crate) struct Tree {
@@ -213,9 +256,26 @@ pub(crate) struct Tree {
 }
 
 impl Tree {
-    /// A tree of `root` answering [`Tree::nearest`].
+    /// A tree of `root` answering [`Tree::nearest`]: one this thread's last plans left behind
+    /// when there is one (its buffers kept, emptied), else a new one.
     pub(crate) fn new(root: Vector3<f64>) -> Self {
-        Self::build(root, false)
+        let spare = SPARE_TREES
+            .try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.pop()))
+            .ok()
+            .flatten();
+        match spare {
+            Some(Spare { pos, parent, index }) => {
+                let mut t = Self {
+                    pos,
+                    parent,
+                    index,
+                    kd: None,
+                };
+                t.add(root, NO_PARENT);
+                t
+            }
+            None => Self::build(root, false),
+        }
     }
 
     /// A tree of `root` answering [`Tree::nearest`] and [`Tree::within`].

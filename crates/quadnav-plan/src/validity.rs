@@ -151,13 +151,15 @@ impl Validity for BoxValidity {
     fn segment_valid(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
         self.count();
         let boxes = self.index.boxes();
-        let probe = SegmentProbe::new(a, b);
+        // The slab test's inverses are worked out at the first box near the segment: most short
+        // segments have none.
+        let mut probe = None;
         // The bounds are convex: both ends inside means the segment is inside.
         self.bounds.contains(a)
             && self.bounds.contains(b)
-            && !self
-                .index
-                .any_near_segment(a, b, |i| boxes[i].hit_by(&probe))
+            && !self.index.any_near_segment(a, b, |i| {
+                boxes[i].hit_by(probe.get_or_insert_with(|| SegmentProbe::new(a, b)))
+            })
     }
 
     fn region_free(&self, region: &Aabb) -> bool {

@@ -33,6 +33,34 @@ fn planners_are_deterministic() {
 }
 
 #[test]
+fn plans_on_a_threads_spare_trees_equal_plans_on_new_ones() {
+    // The RRTs reuse the trees of the thread's earlier plans: a plan after others (here after
+    // larger ones, whose trees split their indices) equals the same plan in a new thread.
+    let world = common::partition_corridor();
+    let cfg = PlannerConfig::default();
+    for alg in [Algorithm::Rrt, Algorithm::RrtConnect] {
+        let plan = |seed: u64| {
+            let v = common::validity(&world);
+            planner_for(alg, &cfg)
+                .plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(seed))
+                .expect("valid")
+        };
+        let fresh: Vec<_> = std::thread::scope(|s| {
+            (0..6)
+                .map(|seed| s.spawn(move || plan(seed)).join().expect("no panic"))
+                .collect()
+        });
+        for (seed, f) in fresh.iter().enumerate() {
+            let again = plan(seed as u64);
+            assert_eq!(again.path, f.path, "{} seed {seed}", alg.name());
+            assert_eq!(again.stats.iterations, f.stats.iterations);
+            assert_eq!(again.stats.validity_checks, f.stats.validity_checks);
+            assert_eq!(again.tree, f.tree, "{} seed {seed}", alg.name());
+        }
+    }
+}
+
+#[test]
 fn plan_reference_is_deterministic() {
     let world = common::partition_corridor();
     let cfg = PlannerConfig::default();
