@@ -3,6 +3,8 @@
 // drone radius + margin, exactly as quadnav's planners see them), then plans it `trials` times with
 // one OMPL planner and prints one line per trial:
 //   solved time_ms state_checks motion_checks raw_length simplified_length
+// (lengths up to the goal itself: a path that ends within the goal threshold gets the straight
+// rest to the goal added, as quadnav's paths end at the goal)
 // Validity matches quadnav's BoxValidity: a state is valid when no inflated box strictly contains
 // it; a motion is valid when the closed segment meets no open box (exact slab test, no sampling).
 // Boxes are scanned linearly, as a typical OMPL user's checker does; the check counts let the
@@ -26,6 +28,7 @@
 #include <ompl/util/RandomNumbers.h>
 
 #include <array>
+#include <cmath>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -197,11 +200,21 @@ int main(int argc, char **argv) {
     double raw = 0.0, simplified = 0.0;
     if (solved) {
       auto &path = ss.getSolutionPath();
-      raw = path.length();
+      // RRT and RRT* stop at a state within the goal threshold, short of the goal; quadnav's
+      // paths end at the goal itself. Both lengths include the straight rest to the goal, so
+      // that the two sides' paths are measured between the same two points.
+      const auto to_goal = [&w](const og::PathGeometric &p) {
+        const double *v =
+            p.getState(p.getStateCount() - 1)->as<ob::RealVectorStateSpace::StateType>()->values;
+        double d2 = 0.0;
+        for (int i = 0; i < 3; ++i) d2 += (v[i] - w.goal[i]) * (v[i] - w.goal[i]);
+        return std::sqrt(d2);
+      };
+      raw = path.length() + to_goal(path);
       og::PathSimplifier ps(si);
       og::PathGeometric copy(path);
       ps.simplifyMax(copy);
-      simplified = copy.length();
+      simplified = copy.length() + to_goal(copy);
     }
     std::printf("%d %.6f %lu %lu %.4f %.4f\n", solved ? 1 : 0, ms, sc, mc, raw, simplified);
   }

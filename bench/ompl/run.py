@@ -6,7 +6,8 @@ inflated by the drone radius + planner.margin (what quadnav's planners check aga
 N times with OMPL's RRT, RRTConnect, PRM and RRTstar through the C++ driver (driver.cpp: exact
 segment-vs-box motion checks, like quadnav's), then N times with `quadnav plan`, and prints one
 Markdown table: success, median time to solution, median validity checks per solution, median
-simplified/smoothed path length, and the time ratio OMPL / quadnav.
+simplified/smoothed path length (up to the goal itself on both sides: OMPL's RRT and RRT* stop
+within the goal threshold, and the driver adds the straight rest), and the time ratio OMPL / quadnav.
 
 Noise: this machine is shared and its speed drifts over minutes, for both sides alike. With
 `--repeat R` (default 3) every measurement (each side, planner and setting) is taken R times,
@@ -20,7 +21,7 @@ default range, 20 % of the bounds' largest extent).
 
 Needs OMPL's C++ library (Debian: apt-get install -y libompl-dev), g++, and a release build of
 quadnav (cargo build --release). Run from the repository root:
-    python3 bench/ompl/run.py [--runs 50] [--repeat 3] [SCENARIO ...]
+    python3 bench/ompl/run.py [--runs 50] [--repeat 3] [--planners rrt,rrt_connect] [SCENARIO ...]
 """
 import argparse
 import json
@@ -127,7 +128,14 @@ def main():
     ap.add_argument("--runs", type=int, default=50)
     ap.add_argument("--repeat", type=int, default=3, help="measurements per row (median taken)")
     ap.add_argument("--quadnav", default=os.path.join(ROOT, "target", "release", "quadnav"))
+    ap.add_argument("--planners", default=",".join(PLANNERS),
+                    help="comma separated, of " + ", ".join(PLANNERS))
     args = ap.parse_args()
+    planners = [p for p in args.planners.split(",") if p]
+    unknown = [p for p in planners if p not in PLANNERS]
+    if unknown or not planners:
+        ap.error(f"--planners: unknown {', '.join(unknown) or '(none given)'}; "
+                 f"choose from {', '.join(PLANNERS)}")
     build_driver()
     print("| scenario | boxes | planner | setting | side | success | time median [ms] | checks / solution | length [m] | OMPL ÷ quadnav time |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -138,14 +146,14 @@ def main():
             rep = max(1, args.repeat)
             # quadnav plans all four planners in one process; OMPL one planner per process.
             qs = []
-            os_ = {planner: [] for planner in PLANNERS}
+            os_ = {planner: [] for planner in planners}
             for _ in range(rep):
-                qs.append(quadnav_plan(args.quadnav, path, PLANNERS, args.runs, tmp))
-                for planner in PLANNERS:
+                qs.append(quadnav_plan(args.quadnav, path, planners, args.runs, tmp))
+                for planner in planners:
                     step, bias, tol = s[planner]
                     iters = s["rrt_star_iterations"] if planner == "rrt_star" else 0
                     os_[planner].append(ompl(world, planner, args.runs, step, bias, tol, iters))
-            for planner in PLANNERS:
+            for planner in planners:
                 step, bias, tol = s[planner]
                 o = combine(os_[planner])
                 q = combine([qq[planner] for qq in qs])
