@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::PlanError;
-use crate::planner::{steer, BoxSampler, Clock, Plan, PlanStatus, Planner, Tree};
+use crate::planner::{steer, BoxSampler, Clock, Plan, PlanStatus, Planner, Tree, NO_PARENT};
 use crate::problem::PlanProblem;
 use crate::validity::Validity;
 
@@ -49,6 +49,28 @@ fn connect(
     (last, false, added)
 }
 
+/// The path from `a`'s root to its node `ia` and on from `b`'s node `ib` (the same point) to
+/// `b`'s root: each tree's parent chain walked once.
+fn joined(a: &Tree, ia: usize, b: &Tree, ib: usize) -> Vec<Vector3<f64>> {
+    let mut path = Vec::with_capacity(64);
+    let mut i = ia;
+    loop {
+        path.push(a.pos[i]);
+        if a.parent[i] == NO_PARENT {
+            break;
+        }
+        i = a.parent[i];
+    }
+    path.reverse();
+    // The meeting point is in both trees: `b`'s half starts at its parent.
+    let mut j = b.parent[ib];
+    while j != NO_PARENT {
+        path.push(b.pos[j]);
+        j = b.parent[j];
+    }
+    path
+}
+
 impl Planner for RrtConnect {
     fn name(&self) -> &'static str {
         "rrt_connect"
@@ -85,17 +107,13 @@ impl Planner for RrtConnect {
                     connect(&mut b, &new, self.step, validity, clock.remaining(it));
                 it += added;
                 if let (Some(ib), true) = (ib, reached) {
-                    let mut pa = a.path_to(ia);
-                    let mut pb = b.path_to(ib);
-                    pb.pop(); // the meeting point is in both halves
-                    pb.reverse();
-                    pa.extend(pb);
+                    let mut path = joined(&a, ia, &b, ib);
                     if !a_is_start {
-                        pa.reverse();
+                        path.reverse();
                     }
                     let nodes = (a.len() + b.len()) as u64;
                     return Ok(clock
-                        .finish(PlanStatus::Exact, pa, it, nodes, validity)
+                        .finish(PlanStatus::Exact, path, it, nodes, validity)
                         .with_tree(a.edges().chain(b.edges())));
                 }
             }
