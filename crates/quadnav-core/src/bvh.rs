@@ -247,6 +247,9 @@ fn for_cells_in(
 #[derive(Debug, Clone)]
 pub struct BoxIndex {
     boxes: Vec<Aabb>,
+    /// Below [`LINEAR_BELOW`] boxes, each box grown by [`EPS`] (the few-box segment scan's
+    /// bounding-box test), else empty.
+    grown: Vec<Aabb>,
     qbvh: Qbvh<u32>,
     grid: Option<CellGrid>,
     extent: Option<Aabb>,
@@ -269,8 +272,14 @@ impl BoxIndex {
         }
         let extent = boxes.iter().copied().reduce(|a, b| a.union(&b));
         let grid = extent.map(|e| CellGrid::new(&boxes, &e));
+        let grown = if boxes.len() < LINEAR_BELOW {
+            boxes.iter().map(|b| b.inflated(EPS)).collect()
+        } else {
+            Vec::new()
+        };
         Self {
             boxes,
+            grown,
             qbvh,
             grid,
             extent,
@@ -406,13 +415,13 @@ impl BoxIndex {
             // box (up to four comparisons per axis turn most of them away; written as "not
             // apart", so an axis with a NaN end never turns a box away, and on the finite axes
             // the test agrees with the exact one, which skips NaN axes too).
-            let apart = |bx: &Aabb| {
+            let apart = |g: &Aabb| {
                 (0..3).any(|k| {
-                    let (below, above) = (bx.min[k] - EPS, bx.max[k] + EPS);
+                    let (below, above) = (g.min[k], g.max[k]);
                     (a[k] < below && b[k] < below) || (a[k] > above && b[k] > above)
                 })
             };
-            return (0..self.boxes.len()).any(|i| !apart(&self.boxes[i]) && hit(i));
+            return (0..self.grown.len()).any(|i| !apart(&self.grown[i]) && hit(i));
         }
         let (Some(grid), Some(extent)) = (&self.grid, &self.extent) else {
             return false;
