@@ -202,8 +202,10 @@ int main(int argc, char **argv) {
       auto &path = ss.getSolutionPath();
       // RRT and RRT* stop at a state within the goal threshold, short of the goal; quadnav's
       // paths end at the goal itself. Both lengths include the straight rest to the goal, so
-      // that the two sides' paths are measured between the same two points.
+      // that the two sides' paths are measured between the same two points (the rest is not
+      // validity-checked: a lower bound of what reaching the goal costs).
       const auto to_goal = [&w](const og::PathGeometric &p) {
+        if (p.getStateCount() == 0) return 0.0;
         const double *v =
             p.getState(p.getStateCount() - 1)->as<ob::RealVectorStateSpace::StateType>()->values;
         double d2 = 0.0;

@@ -131,11 +131,12 @@ def main():
     ap.add_argument("--planners", default=",".join(PLANNERS),
                     help="comma separated, of " + ", ".join(PLANNERS))
     args = ap.parse_args()
-    planners = [p for p in args.planners.split(",") if p]
+    planners = list(dict.fromkeys(p.strip() for p in args.planners.split(",") if p.strip()))
     unknown = [p for p in planners if p not in PLANNERS]
-    if unknown or not planners:
-        ap.error(f"--planners: unknown {', '.join(unknown) or '(none given)'}; "
-                 f"choose from {', '.join(PLANNERS)}")
+    if unknown:
+        ap.error(f"--planners: unknown {', '.join(unknown)}; choose from {', '.join(PLANNERS)}")
+    if not planners:
+        ap.error(f"--planners: none given; choose from {', '.join(PLANNERS)}")
     build_driver()
     print("| scenario | boxes | planner | setting | side | success | time median [ms] | checks / solution | length [m] | OMPL ÷ quadnav time |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -144,7 +145,7 @@ def main():
             path = name if name.endswith(".toml") else os.path.join(ROOT, "scenarios", name + ".toml")
             world, s, nboxes, extent = export_world(args.quadnav, path, tmp)
             rep = max(1, args.repeat)
-            # quadnav plans all four planners in one process; OMPL one planner per process.
+            # quadnav plans all the planners in one process; OMPL one planner per process.
             qs = []
             os_ = {planner: [] for planner in planners}
             for _ in range(rep):

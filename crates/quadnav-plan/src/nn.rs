@@ -114,6 +114,14 @@ impl NodeIndex {
         }
     }
 
+    /// Bytes its buffers hold (their capacities).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.nodes.capacity() * std::mem::size_of::<Node>()
+            + self.leaves.capacity() * std::mem::size_of::<Leaf>()
+            + self.stack.capacity() * std::mem::size_of::<Pending>()
+            + self.dist.capacity() * std::mem::size_of::<[f32; LANES]>()
+    }
+
     /// Empties the index, keeping its buffers (a spare tree's, for the next plan).
     pub(crate) fn clear(&mut self) {
         self.nodes.clear();

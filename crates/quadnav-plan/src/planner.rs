@@ -205,8 +205,9 @@ const TREE_CAPACITY: usize = 512;
 
 /// Spare trees kept per thread at most (two for RRT-Connect, and one more).
 const SPARES: usize = 3;
-/// Trees holding more nodes than this are not kept as spares (their memory is given back).
-const SPARE_MAX_NODES: usize = 4096;
+/// Trees whose buffers take more than this are not kept as spares (their memory is given back),
+/// bytes: a tree of a few thousand nodes.
+const SPARE_MAX_BYTES: usize = 1 << 20;
 
 /// The emptied buffers of a finished tree.
 struct Spare {
@@ -224,7 +225,10 @@ thread_local! {
 impl Drop for Tree {
     /// Keeps the buffers of a tree without radius queries for this thread's next plan.
     fn drop(&mut self) {
-        if self.kd.is_some() || self.pos.capacity() > SPARE_MAX_NODES {
+        let bytes = self.pos.capacity() * std::mem::size_of::<Vector3<f64>>()
+            + self.parent.capacity() * std::mem::size_of::<usize>()
+            + self.index.heap_bytes();
+        if self.kd.is_some() || bytes > SPARE_MAX_BYTES {
             return;
         }
         // During the thread's exit the list may be gone: the buffers are then simply freed.

@@ -34,8 +34,8 @@ fn planners_are_deterministic() {
 
 #[test]
 fn plans_on_a_threads_spare_trees_equal_plans_on_new_ones() {
-    // The RRTs reuse the trees of the thread's earlier plans: a plan after others (here after
-    // larger ones, whose trees split their indices) equals the same plan in a new thread.
+    // The RRTs reuse the trees of the thread's earlier plans: a plan after others (whose trees
+    // split their indices) equals the same plan in a new thread.
     let world = common::partition_corridor();
     let cfg = PlannerConfig::default();
     for alg in [Algorithm::Rrt, Algorithm::RrtConnect] {
@@ -45,6 +45,14 @@ fn plans_on_a_threads_spare_trees_equal_plans_on_new_ones() {
                 .plan(&common::problem(), &v, &mut ChaCha8Rng::seed_from_u64(seed))
                 .expect("valid")
         };
+        // This thread's spares: trees past one index leaf (128 nodes), small enough to be kept.
+        let warm = plan(100);
+        assert!(
+            (300..=3000).contains(&warm.stats.nodes),
+            "{} grew {} nodes",
+            alg.name(),
+            warm.stats.nodes
+        );
         let fresh: Vec<_> = std::thread::scope(|s| {
             (0..6)
                 .map(|seed| s.spawn(move || plan(seed)).join().expect("no panic"))
