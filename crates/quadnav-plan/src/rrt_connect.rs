@@ -85,12 +85,17 @@ impl Planner for RrtConnect {
         problem.check(validity)?;
         let clock = Clock::start(problem.budget, validity);
         let sampler = BoxSampler::new(&problem.bounds);
-        let mut a = Tree::new(problem.start);
-        let mut b = Tree::new(problem.goal);
-        // `a_is_start` tracks which tree grew from the start after the swaps.
+        let [mut start_tree, mut goal_tree] = [Tree::new(problem.start), Tree::new(problem.goal)];
+        // The trees swap roles each iteration: `a` extends, `b` connects. The roles move, not the
+        // trees (a `Tree` is a few hundred bytes).
         let mut a_is_start = true;
         let mut it = 0;
         loop {
+            let (a, b) = if a_is_start {
+                (&mut start_tree, &mut goal_tree)
+            } else {
+                (&mut goal_tree, &mut start_tree)
+            };
             let nodes = (a.len() + b.len()) as u64;
             if let Some(status) = clock.over(it) {
                 return Ok(clock
@@ -104,10 +109,10 @@ impl Planner for RrtConnect {
             if new != a.pos[near] && validity.segment_valid(&a.pos[near], &new) {
                 let ia = a.add(new, near);
                 let (ib, reached, added) =
-                    connect(&mut b, &new, self.step, validity, clock.remaining(it));
+                    connect(b, &new, self.step, validity, clock.remaining(it));
                 it += added;
                 if let (Some(ib), true) = (ib, reached) {
-                    let mut path = joined(&a, ia, &b, ib);
+                    let mut path = joined(a, ia, b, ib);
                     if !a_is_start {
                         path.reverse();
                     }
@@ -117,7 +122,6 @@ impl Planner for RrtConnect {
                         .with_tree(a.edges().chain(b.edges())));
                 }
             }
-            std::mem::swap(&mut a, &mut b);
             a_is_start = !a_is_start;
         }
     }
