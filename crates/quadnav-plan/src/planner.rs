@@ -202,6 +202,8 @@ pub(crate) const NO_PARENT: usize = usize::MAX;
 
 /// Nodes a [`Tree`] holds before its first reallocation.
 const TREE_CAPACITY: usize = 512;
+/// Waypoints a path from the tree holds before its first reallocation.
+const PATH_CAPACITY: usize = 128;
 
 /// Spare trees kept per thread at most (two for RRT-Connect, and one more).
 const SPARES: usize = 3;
@@ -334,21 +336,20 @@ impl Tree {
     }
 
     /// Positions from the root to node `i`.
-    pub(crate) fn path_to(&self, mut i: usize) -> Vec<Vector3<f64>> {
-        let mut len = 1;
-        let mut j = i;
-        while self.parent[j] != NO_PARENT {
-            j = self.parent[j];
-            len += 1;
-        }
-        let mut out = Vec::with_capacity(len);
-        out.push(self.pos[i]);
-        while self.parent[i] != NO_PARENT {
-            i = self.parent[i];
-            out.push(self.pos[i]);
-        }
+    pub(crate) fn path_to(&self, i: usize) -> Vec<Vector3<f64>> {
+        // Room for the usual path (a walk to count the nodes first costs more than growing).
+        let mut out = Vec::with_capacity(PATH_CAPACITY);
+        out.extend(self.ancestry(i).map(|j| self.pos[j]));
         out.reverse();
         out
+    }
+
+    /// Node `i`, its parent, and so on up to the root.
+    pub(crate) fn ancestry(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        std::iter::successors(Some(i), |&j| {
+            let p = self.parent[j];
+            (p != NO_PARENT).then_some(p)
+        })
     }
 
     pub(crate) fn len(&self) -> usize {

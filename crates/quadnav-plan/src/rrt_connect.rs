@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::PlanError;
-use crate::planner::{steer, BoxSampler, Clock, Plan, PlanStatus, Planner, Tree, NO_PARENT};
+use crate::planner::{steer, BoxSampler, Clock, Plan, PlanStatus, Planner, Tree};
 use crate::problem::PlanProblem;
 use crate::validity::Validity;
 
@@ -52,22 +52,9 @@ fn connect(
 /// The path from `a`'s root to its node `ia` and on from `b`'s node `ib` (the same point) to
 /// `b`'s root: each tree's parent chain walked once.
 fn joined(a: &Tree, ia: usize, b: &Tree, ib: usize) -> Vec<Vector3<f64>> {
-    let mut path = Vec::with_capacity(64);
-    let mut i = ia;
-    loop {
-        path.push(a.pos[i]);
-        if a.parent[i] == NO_PARENT {
-            break;
-        }
-        i = a.parent[i];
-    }
-    path.reverse();
+    let mut path = a.path_to(ia);
     // The meeting point is in both trees: `b`'s half starts at its parent.
-    let mut j = b.parent[ib];
-    while j != NO_PARENT {
-        path.push(b.pos[j]);
-        j = b.parent[j];
-    }
+    path.extend(b.ancestry(ib).skip(1).map(|j| b.pos[j]));
     path
 }
 
