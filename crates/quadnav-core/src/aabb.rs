@@ -77,8 +77,8 @@ impl Aabb {
     /// True when `p` lies strictly inside the box. All six comparisons are made, without a branch
     /// between them (a point check among packed boxes cannot predict them), two at a time: the
     /// lanes compare `min < p` on x, y and z, and `p < max` on x (as `-max < -p`, a sign flip,
-    /// exact), y and z (`validity_interleaved`-style loop over the fixed hall of 1000 boxes: 17.4
-    /// → 16.0 ns per point check against six scalar comparisons). NaN on either side is outside.
+    /// exact), y and z (`validity_warm`, fixed hall of 1000 boxes: 17.4–17.6 → 16.3–16.5 ns per
+    /// point check against six scalar comparisons). NaN on either side is outside.
     #[inline]
     pub fn contains_strict(&self, p: &Vector3<f64>) -> bool {
         use wide::{f64x2, CmpLt};
@@ -230,10 +230,11 @@ mod tests {
         fn strict_containment_matches_six_comparisons(
             min in proptest::array::uniform3(-10.0f64..10.0),
             size in proptest::array::uniform3(0.0f64..5.0),
-            p in proptest::array::uniform3(-12.0f64..17.0),
+            t in proptest::array::uniform3(-0.1f64..1.1),
         ) {
             let b = Aabb::new(min, [0, 1, 2].map(|k| min[k] + size[k]));
-            let p = Vector3::from(p);
+            // Across the box on each axis and a little beyond: inside about 3 times in 5.
+            let p = Vector3::from([0, 1, 2].map(|k| min[k] + size[k] * t[k]));
             proptest::prop_assert_eq!(b.contains_strict(&p), strictly_inside_scalar(&b, &p));
             // On a corner and on each face's plane too.
             for k in 0..3 {

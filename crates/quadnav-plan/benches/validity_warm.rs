@@ -15,7 +15,7 @@ use quadnav_plan::Validity;
 mod validity_worlds;
 use validity_worlds::{hall, queries, validity};
 
-/// Passes over the 4096 queries per timing (≈ 0.1 s per world and round).
+/// Passes over the 4096 queries per timing (0.15–0.3 s per world and round, segments and points).
 const PASSES: usize = 1000;
 
 type Query = (
