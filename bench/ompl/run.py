@@ -12,7 +12,8 @@ within the goal threshold, and the driver adds the straight rest), and the time 
 Noise: this machine is shared and its speed drifts over minutes, for both sides alike. With
 `--repeat R` (default 3) every measurement (each side, planner and setting) is taken R times,
 alternating the two sides, and the table shows the median over the R of each side's median time
-(success: the least of the R; checks and length: the median).
+(success: the least of the R; checks and length: the median). For the "best" rows each repeat
+visits every candidate step in turn, so a slow stretch cannot take all R of one step.
 
 Settings: "matched" gives both sides the scenario's own step, goal bias and goal tolerance (and
 RRT* the scenario's iteration budget on both sides: it refines until then);
@@ -161,15 +162,18 @@ def main():
                 rows = [("own settings" if planner == "prm" else "matched", o, q)]
                 if planner in ("rrt", "rrt_connect"):
                     steps = sorted({step, 1.0, round(0.2 * extent, 3)})
-                    ompl_at, quad_at = {}, {}
-                    for st in steps:
-                        o_r, q_r = [], []
-                        for _ in range(rep):
-                            o_r.append(ompl(world, planner, args.runs, st, bias, tol))
-                            q_r.append(quadnav_plan(args.quadnav, path, [planner], args.runs, tmp,
-                                                    [f"planner.{planner}.step={st}"])[planner])
-                        ompl_at[st] = combine(o_r) | {"step": st}
-                        quad_at[st] = combine(q_r) | {"step": st}
+                    # Each repeat visits every step in turn, so a slow stretch of the host lands
+                    # on all steps alike instead of on all repeats of one (which once made a
+                    # slower step look fastest).
+                    o_r = {st: [] for st in steps}
+                    q_r = {st: [] for st in steps}
+                    for _ in range(rep):
+                        for st in steps:
+                            o_r[st].append(ompl(world, planner, args.runs, st, bias, tol))
+                            q_r[st].append(quadnav_plan(args.quadnav, path, [planner], args.runs, tmp,
+                                                        [f"planner.{planner}.step={st}"])[planner])
+                    ompl_at = {st: combine(o_r[st]) | {"step": st} for st in steps}
+                    quad_at = {st: combine(q_r[st]) | {"step": st} for st in steps}
                     pick = lambda r: (-r["success"], r["time_ms"])
                     rows.append(("best", min(ompl_at.values(), key=pick), min(quad_at.values(), key=pick)))
                 for setting, orow, qrow in rows:
