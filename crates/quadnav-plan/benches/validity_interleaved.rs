@@ -6,36 +6,10 @@
 //!
 //! `cargo bench -p quadnav-plan --bench validity_interleaved [-- ROUNDS]`
 
-use std::hint::black_box;
-use std::time::Instant;
-
 use quadnav_plan::{BoxValidity, Validity};
 
 mod validity_worlds;
-use validity_worlds::{hall, queries, validity};
-
-type Query = (
-    quadnav_core::nalgebra::Vector3<f64>,
-    quadnav_core::nalgebra::Vector3<f64>,
-);
-
-/// Nanoseconds per check over `reps` passes of `qs`.
-fn time(reps: usize, qs: &[Query], check: impl Fn(&Query) -> bool) -> f64 {
-    let clock = Instant::now();
-    let mut valid = 0u32;
-    for _ in 0..reps {
-        for q in qs {
-            valid += u32::from(check(q));
-        }
-    }
-    black_box(valid);
-    clock.elapsed().as_nanos() as f64 / (reps * qs.len()) as f64
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
+use validity_worlds::{hall, median, queries, time, validity, Query};
 
 fn main() {
     // `cargo bench` passes `--bench`; a bare number is the round count.

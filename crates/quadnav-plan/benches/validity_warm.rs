@@ -7,39 +7,13 @@
 //!
 //! `cargo bench -p quadnav-plan --bench validity_warm [-- ROUNDS]`
 
-use std::hint::black_box;
-use std::time::Instant;
-
 use quadnav_plan::Validity;
 
 mod validity_worlds;
-use validity_worlds::{hall, queries, validity};
+use validity_worlds::{hall, median, queries, time, validity};
 
 /// Passes over the 4096 queries per timing (0.15–0.3 s per world and round, segments and points).
 const PASSES: usize = 1000;
-
-type Query = (
-    quadnav_core::nalgebra::Vector3<f64>,
-    quadnav_core::nalgebra::Vector3<f64>,
-);
-
-/// Nanoseconds per check over `PASSES` passes of `qs`.
-fn time(qs: &[Query], check: impl Fn(&Query) -> bool) -> f64 {
-    let clock = Instant::now();
-    let mut valid = 0u32;
-    for _ in 0..PASSES {
-        for q in qs {
-            valid += u32::from(check(black_box(q)));
-        }
-    }
-    black_box(valid);
-    clock.elapsed().as_nanos() as f64 / (PASSES * qs.len()) as f64
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
 
 fn main() {
     // `cargo bench` passes `--bench`; a bare number is the round count.
@@ -54,8 +28,8 @@ fn main() {
     let (mut segment, mut point) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
     for _ in 0..rounds {
         for (j, v) in worlds.iter().enumerate() {
-            segment[j].push(time(&qs, |q| v.segment_valid(&q.0, &q.1)));
-            point[j].push(time(&qs, |q| v.point_valid(&q.0)));
+            segment[j].push(time(PASSES, &qs, |q| v.segment_valid(&q.0, &q.1)));
+            point[j].push(time(PASSES, &qs, |q| v.point_valid(&q.0)));
         }
     }
     let s = segment.map(|mut v| median(&mut v));

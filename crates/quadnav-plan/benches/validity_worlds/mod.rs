@@ -2,6 +2,9 @@
 //! seeded) in a fixed 30 × 30 × 3 m hall or in a hall whose floor grows with the count
 //! (constant density), and 4096 random 0.3 m segments (RRT's step) in it.
 
+use std::hint::black_box;
+use std::time::Instant;
+
 use quadnav_core::nalgebra::Vector3;
 use quadnav_core::Aabb;
 use quadnav_plan::{BoxValidity, NamedBox};
@@ -51,4 +54,29 @@ pub fn queries(hall: [f64; 3]) -> Vec<(Vector3<f64>, Vector3<f64>)> {
             (p, p + d)
         })
         .collect()
+}
+
+/// A query: a segment's two ends (point checks use the first).
+pub type Query = (Vector3<f64>, Vector3<f64>);
+
+/// Nanoseconds per check over `passes` passes of `qs` (the timed benches; criterion's
+/// `validity_scaling` times its own).
+#[allow(dead_code)]
+pub fn time(passes: usize, qs: &[Query], check: impl Fn(&Query) -> bool) -> f64 {
+    let clock = Instant::now();
+    let mut valid = 0u32;
+    for _ in 0..passes {
+        for q in qs {
+            valid += u32::from(check(q));
+        }
+    }
+    black_box(valid);
+    clock.elapsed().as_nanos() as f64 / (passes * qs.len()) as f64
+}
+
+/// The median of `v` (sorted in place; the upper one of an even count).
+#[allow(dead_code)]
+pub fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
