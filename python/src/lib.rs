@@ -18,8 +18,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use quadnav::env::{EnvConfig, NavEnv, VecNavEnv, VecStep};
 use quadnav::serve::{ObstacleJson, Reply, Request, Server};
+use quadnav_autonomy::episode::Outcome;
 use quadnav_control::ControllerKind;
-use quadnav_sim::episode::Outcome;
 
 create_exception!(
     _quadnav,
@@ -587,7 +587,7 @@ fn info_dict<'py>(py: Python<'py>, env: &NavEnv) -> PyResult<Bound<'py, PyDict>>
             d.set_item(pyo3::intern!(py, "at_fault"), *at_fault)?;
         }
         if let Outcome::Diverged { reason, .. } = o {
-            d.set_item(pyo3::intern!(py, "reason"), reason)?;
+            d.set_item(pyo3::intern!(py, "reason"), reason.to_string())?;
         }
     }
     Ok(d)

@@ -1,3 +1,8 @@
+//! The world's physics, and nothing of the drone's software: the plant, [`wind`], model
+//! [`mismatch`], the people's walking ([`crowd`]) and what the [`sensors`] measure (with
+//! [`noise`] drawn from the episode seed). The drone's software (perception, estimation,
+//! replanning, the loop) is `quadnav-autonomy`; its controllers are `quadnav-control`.
+//!
 //! The plant: the quadrotor as a full nonlinear 6-DOF rigid body (SPEC §4), integrated with
 //! classic RK4 at a fixed step (1/240 s by default). It takes four commanded rotor speeds (RPM,
 //! clipped to [0, max RPM]) and knows nothing of controllers or obstacles.
@@ -14,12 +19,8 @@
 //! surface: touching it is a collision that the runner reports (as SPEC §7 counts it).
 
 pub mod crowd;
-pub mod ekf;
-pub mod episode;
 pub mod mismatch;
 pub mod noise;
-pub mod pacing;
-pub mod perception;
 pub mod sensors;
 pub mod wind;
 

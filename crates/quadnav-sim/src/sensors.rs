@@ -1,11 +1,12 @@
-//! What the drone measures of itself (`[sensors]` of a scenario; the true state by default) and
-//! the estimator that turns it into the state its controllers fly on.
+//! What the drone measures of itself (`[sensors]` of a scenario; the true state by default): the
+//! sensors' measurement models. The estimator that turns the measurements into the state the
+//! controllers fly on is the drone's software (`quadnav-autonomy`'s `estimation`).
 //!
 //! With `source = "mocap" | "lighthouse" | "flow"`, an IMU (gyro + accelerometer: white noise,
 //! bias random walk, saturation) samples the plant at `imu.rate_hz` (a multiple of the plant
-//! rate: the plant is integrated in that many sub-steps), one absolute sensor measures at its
-//! own rate with its noise, latency and dropouts, and the error-state EKF of [`crate::ekf`] fuses
-//! them. Every noise is drawn from the episode seed (stream [`SENSOR_STREAM`]);
+//! rate: the plant is integrated in that many sub-steps) and one absolute sensor measures at its
+//! own rate with its noise, latency and dropouts. Every noise is drawn from the episode seed
+//! (stream [`SENSOR_STREAM`]);
 //! `noise_scale` multiplies every standard deviation (sensors and the filter's model of them
 //! alike), for robustness sweeps.
 //!
@@ -32,15 +33,10 @@ use nalgebra::{UnitQuaternion, Vector3};
 use quadnav_core::{CoreError, State};
 use serde::{Deserialize, Serialize};
 
-use crate::ekf::{Ekf, Estimator, ImuSample, Mat15, Measurement, NoiseModel, Nominal};
 use crate::noise::Normal;
 
 /// Seed stream of the sensor noise (after [`crate::noise::STREAM_BASE`]).
 pub const SENSOR_STREAM: u64 = 5;
-
-/// χ² quantiles (2.5 % and 97.5 %) for 9 degrees of freedom: a consistent filter's NEES of
-/// position, velocity and attitude lies between them 95 % of the time.
-pub const NEES9_BAND: (f64, f64) = (2.700, 19.023);
 
 /// Where the drone's state comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -334,7 +330,8 @@ impl SensorsConfig {
         Ok(())
     }
 
-    fn latency(&self) -> f64 {
+    /// Latency of the absolute sensor, s (0 for the true state).
+    pub fn latency(&self) -> f64 {
         match self.source {
             Source::Truth => 0.0,
             Source::Mocap => self.mocap.latency,
@@ -343,7 +340,8 @@ impl SensorsConfig {
         }
     }
 
-    fn rate(&self) -> f64 {
+    /// Rate of the absolute sensor, Hz (0 for the true state).
+    pub fn rate(&self) -> f64 {
         match self.source {
             Source::Truth => 0.0,
             Source::Mocap => self.mocap.rate_hz,
@@ -353,126 +351,124 @@ impl SensorsConfig {
     }
 }
 
-/// How well the estimator did over an episode.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct EstimationStats {
+/// One IMU sample: body-frame angular rate (rad/s) and specific force (m/s²), each averaged
+/// over the `dt` (s) that ends at the sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuSample {
+    /// Gyro, rad/s.
+    pub gyro: Vector3<f64>,
+    /// Accelerometer, m/s².
+    pub accel: Vector3<f64>,
+    /// Interval it covers, s.
+    pub dt: f64,
+}
+
+/// What the absolute sensor read at one IMU sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reading {
+    /// Lighthouse-like position, m.
+    Position(Vector3<f64>),
+    /// Motion capture: position (m) and attitude (world_from_body).
+    Pose(Vector3<f64>, UnitQuaternion<f64>),
+    /// Flow deck: body-frame horizontal velocity (m/s) and range to the floor (m).
+    Flow {
+        /// Body-frame x, y velocity, m/s.
+        vel_xy: [f64; 2],
+        /// Range, m.
+        range: f64,
+    },
+}
+
+/// The drone's first fix of its state: the truth with the errors of `[sensors] initial_std`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InitialFix {
+    /// Position, m (world).
+    pub pos_world: Vector3<f64>,
+    /// Velocity, m/s (world).
+    pub vel_world: Vector3<f64>,
+    /// Attitude.
+    pub world_from_body: UnitQuaternion<f64>,
+}
+
+/// Counts of what the sensors produced over an episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SensorCounts {
     /// IMU samples taken.
     pub imu_samples: u64,
     /// Absolute measurements taken (dropped ones excluded).
     pub measurements: u64,
     /// Absolute measurements lost to dropouts and outages.
     pub dropped: u64,
-    /// Measurements the filter fused.
-    pub fused: u64,
-    /// Measurements the NIS gate rejected.
-    pub rejected: u64,
-    /// NEES evaluations (one per plant step, at the filter's horizon).
-    pub nees_samples: u64,
-    /// Mean NEES of position, velocity and attitude (9 degrees of freedom: a consistent filter
-    /// averages 9).
-    pub nees_mean: f64,
-    /// Share of the NEES inside the 95 % χ²(9) band [`NEES9_BAND`].
-    pub nees_in_band: f64,
-    /// Position σ of the filter at the end (square root of the trace's position part / 3), m.
-    pub final_pos_std_m: f64,
-    /// Gyro bias estimation error at the end, rad/s.
-    pub final_gyro_bias_error: f64,
-    /// Accelerometer bias estimation error at the end, m/s².
-    pub final_accel_bias_error: f64,
-    #[serde(skip)]
-    nees_sum: f64,
-    #[serde(skip)]
-    nees_inside: u64,
 }
 
-/// The sensors and the estimator of one episode.
+/// The sensors of one episode: an IMU with drifting biases and one absolute sensor, measuring the
+/// true state of the plant.
 #[derive(Debug, Clone)]
-pub struct Sensing {
+pub struct Sensors {
     cfg: SensorsConfig,
     scale: f64,
     substeps: usize,
-    gravity: f64,
-    est: Estimator,
     noise: Normal,
     gyro_bias: Vector3<f64>,
     accel_bias: Vector3<f64>,
-    /// Time of the last IMU sample, s.
-    t: f64,
     next_measure: f64,
     dropout_until: f64,
-    /// True states at the last `lag + 1` IMU samples (for NEES at the horizon).
-    truth: std::collections::VecDeque<State>,
     /// True angular rate and specific force at the previous sample (the IMU reports the mean
     /// over each interval, as its internal filter does).
     last: (Vector3<f64>, Vector3<f64>),
-    stats: EstimationStats,
+    counts: SensorCounts,
 }
 
-impl Sensing {
-    /// The sensing of `cfg` for a drone starting at `state`, a plant step of `dt` s, gravity
-    /// `gravity` (m/s²), drawn from `seed`; `None` for ideal sensing.
+impl Sensors {
+    /// The sensors of `cfg` on a drone starting at `state`, a plant step of `dt` s, gravity
+    /// `gravity` (m/s²), drawn from `seed`, with the drone's first fix of its state; `None` for
+    /// ideal sensing.
     pub fn new(
         cfg: &SensorsConfig,
         dt: f64,
         gravity: f64,
         state: &State,
         seed: u64,
-    ) -> Result<Option<Self>, CoreError> {
+    ) -> Result<Option<(Self, InitialFix)>, CoreError> {
         cfg.validate()?;
         if !cfg.is_estimated() {
             return Ok(None);
         }
         let substeps = cfg.substeps(dt)?;
-        let h = dt / substeps as f64;
         let s = cfg.noise_scale;
         let mut noise = Normal::from_seed(seed, SENSOR_STREAM);
         let gyro_bias = noise.vector(cfg.imu.gyro_bias_init * s);
         let accel_bias = noise.vector(cfg.imu.accel_bias_init * s);
         let [sp, sv, sa] = cfg.initial_std;
-        let mut cov = Mat15::zeros();
-        for k in 0..3 {
-            cov[(k, k)] = sp * sp;
-            cov[(3 + k, 3 + k)] = sv * sv;
-            cov[(6 + k, 6 + k)] = sa * sa;
-            cov[(9 + k, 9 + k)] = (cfg.imu.gyro_bias_init * s).powi(2).max(1e-12);
-            cov[(12 + k, 12 + k)] = (cfg.imu.accel_bias_init * s).powi(2).max(1e-12);
-        }
-        let x = Nominal {
-            p: state.pos_world + noise.vector(sp),
-            v: state.vel_world + noise.vector(sv),
-            q: state.world_from_body * UnitQuaternion::from_scaled_axis(noise.vector(sa)),
-            bg: Vector3::zeros(),
-            ba: Vector3::zeros(),
+        let fix = InitialFix {
+            pos_world: state.pos_world + noise.vector(sp),
+            vel_world: state.vel_world + noise.vector(sv),
+            world_from_body: state.world_from_body
+                * UnitQuaternion::from_scaled_axis(noise.vector(sa)),
         };
-        let model = NoiseModel {
-            gyro: (cfg.imu.gyro_noise * s).max(1e-9),
-            accel: (cfg.imu.accel_noise * s).max(1e-9),
-            gyro_bias_walk: (cfg.imu.gyro_bias_walk * s).max(1e-12),
-            accel_bias_walk: (cfg.imu.accel_bias_walk * s).max(1e-12),
-        };
-        let lag = (cfg.latency() / h).round() as usize;
-        let est = Estimator::new(Ekf::new(x, cov, model, gravity), lag);
-        let mut truth = std::collections::VecDeque::with_capacity(lag + 2);
-        truth.push_back(*state);
-        Ok(Some(Self {
-            cfg: cfg.clone(),
-            scale: s,
-            substeps,
-            gravity,
-            est,
-            noise,
-            gyro_bias,
-            accel_bias,
-            t: 0.0,
-            next_measure: 0.0,
-            dropout_until: -1.0,
-            truth,
-            last: (
-                state.omega_body,
-                state.world_from_body.inverse() * Vector3::new(0.0, 0.0, gravity),
-            ),
-            stats: EstimationStats::default(),
-        }))
+        Ok(Some((
+            Self {
+                cfg: cfg.clone(),
+                scale: s,
+                substeps,
+                noise,
+                gyro_bias,
+                accel_bias,
+                next_measure: 0.0,
+                dropout_until: -1.0,
+                last: (
+                    state.omega_body,
+                    state.world_from_body.inverse() * Vector3::new(0.0, 0.0, gravity),
+                ),
+                counts: SensorCounts::default(),
+            },
+            fix,
+        )))
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SensorsConfig {
+        &self.cfg
     }
 
     /// IMU samples per plant step.
@@ -485,19 +481,14 @@ impl Sensing {
         (self.gyro_bias, self.accel_bias)
     }
 
-    /// The estimator.
-    pub fn estimator(&self) -> &Estimator {
-        &self.est
+    /// What the sensors produced so far.
+    pub fn counts(&self) -> SensorCounts {
+        self.counts
     }
 
-    /// The state the controllers get now.
-    pub fn estimate(&self) -> State {
-        self.est.estimate(self.substeps).0
-    }
-
-    /// One IMU sample at time `t` (s) of the true `state`, whose body-frame specific force is
-    /// `specific_force` (m/s²), after an interval `h` (s); absolute sensors measure when due.
-    pub fn sample(&mut self, t: f64, h: f64, state: &State, specific_force: &Vector3<f64>) {
+    /// One IMU sample of the true `state`, whose body-frame specific force is `specific_force`
+    /// (m/s²), after an interval `h` (s).
+    pub fn imu(&mut self, h: f64, state: &State, specific_force: &Vector3<f64>) -> ImuSample {
         let imu = self.cfg.imu;
         let s = self.scale;
         let rt = h.max(1e-9).sqrt();
@@ -511,20 +502,58 @@ impl Sensing {
             .map(|v| v.clamp(-imu.gyro_range, imu.gyro_range));
         let accel = (force + self.accel_bias + self.noise.vector(imu.accel_noise * s / rt))
             .map(|v| v.clamp(-imu.accel_range, imu.accel_range));
-        let index = self.est.imu(ImuSample { gyro, accel, dt: h });
-        self.t = t;
-        self.stats.imu_samples += 1;
-        self.truth.push_back(*state);
-        while self.truth.len() > self.est.horizon().abs_diff(index) as usize + 1 {
-            self.truth.pop_front();
+        self.counts.imu_samples += 1;
+        ImuSample { gyro, accel, dt: h }
+    }
+
+    /// The absolute sensor's reading of the true `state` at `t` (s), when one is due and not
+    /// lost; call after [`Sensors::imu`] of the same sample.
+    pub fn absolute(&mut self, t: f64, state: &State) -> Option<Reading> {
+        if t + 1e-9 < self.next_measure {
+            return None;
         }
-        if t + 1e-9 >= self.next_measure {
-            self.next_measure += 1.0 / self.cfg.rate();
-            if self.next_measure <= t {
-                self.next_measure = t + 1.0 / self.cfg.rate();
+        self.next_measure += 1.0 / self.cfg.rate();
+        if self.next_measure <= t {
+            self.next_measure = t + 1.0 / self.cfg.rate();
+        }
+        if self.lost(t) {
+            self.counts.dropped += 1;
+            return None;
+        }
+        let s = self.scale;
+        let reading = match self.cfg.source {
+            Source::Truth => return None,
+            Source::Mocap => {
+                let c = self.cfg.mocap;
+                let (ps, qs) = ((c.pos_noise * s).max(1e-9), (c.att_noise * s).max(1e-9));
+                Reading::Pose(
+                    state.pos_world + self.noise.vector(ps),
+                    state.world_from_body * UnitQuaternion::from_scaled_axis(self.noise.vector(qs)),
+                )
             }
-            self.measure(index, t, state);
-        }
+            Source::Lighthouse => {
+                let ps = (self.cfg.lighthouse.pos_noise * s).max(1e-9);
+                Reading::Position(state.pos_world + self.noise.vector(ps))
+            }
+            Source::Flow => {
+                let f = self.cfg.flow;
+                let r = state.world_from_body.to_rotation_matrix().into_inner();
+                let vb = r.transpose() * state.vel_world;
+                let h = state.pos_world.z.max(0.0);
+                let range = h / r[(2, 2)].max(0.1);
+                let vs = (f.velocity_std(h) * s).max(1e-9);
+                let rs = (f.range_std(range) * s).max(1e-9);
+                Reading::Flow {
+                    vel_xy: [
+                        vb.x + vs * self.noise.standard(),
+                        vb.y + vs * self.noise.standard(),
+                    ],
+                    range: range + rs * self.noise.standard(),
+                }
+            }
+        };
+        self.counts.measurements += 1;
+        Some(reading)
     }
 
     fn lost(&mut self, t: f64) -> bool {
@@ -549,96 +578,5 @@ impl Sensing {
             }
         }
         false
-    }
-
-    fn measure(&mut self, index: u64, t: f64, state: &State) {
-        if self.lost(t) {
-            self.stats.dropped += 1;
-            return;
-        }
-        let s = self.scale;
-        let m = match self.cfg.source {
-            Source::Truth => return,
-            Source::Mocap => {
-                let c = self.cfg.mocap;
-                let (ps, qs) = ((c.pos_noise * s).max(1e-9), (c.att_noise * s).max(1e-9));
-                Measurement::Pose {
-                    z: state.pos_world + self.noise.vector(ps),
-                    std: ps,
-                    q: state.world_from_body
-                        * UnitQuaternion::from_scaled_axis(self.noise.vector(qs)),
-                    att_std: qs,
-                }
-            }
-            Source::Lighthouse => {
-                let ps = (self.cfg.lighthouse.pos_noise * s).max(1e-9);
-                Measurement::Position {
-                    z: state.pos_world + self.noise.vector(ps),
-                    std: ps,
-                }
-            }
-            Source::Flow => {
-                let f = self.cfg.flow;
-                let r = state.world_from_body.to_rotation_matrix().into_inner();
-                let vb = r.transpose() * state.vel_world;
-                let h = state.pos_world.z.max(0.0);
-                let range = h / r[(2, 2)].max(0.1);
-                let vs = (f.velocity_std(h) * s).max(1e-9);
-                let rs = (f.range_std(range) * s).max(1e-9);
-                // The filter models the noise at the height it believes, not the true one.
-                let h_est = self.est.ekf().x.p.z.max(0.0);
-                Measurement::Flow {
-                    vel_xy: [
-                        vb.x + vs * self.noise.standard(),
-                        vb.y + vs * self.noise.standard(),
-                    ],
-                    vel_std: (f.velocity_std(h_est) * s).max(1e-9),
-                    range: range + rs * self.noise.standard(),
-                    range_std: (f.range_std(h_est) * s).max(1e-9),
-                }
-            }
-        };
-        self.stats.measurements += 1;
-        self.est.measure(index, m);
-    }
-
-    /// Evaluates the filter's consistency at its horizon (call once per plant step).
-    pub fn evaluate(&mut self) {
-        let Some(truth) = self.truth.front() else {
-            return;
-        };
-        if let Some(n) = self.est.ekf().nees(truth) {
-            self.stats.nees_samples += 1;
-            self.stats.nees_sum += n;
-            if n >= NEES9_BAND.0 && n <= NEES9_BAND.1 {
-                self.stats.nees_inside += 1;
-            }
-        }
-    }
-
-    /// The statistics so far.
-    pub fn stats(&self) -> EstimationStats {
-        let mut s = self.stats;
-        let ekf = self.est.ekf();
-        s.fused = self.est.fused();
-        s.rejected = ekf.rejected();
-        if s.nees_samples > 0 {
-            s.nees_mean = s.nees_sum / s.nees_samples as f64;
-            s.nees_in_band = s.nees_inside as f64 / s.nees_samples as f64;
-        }
-        s.final_pos_std_m = ((ekf.cov[(0, 0)] + ekf.cov[(1, 1)] + ekf.cov[(2, 2)]) / 3.0).sqrt();
-        s.final_gyro_bias_error = (ekf.x.bg - self.gyro_bias).norm();
-        s.final_accel_bias_error = (ekf.x.ba - self.accel_bias).norm();
-        s
-    }
-
-    /// Gravity the filter assumes, m/s².
-    pub fn gravity(&self) -> f64 {
-        self.gravity
-    }
-
-    /// Time of the last IMU sample, s.
-    pub fn time(&self) -> f64 {
-        self.t
     }
 }

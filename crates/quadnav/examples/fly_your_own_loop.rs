@@ -8,8 +8,8 @@
 use std::path::Path;
 
 use quadnav::{assemble, RunOptions, Scenario};
+use quadnav_autonomy::episode::Tick;
 use quadnav_control::ControllerKind;
-use quadnav_sim::episode::Tick;
 
 fn main() -> anyhow::Result<()> {
     let scn = Scenario::load(
@@ -29,7 +29,7 @@ fn main() -> anyhow::Result<()> {
             quadnav_core::Reference::duration(&plan.reference)
         );
     }
-    let people = assembled.people.clone();
+    let people = assembled.moving.clone();
     let mut closest = f64::INFINITY;
     // An observer sees every plant step after the controller acted, with the true world at t.
     let mut watch = |tick: &Tick<'_>| -> Result<(), quadnav_core::CoreError> {

@@ -3,12 +3,16 @@
 //! of them at once on rayon's threads. The Python package's Gymnasium environments
 //! (`quadnav.gym.NavEnv`, `VecNavEnv`) are thin layers over these.
 //!
-//! Per [`NavEnv::step`]: the action is turned into rotor speeds (see [`ActionKind`]) at every
-//! plant substep (five at the default 48 Hz over the 240 Hz plant); after each substep the scene
-//! advances (moving obstacles, people) and the episode's own rules judge it
-//! ([`EpisodeRules::contact`], divergence, [`EpisodeRules::reached_goal`]), exactly as
-//! `quadnav run` does. The observation is written into a caller's buffer of
-//! [`NavEnv::obs_dim`] `f32`s (layout in [`ObsLayout`]).
+//! Each environment is one [`quadnav_autonomy::Episode`], assembled as `quadnav run` assembles
+//! it (the same scene, people, plant with its mismatch, sensing, wind and rules) and stepped
+//! through the same [`Episode::step`]: per [`NavEnv::step`] the action is the command source of
+//! every plant substep (five at the default 48 Hz over the 240 Hz plant; see [`ActionKind`]), so
+//! every scenario key acts here as in `quadnav run`. The drone's own state in the observation is
+//! the one its software gets (the estimate when `[sensors]` gives one); the obstacle slots are
+//! read from the true scene within `sense_range` (privileged: `[perception]` acts on the MPC of
+//! the residual action, not on the slots); the reward is measured on the true state. The
+//! observation is written into a caller's buffer of [`NavEnv::obs_dim`] `f32`s (layout in
+//! [`ObsLayout`]).
 //!
 //! Every random choice of an episode flows from its seed: the moving obstacles' phases, the
 //! people, the obstacle jitter, the planner. `reset(None)` after `reset(Some(s))` uses
@@ -19,21 +23,21 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use nalgebra::Vector3;
+use quadnav_autonomy::{
+    episode_seed, external_command, world_with_jitter, world_with_phases, Episode, Outcome, Pilot,
+    RunError, RunOptions,
+};
 use quadnav_control::{build_controller, Controller, ControllerKind};
-use quadnav_core::{Aabb, Motion, RefPoint, Reference, State, World};
-use quadnav_sim::episode::{Autonomy, EpisodeRules, Goal, Outcome, Scene};
-use quadnav_sim::Plant;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use quadnav_core::{Aabb, Command, RefPoint, Reference, State, World};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::runner::{build_autonomy, episode_seed, RunError};
 use crate::scenario::Scenario;
 
 /// Why an environment could not be built, reset or stepped.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum EnvError {
     /// A setting is out of range.
     #[error("env: `{key}`: {msg}")]
@@ -55,6 +59,9 @@ pub enum EnvError {
     /// A world query failed.
     #[error("world: {0}")]
     World(#[from] quadnav_core::CoreError),
+    /// The loop could not go on.
+    #[error("episode: {0}")]
+    Episode(#[from] quadnav_autonomy::EpisodeError),
 }
 
 fn config(key: &str, msg: impl Into<String>) -> EnvError {
@@ -351,7 +358,7 @@ enum Inner {
     Rpm,
     Ctbr(quadnav_core::vehicle::Mixer),
     Velocity(Box<dyn Controller>),
-    Residual(Box<Autonomy>),
+    Residual,
 }
 
 /// One drone in one scenario, stepped by a policy.
@@ -359,28 +366,23 @@ pub struct NavEnv {
     scn: Arc<Scenario>,
     cfg: EnvConfig,
     substeps: usize,
-    dt: f64,
-    /// The path planned once on the scenario's own static world (used while `jitter` is 0).
+    /// The reference planned once on the scenario's own static world (used while `jitter` is
+    /// 0), or the analytic one.
     planned: Option<Arc<dyn Reference>>,
     analytic: bool,
-    time_limit: f64,
     hover_rpm: f64,
     weight: f64,
     /// Base seed and episodes since it was given.
     seed_base: u64,
     episodes: u64,
     seed: u64,
-    scene: Scene,
-    plant: Plant,
-    rules: EpisodeRules,
+    episode: Episode,
     reference: Arc<dyn Reference>,
     inner: Inner,
-    t: f64,
-    /// Plant steps since the reset (t = steps · dt, as in `Episode::run`).
-    steps: u64,
     goal_distance: f64,
     tracking_error: f64,
-    /// The reference at `t` (sampled once per step for the reward and the observation).
+    /// The reference at the current time (sampled once per step for the reward and the
+    /// observation).
     ref_now: RefPoint,
     ended: Option<Outcome>,
     last_terms: RewardTerms,
@@ -391,39 +393,67 @@ pub struct NavEnv {
 /// episode `seed`.
 fn episode_world(scn: &Scenario, cfg: &EnvConfig, seed: u64) -> Result<World, EnvError> {
     let world = if cfg.randomize_phases {
-        crate::runner::world_with_phases(&scn.world, seed)?
+        world_with_phases(&scn.world, seed)?
     } else {
         scn.world.clone()
     };
-    if cfg.jitter == 0.0 {
-        return Ok(world);
-    }
-    // Stream 2 of the episode seed: independent of the planner (0) and the phases (1).
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(2);
-    let mut offsets: std::collections::BTreeMap<String, Vector3<f64>> = Default::default();
-    let obstacles = world
-        .obstacles()
-        .iter()
-        .map(|o| {
-            let mut o = o.clone();
-            if let Motion::Fixed { .. } = o.motion {
-                let group = quadnav_core::world::group_of(&o.name).to_string();
-                let j = cfg.jitter;
-                let d = *offsets.entry(group).or_insert_with(|| {
-                    Vector3::new(rng.gen_range(-j..=j), rng.gen_range(-j..=j), 0.0)
-                });
-                o.motion = o.motion.translated(&d);
+    Ok(world_with_jitter(&world, cfg.jitter, seed)?)
+}
+
+/// An episode of `scn` drawn from `seed`, assembled as `quadnav run` assembles one, flying
+/// `planned` when given (else planning on the episode's static world), with the command source
+/// of `cfg.action`.
+fn build(
+    scn: &Scenario,
+    cfg: &EnvConfig,
+    planned: Option<&Arc<dyn Reference>>,
+    seed: u64,
+) -> Result<(Episode, Arc<dyn Reference>, Inner), EnvError> {
+    let world = episode_world(scn, cfg, seed)?;
+    let analytic = scn.figure8().is_some();
+    scn.with_resolved(|r| {
+        let reference = match planned {
+            Some(p) => p.clone(),
+            None => {
+                let static_world = world.static_view()?;
+                let plan = r
+                    .plan(&static_world, &scn.file.planner, seed)
+                    .map_err(RunError::from)?;
+                Arc::new(plan.reference) as Arc<dyn Reference>
             }
-            o
-        })
-        .collect();
-    Ok(World::new(
-        world.bounds(),
-        world.has_ground(),
-        world.gravity(),
-        obstacles,
-    )?)
+        };
+        // The drone's software flies only in the residual action; the others build the cheap
+        // baseline controller in its place.
+        let kind = match cfg.action {
+            ActionKind::MpcResidual => ControllerKind::Mpc,
+            _ => ControllerKind::PidVel,
+        };
+        let opts = RunOptions {
+            controller: kind,
+            seed,
+            randomize_phases: false,
+            keep_samples: false,
+        };
+        let assembled = r.assemble_in(world, Some((reference.clone(), !analytic)), &opts)?;
+        let episode = assembled.episode;
+        let g = episode.scene().world().gravity();
+        let inner = match cfg.action {
+            ActionKind::Rpm => Inner::Rpm,
+            ActionKind::Ctbr => Inner::Ctbr(scn.vehicle.mixer(g)),
+            ActionKind::Velocity => Inner::Velocity(
+                build_controller(
+                    ControllerKind::PidVel,
+                    &scn.file.controller,
+                    &scn.vehicle,
+                    episode.autonomy().static_world().clone(),
+                    Vec::new(),
+                )
+                .map_err(RunError::from)?,
+            ),
+            ActionKind::MpcResidual => Inner::Residual,
+        };
+        Ok((episode, reference, inner))
+    })
 }
 
 impl NavEnv {
@@ -444,47 +474,26 @@ impl NavEnv {
             }
             None => None,
         };
-        let time_limit = match scn.figure8() {
-            Some(f) => scn.file.mission.time_limit.min(f.duration()),
-            None => scn.file.mission.time_limit,
-        };
         let g = scn.world.gravity();
         let hover_rpm = scn.vehicle.hover_rpm(g);
         let weight = scn.vehicle.weight(g);
         let seed_base = scn.file.seed;
-        let world = scn.world.clone();
-        let (plant, _) = crate::runner::build_plant(&scn, seed_base);
-        let reference = planned.clone().unwrap_or_else(|| {
-            Arc::new(quadnav_core::Hover {
-                pos: Vector3::zeros(),
-                duration: 0.0,
-            })
-        });
+        let seed = episode_seed(seed_base, 0);
+        let (episode, reference, inner) = build(&scn, &cfg, planned.as_ref(), seed)?;
         let mut env = Self {
             scn,
             cfg,
             substeps,
-            dt,
             planned,
             analytic,
-            time_limit,
             hover_rpm,
             weight,
             seed_base,
             episodes: 0,
-            seed: 0,
-            scene: Scene::still(world),
-            plant,
-            rules: EpisodeRules {
-                time_limit,
-                goal: None,
-                zones: Vec::new(),
-                zone_radius: 0.0,
-            },
+            seed,
+            episode,
             reference,
-            inner: Inner::Rpm,
-            t: 0.0,
-            steps: 0,
+            inner,
             goal_distance: 0.0,
             tracking_error: 0.0,
             ref_now: RefPoint::at_rest(Vector3::zeros()),
@@ -492,10 +501,7 @@ impl NavEnv {
             last_terms: RewardTerms::default(),
             near: Vec::new(),
         };
-        let mut obs = vec![0.0; env.obs_dim()];
-        env.reset(None, &mut obs)?;
-        // The caller's first reset without a seed is episode 0 again.
-        env.episodes = 0;
+        env.start();
         Ok(env)
     }
 
@@ -521,7 +527,7 @@ impl NavEnv {
 
     /// Simulated time, s.
     pub fn time(&self) -> f64 {
-        self.t
+        self.episode.time()
     }
 
     /// Seed of the current episode.
@@ -531,17 +537,32 @@ impl NavEnv {
 
     /// The true state of the drone.
     pub fn state(&self) -> State {
-        self.plant.state()
+        self.episode.state()
+    }
+
+    /// The state the drone's software gets (the estimate when it flies on one).
+    pub fn estimate(&self) -> State {
+        self.episode.estimate()
+    }
+
+    /// The episode: scene, autonomy, plant, sensing.
+    pub fn episode(&self) -> &Episode {
+        &self.episode
     }
 
     /// The true world now.
     pub fn world(&self) -> &World {
-        self.scene.world()
+        self.episode.scene().world()
     }
 
     /// The reference flown (planned path or figure-8).
     pub fn reference(&self) -> &Arc<dyn Reference> {
         &self.reference
+    }
+
+    /// Whether the reference is the analytic figure-8.
+    pub fn is_analytic(&self) -> bool {
+        self.analytic
     }
 
     /// The terms of the last step's reward.
@@ -579,73 +600,28 @@ impl NavEnv {
                 s
             }
         };
-        let scn = self.scn.clone();
-        let world = episode_world(&scn, &self.cfg, seed)?;
-        let static_world = Arc::new(world.static_view()?);
-        let reference = match &self.planned {
-            Some(r) => r.clone(),
-            None => {
-                let plan = scn
-                    .plan(&static_world, &scn.file.planner, seed)
-                    .map_err(RunError::from)?;
-                Arc::new(plan.reference) as Arc<dyn Reference>
-            }
-        };
-        let (crowd, people) = scn.crowd(seed)?;
-        let scene = Scene::new(world, crowd, people)?;
-        let g = scene.world().gravity();
-        self.inner = match self.cfg.action {
-            ActionKind::Rpm => Inner::Rpm,
-            ActionKind::Ctbr => Inner::Ctbr(scn.vehicle.mixer(g)),
-            ActionKind::Velocity => Inner::Velocity(
-                build_controller(
-                    ControllerKind::PidVel,
-                    &scn.file.controller,
-                    &scn.vehicle,
-                    static_world,
-                    Vec::new(),
-                )
-                .map_err(RunError::from)?,
-            ),
-            ActionKind::MpcResidual => Inner::Residual(Box::new(build_autonomy(
-                &scn,
-                &scene,
-                static_world,
-                reference.clone(),
-                ControllerKind::Mpc,
-                seed,
-                !self.analytic,
-                self.time_limit,
-            )?)),
-        };
-        let mission = &scn.file.mission;
-        self.rules = EpisodeRules {
-            time_limit: self.time_limit,
-            goal: (!self.analytic).then(|| Goal {
-                pos: Vector3::from(mission.goal),
-                tolerance: mission.goal_tolerance,
-                speed: mission.goal_speed,
-            }),
-            zones: vec![Vector3::from(mission.start), Vector3::from(mission.goal)],
-            zone_radius: mission.takeoff_zone_radius,
-        };
-        self.plant = crate::runner::build_plant(&scn, seed).0;
-        self.scene = scene;
+        let (episode, reference, inner) = build(&self.scn, &self.cfg, self.planned.as_ref(), seed)?;
+        self.episode = episode;
         self.reference = reference;
+        self.inner = inner;
         self.seed = seed;
-        self.t = 0.0;
-        self.steps = 0;
-        self.ended = None;
-        self.last_terms = RewardTerms::default();
-        let s0 = self.plant.state();
-        self.goal_distance = self.distance_to_goal(&s0);
-        self.ref_now = self.reference.sample(0.0);
-        self.tracking_error = (s0.pos_world - self.ref_now.pos).norm();
+        self.start();
         self.observe(obs)
     }
 
+    /// The bookkeeping of a new episode.
+    fn start(&mut self) {
+        self.ended = None;
+        self.last_terms = RewardTerms::default();
+        let s0 = self.episode.state();
+        self.goal_distance = self.distance_to_goal(&s0);
+        self.ref_now = self.reference.sample(0.0);
+        self.tracking_error = (s0.pos_world - self.ref_now.pos).norm();
+    }
+
     fn distance_to_goal(&self, state: &State) -> f64 {
-        self.rules
+        self.episode
+            .rules()
             .goal
             .as_ref()
             .map_or(0.0, |g| (g.pos - state.pos_world).norm())
@@ -670,13 +646,9 @@ impl NavEnv {
             return Err(EnvError::Action(format!("not finite: {a:?}")));
         }
         let a = a.map(|x| x.clamp(-1.0, 1.0));
-        let scn = self.scn.clone();
-        let vehicle = &scn.vehicle;
-        let radius = vehicle.collision_radius;
-        let bounds = self.scene.world().bounds();
-        let start = self.plant.state();
         // The velocity action's setpoint is set once per env step, as gym-pybullet-drones' VEL
         // action does.
+        let start = self.episode.estimate();
         let setpoint = Setpoint(RefPoint {
             pos: start.pos_world,
             vel: {
@@ -691,43 +663,51 @@ impl NavEnv {
             acc: Vector3::zeros(),
             yaw: 0.0,
         });
+        let h = self.hover_rpm;
         let mut outcome = None;
         for _ in 0..self.substeps {
-            let state = self.plant.state();
-            if let Some(o) = EpisodeRules::diverged(&state, &bounds, self.t) {
-                outcome = Some(o);
-                break;
-            }
-            let rpm = match self.rotor_speeds(&a, &state, &setpoint) {
-                Ok(r) => r,
-                Err(o) => {
-                    outcome = Some(o);
-                    break;
+            let ended = match &mut self.inner {
+                Inner::Residual => {
+                    let k = h * self.cfg.residual_scale;
+                    self.episode
+                        .step(Pilot::Residual(a.map(|x| k * x)), &mut [])?
+                }
+                Inner::Rpm => {
+                    let rpm = a.map(|x| h * (1.0 + self.cfg.rpm_scale * x));
+                    let mut policy = |_: f64, _: &State| Ok(external_command(rpm));
+                    self.episode.step(Pilot::External(&mut policy), &mut [])?
+                }
+                Inner::Ctbr(mixer) => {
+                    let thrust = self.weight * (1.0 + a[0]);
+                    let want = Vector3::new(a[1], a[2], a[3]) * self.cfg.max_rate;
+                    let j = self.scn.vehicle.inertia_vec();
+                    let gain = self.cfg.rate_gain;
+                    let mixer = &*mixer;
+                    let mut policy = |_: f64, state: &State| {
+                        let w = state.omega_body;
+                        let jw = j.component_mul(&w);
+                        let torque = j.component_mul(&(want - w)) * gain + w.cross(&jw);
+                        Ok(external_command(mixer.rpm(thrust, &torque)))
+                    };
+                    self.episode.step(Pilot::External(&mut policy), &mut [])?
+                }
+                Inner::Velocity(c) => {
+                    let mut policy = |t: f64, state: &State| -> Result<Command, _> {
+                        c.update(t, state, &setpoint)
+                    };
+                    self.episode.step(Pilot::External(&mut policy), &mut [])?
                 }
             };
-            self.plant.step(&rpm);
-            self.scene.advance(self.dt, &state, radius)?;
-            self.steps += 1;
-            self.t = self.steps as f64 * self.dt;
-            let after = self.plant.state();
-            if let Some(o) = self
-                .rules
-                .contact(self.scene.world(), self.t, &after, vehicle)?
-            {
-                outcome = Some(o);
-                break;
-            }
-            if self.rules.reached_goal(&after) {
-                outcome = Some(Outcome::ReachedGoal { t: self.t });
+            if ended.is_some() {
+                outcome = ended;
                 break;
             }
         }
-        let state = self.plant.state();
         if outcome.is_none() {
-            if let Some(o) = EpisodeRules::diverged(&state, &bounds, self.t) {
-                outcome = Some(o);
-            }
+            outcome = self.episode.settle().cloned();
         }
+        let state = self.episode.state();
+        let t = self.episode.time();
         let w = &self.cfg.reward;
         let distance = self.distance_to_goal(&state);
         let crashed = matches!(
@@ -735,7 +715,7 @@ impl NavEnv {
             Some(Outcome::Collision { .. } | Outcome::Diverged { .. })
         );
         let reached = matches!(outcome, Some(Outcome::ReachedGoal { .. }));
-        self.ref_now = self.reference.sample(self.t);
+        self.ref_now = self.reference.sample(t);
         self.tracking_error = (state.pos_world - self.ref_now.pos).norm();
         let terms = RewardTerms {
             progress: w.progress * (self.goal_distance - distance),
@@ -756,14 +736,11 @@ impl NavEnv {
         };
         self.goal_distance = distance;
         self.last_terms = terms;
-        let terminated = outcome.is_some();
-        let truncated = !terminated && self.t >= self.time_limit - 1e-9;
-        let outcome = outcome.or_else(|| {
-            truncated.then_some(match self.rules.goal {
-                Some(_) => Outcome::TimeLimit { t: self.t },
-                None => Outcome::Completed { t: self.t },
-            })
-        });
+        let truncated = matches!(
+            outcome,
+            Some(Outcome::TimeLimit { .. } | Outcome::Completed { .. })
+        );
+        let terminated = outcome.is_some() && !truncated;
         self.ended = outcome.clone();
         self.observe(obs)?;
         Ok(StepResult {
@@ -772,51 +749,6 @@ impl NavEnv {
             terminated,
             truncated,
             outcome,
-        })
-    }
-
-    /// Rotor speeds for one substep (`Err(outcome)`: the MPC failed, the episode diverged).
-    fn rotor_speeds(
-        &mut self,
-        a: &[f64; 4],
-        state: &State,
-        setpoint: &Setpoint,
-    ) -> Result<[f64; 4], Outcome> {
-        let h = self.hover_rpm;
-        Ok(match &mut self.inner {
-            Inner::Rpm => a.map(|x| h * (1.0 + self.cfg.rpm_scale * x)),
-            Inner::Ctbr(mixer) => {
-                let thrust = self.weight * (1.0 + a[0]);
-                let want = Vector3::new(a[1], a[2], a[3]) * self.cfg.max_rate;
-                let w = state.omega_body;
-                let j = self.scn.vehicle.inertia_vec();
-                let jw = j.component_mul(&w);
-                let torque = j.component_mul(&(want - w)) * self.cfg.rate_gain + w.cross(&jw);
-                mixer.rpm(thrust, &torque)
-            }
-            Inner::Velocity(c) => match c.update(self.t, state, setpoint) {
-                Ok(cmd) => cmd.rpm,
-                Err(e) => {
-                    return Err(Outcome::Diverged {
-                        reason: format!("controller: {e}"),
-                        t: self.t,
-                    })
-                }
-            },
-            Inner::Residual(autonomy) => {
-                match autonomy.tick(self.t, state, Some(self.scene.world()), None) {
-                    Ok(cmd) => {
-                        let k = h * self.cfg.residual_scale;
-                        std::array::from_fn(|i| cmd.rpm[i] + k * a[i])
-                    }
-                    Err(e) => {
-                        return Err(Outcome::Diverged {
-                            reason: format!("controller: {e}"),
-                            t: self.t,
-                        })
-                    }
-                }
-            }
         })
     }
 
@@ -829,12 +761,13 @@ impl NavEnv {
                 format!("buffer holds {} numbers, the observation {dim}", obs.len()),
             ));
         }
-        let s = self.plant.state();
+        let s = self.episode.estimate();
         let p = s.pos_world;
         let r = self.ref_now;
         let q = s.world_from_body.coords;
         let goal = self
-            .rules
+            .episode
+            .rules()
             .goal
             .as_ref()
             .map_or(Vector3::zeros(), |g| g.pos - p);
@@ -871,12 +804,13 @@ impl NavEnv {
         }
         // Candidates: obstacles whose box meets the cube of the sensing range.
         let range = self.cfg.sense_range;
-        let world = self.scene.world();
+        let scene = self.episode.scene();
+        let world = scene.world();
         let region = Aabb::new(
             [p.x - range, p.y - range, p.z - range],
             [p.x + range, p.y + range, p.z + range],
         );
-        let t = self.t;
+        let t = self.episode.time();
         self.near.clear();
         let near = &mut self.near;
         world.any_obstacle_near(t, &region, |i| {
@@ -895,7 +829,7 @@ impl NavEnv {
                 [..ObsLayout::PER_OBSTACLE];
             match near.get(j) {
                 Some(&(d, i, point)) => {
-                    let v = self.scene.velocity(i, t).unwrap_or_else(Vector3::zeros);
+                    let v = scene.velocity(i, t).unwrap_or_else(Vector3::zeros);
                     let vals = [point.x, point.y, point.z, v.x, v.y, v.z, d];
                     for (o, x) in slot.iter_mut().zip(vals) {
                         *o = x as f32;

@@ -11,7 +11,6 @@ pub mod metrics;
 pub mod plot;
 #[cfg(feature = "rerun")]
 pub mod record;
-pub mod replan;
 pub mod report;
 pub mod runner;
 pub mod scenario;
@@ -19,5 +18,6 @@ pub mod serve;
 pub mod shard;
 
 pub use metrics::{Metrics, Sample};
-pub use runner::{assemble, episode_seed, run_episode, Assembled, Episode, Outcome, RunOptions};
+pub use quadnav_autonomy::Assembled;
+pub use runner::{assemble, episode_seed, run_episode, Episode, Outcome, RunOptions};
 pub use scenario::{Scenario, ScenarioError};

@@ -209,7 +209,7 @@ pub struct Metrics {
     pub estimation_rmse_m: Option<f64>,
     /// The estimator's counts and consistency, when the drone flies on an estimate.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub estimation: Option<quadnav_sim::sensors::EstimationStats>,
+    pub estimation: Option<quadnav_autonomy::EstimationStats>,
     /// The plant's model errors (relative), when there are any.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mismatch: Option<quadnav_sim::mismatch::Mismatch>,

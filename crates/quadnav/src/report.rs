@@ -104,7 +104,7 @@ pub struct MetricsJson<'a> {
     /// How the controller predicted the obstacles it observes, and how it observed them.
     pub prediction: PredictionJson<'a>,
     /// Every replan of the run.
-    pub replans: &'a [quadnav_sim::episode::ReplanEvent],
+    pub replans: &'a [quadnav_autonomy::ReplanEvent],
     /// Wall times, s.
     pub wall_time_s: WallJson,
 }
@@ -117,7 +117,7 @@ pub struct PredictionJson<'a> {
     /// The prediction settings.
     pub config: &'a quadnav_control::PredictionConfig,
     /// The perception settings (`[perception]`).
-    pub perception: &'a quadnav_sim::perception::PerceptionConfig,
+    pub perception: &'a quadnav_autonomy::perception::PerceptionConfig,
     /// The MPC's personal space around observed obstacles (`controller.mpc.personal_space`), m.
     pub personal_space_m: f64,
     /// τ of the MPC's barrier rows on observed obstacles (`controller.mpc.barrier_time`; 0: none), s.
@@ -391,6 +391,7 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
         ),
         Outcome::TimeLimit { t } => format!("{t:.1} s"),
         Outcome::Diverged { reason, t } => format!("{reason} at t = {t:.2} s"),
+        other => format!("at t = {:.2} s", other.time()),
     };
     let _ = writeln!(s, "outcome    {} {detail}", ep.outcome.label());
     let _ = writeln!(

@@ -1,58 +1,19 @@
-//! One run of a scenario (SPEC §1): plan on the static world, assemble the scene (moving
-//! obstacles, people), the drone's autonomy (perception, replanner, controller) and the plant,
-//! and fly them through the one loop of [`quadnav_sim::episode`] until the goal, a collision,
-//! divergence or the time limit, recording one [`Sample`] per control step.
+//! One run of a scenario (SPEC §1): the episode assembled by [`quadnav_autonomy::assemble`]
+//! (plan on the static world, scene, autonomy, plant, sensing, wind) flown through the one loop
+//! of [`quadnav_autonomy::episode`] until the goal, a collision, divergence or the time limit,
+//! recording one [`Sample`] per control step and the metrics of SPEC §7.
 
 use std::sync::Arc;
 
-use nalgebra::Vector3;
-use quadnav_control::{build_controller, ControllerKind, PredictionModel};
-use quadnav_core::{Reference, SolveStatus, World};
+use quadnav_autonomy::{Assembled, Observer, ReplanEvent, Tick};
+use quadnav_control::PredictionModel;
+use quadnav_core::{SolveStatus, World};
 use quadnav_plan::PlanResult;
-use quadnav_sim::episode::{Autonomy, EpisodeRules, Goal, Observer, ReplanEvent, Scene, Tick};
-use quadnav_sim::mismatch::Mismatch;
-use quadnav_sim::perception::Perception;
-use quadnav_sim::sensors::Sensing;
-use quadnav_sim::wind::Wind;
-use quadnav_sim::Plant;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use thiserror::Error;
 
 use crate::metrics::{CollisionEvent, Metrics, PeopleMetrics, Sample};
 use crate::scenario::Scenario;
 
-pub use quadnav_sim::episode::Outcome;
-
-/// Why a run could not be carried out at all (bad configuration, planner failure).
-#[derive(Debug, Error)]
-pub enum RunError {
-    /// The planner found no path within its budget (or rejected the problem).
-    #[error("planning failed: {0}")]
-    Plan(#[from] quadnav_plan::PlanError),
-    /// The controller could not be built.
-    #[error("controller: {0}")]
-    Control(#[from] quadnav_control::ControlError),
-    /// The world could not be rebuilt with new phases.
-    #[error("world: {0}")]
-    World(#[from] quadnav_core::CoreError),
-    /// The loop could not go on (a world query failed).
-    #[error("episode: {0}")]
-    Episode(#[from] quadnav_sim::episode::EpisodeError),
-}
-
-/// What varies between episodes of one scenario.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RunOptions {
-    /// Controller flown.
-    pub controller: ControllerKind,
-    /// Seed of the planner's random choices.
-    pub seed: u64,
-    /// Draw the moving obstacles' starting phases from `seed` instead of the scenario's `s0`.
-    pub randomize_phases: bool,
-    /// Keep every sample (off for sweeps, which only need the metrics).
-    pub keep_samples: bool,
-}
+pub use quadnav_autonomy::{episode_seed, Outcome, RunError, RunOptions};
 
 /// Everything a run produced.
 pub struct Episode {
@@ -86,56 +47,6 @@ pub struct Episode {
     pub replans: Vec<ReplanEvent>,
     /// The prediction model the controller used.
     pub prediction: PredictionModel,
-}
-
-/// Derives the seed of episode `i` from the scenario seed (SplitMix64 step, so neighbouring
-/// episodes get unrelated streams).
-pub fn episode_seed(base: u64, i: u64) -> u64 {
-    let mut z = base.wrapping_add(0x9E37_79B9_7F4A_7C15u64.wrapping_mul(i.wrapping_add(1)));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-pub(crate) fn world_with_phases(
-    world: &World,
-    seed: u64,
-) -> Result<World, quadnav_core::CoreError> {
-    use quadnav_core::Motion;
-    use rand::Rng;
-    // Stream 1 of the episode seed: independent of the planner's stream 0.
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(1);
-    let obstacles = world
-        .obstacles()
-        .iter()
-        .cloned()
-        .map(|mut o| {
-            match &mut o.motion {
-                Motion::PingPong { from, to, s0, .. } => {
-                    let len = (Vector3::from(*to) - Vector3::from(*from)).norm();
-                    *s0 = rng.gen_range(0.0..(2.0 * len).max(f64::MIN_POSITIVE));
-                }
-                Motion::Loop { points, s0, .. } => {
-                    let n = points.len();
-                    let total: f64 = (0..n)
-                        .map(|i| {
-                            (Vector3::from(points[(i + 1) % n]) - Vector3::from(points[i])).norm()
-                        })
-                        .sum();
-                    *s0 = rng.gen_range(0.0..total.max(f64::MIN_POSITIVE));
-                }
-                Motion::Fixed { .. } | Motion::Driven { .. } => {}
-            }
-            o
-        })
-        .collect();
-    World::new(
-        world.bounds(),
-        world.has_ground(),
-        world.gravity(),
-        obstacles,
-    )
 }
 
 /// One imposed obstacle half-space of `mpc.jsonl`: [stage k, obstacle, nx, ny, nz, b, slack].
@@ -290,176 +201,10 @@ impl Observer for Recorder<'_> {
     }
 }
 
-/// An episode assembled and ready to fly, with what was planned for it.
-pub struct Assembled {
-    /// The loop: scene, autonomy, plant, rules. Fly it with
-    /// [`quadnav_sim::episode::Episode::run`].
-    pub episode: quadnav_sim::episode::Episode,
-    /// The plan, for planned references.
-    pub plan: Option<PlanResult>,
-    /// Wall time of planning, s.
-    pub plan_wall_s: f64,
-    /// Start and end of the measured window, s.
-    pub window: (f64, f64),
-    /// World indices of the people (moving obstacles).
-    pub people: Vec<usize>,
-    /// The prediction model of the controller.
-    pub prediction: PredictionModel,
-    /// The plant's model errors in this episode.
-    pub mismatch: Mismatch,
-}
-
-/// The plant of the episode drawn from `seed`: the scenario's vehicle with its `[mismatch]`,
-/// starting at the scenario's start; the rotor drag is on when the air moves (`[wind]` acts
-/// through it).
-pub fn build_plant(scn: &Scenario, seed: u64) -> (Plant, Mismatch) {
-    let gravity = scn.world.gravity();
-    let mismatch = scn.file.mismatch.draw(seed);
-    let (vehicle, _) = mismatch.apply(&scn.vehicle, gravity);
-    let mut sim = scn.file.sim;
-    sim.drag |= scn.file.wind.is_active();
-    (
-        Plant::new(vehicle, gravity, sim, scn.initial_state()),
-        mismatch,
-    )
-}
-
-/// The drone's software for `scene`: the controller `kind` built for the static world and the
-/// scene's tracked obstacles (with their futures for the `oracle` prediction, over
-/// `time_limit`), the scenario's perception and, for a `planned` reference, its replanner, all
-/// seeded from `seed`, flying `reference`. `run_episode` and `serve` build it alike.
-#[allow(clippy::too_many_arguments)]
-pub fn build_autonomy(
-    scn: &Scenario,
-    scene: &Scene,
-    static_world: Arc<World>,
-    reference: Arc<dyn Reference>,
-    kind: ControllerKind,
-    seed: u64,
-    planned: bool,
-    time_limit: f64,
-) -> Result<Autonomy, RunError> {
-    let cfg = &scn.file.controller;
-    let tracked = if cfg.prediction.model == PredictionModel::Oracle {
-        let dt = scn.file.sim.dt;
-        let horizon = cfg.mpc.horizon as f64 * cfg.mpc.dt();
-        let keep = (cfg.mpc.dt() / dt).round().max(1.0) as usize;
-        scene.tracked_with_oracles(dt, keep, time_limit + horizon + 1.0)
-    } else {
-        scene.world().tracked()
-    };
-    let controller = build_controller(
-        kind,
-        cfg,
-        &scn.vehicle,
-        static_world.clone(),
-        tracked.clone(),
-    )?;
-    let perception = Perception::new(&scn.file.perception, scene.world().tracked_indices(), seed)?;
-    let replanner: Option<Box<dyn quadnav_sim::episode::Replanner>> =
-        (planned && scn.file.replan.enabled).then(|| {
-            Box::new(crate::replan::PathReplanner::new(
-                &scn.file.replan,
-                &scn.file.planner,
-                scn.planning_bounds,
-                scn.vehicle.collision_radius,
-                Vector3::from(scn.file.mission.goal),
-                seed,
-            )) as Box<dyn quadnav_sim::episode::Replanner>
-        });
-    Ok(Autonomy::new(
-        controller,
-        perception,
-        static_world,
-        tracked,
-        reference,
-        replanner,
-    )
-    .with_pacing(&scn.file.pacing))
-}
-
-/// Plans (for planned references) and assembles one episode: the scene (moving obstacles,
-/// people drawn from `opts.seed`), the autonomy (perception, replanner, controller built for
-/// the static world) and the plant. What `run_episode` flies; the library's way into the loop.
+/// Plans (for planned references) and assembles one episode of `scn`: what `run_episode`
+/// flies; the library's way into the loop.
 pub fn assemble(scn: &Scenario, opts: &RunOptions) -> Result<Assembled, RunError> {
-    let world = if opts.randomize_phases {
-        world_with_phases(&scn.world, opts.seed)?
-    } else {
-        scn.world.clone()
-    };
-    // Planner and controller know the static world only; the rest they observe.
-    let static_world = Arc::new(world.static_view()?);
-    let mission = &scn.file.mission;
-    let plan_clock = std::time::Instant::now();
-    let (reference, plan, window): (Arc<dyn Reference>, Option<PlanResult>, (f64, f64)) =
-        match scn.figure8() {
-            Some(f) => (
-                Arc::new(f),
-                None,
-                (f.hover_time, f.hover_time + f.flight_time),
-            ),
-            None => {
-                let plan = scn.plan(&static_world, &scn.file.planner, opts.seed)?;
-                let r: Arc<dyn Reference> = Arc::new(plan.reference.clone());
-                (r, Some(plan), (0.0, f64::INFINITY))
-            }
-        };
-    let plan_wall_s = plan_clock.elapsed().as_secs_f64();
-
-    let time_limit = match scn.figure8() {
-        Some(_) => mission.time_limit.min(reference.duration()),
-        None => mission.time_limit,
-    };
-    let (crowd, people) = scn.crowd(opts.seed)?;
-    let scene = Scene::new(world, crowd, people)?;
-    let prediction = scn.file.controller.prediction.model;
-    let autonomy = build_autonomy(
-        scn,
-        &scene,
-        static_world,
-        reference.clone(),
-        opts.controller,
-        opts.seed,
-        plan.is_some(),
-        time_limit,
-    )?;
-    let (plant, mismatch) = build_plant(scn, opts.seed);
-    let gravity = scene.world().gravity();
-    let sensing = Sensing::new(
-        &scn.file.sensors,
-        scn.file.sim.dt,
-        gravity,
-        &scn.initial_state(),
-        opts.seed,
-    )?;
-    let wind = scn
-        .file
-        .wind
-        .is_active()
-        .then(|| Wind::new(&scn.file.wind, opts.seed));
-    let analytic = scn.figure8().is_some();
-    let rules = EpisodeRules {
-        time_limit,
-        goal: (!analytic).then(|| Goal {
-            pos: Vector3::from(mission.goal),
-            tolerance: mission.goal_tolerance,
-            speed: mission.goal_speed,
-        }),
-        zones: vec![Vector3::from(mission.start), Vector3::from(mission.goal)],
-        zone_radius: mission.takeoff_zone_radius,
-    };
-    let people = scn.people_indices(scene.world());
-    Ok(Assembled {
-        episode: quadnav_sim::episode::Episode::new(scene, autonomy, plant, rules)
-            .with_sensing(sensing)
-            .with_wind(wind),
-        mismatch,
-        plan,
-        plan_wall_s,
-        window,
-        people,
-        prediction,
-    })
+    scn.with_resolved(|r| r.assemble(opts))
 }
 
 /// Plans (for planned references) and flies one episode.
@@ -469,9 +214,10 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         plan,
         plan_wall_s,
         window,
-        people: people_idx,
+        moving: people_idx,
         prediction,
         mismatch,
+        ..
     } = assemble(scn, opts)?;
     let vehicle = &scn.vehicle;
     let period = episode.autonomy().controller().control_period();

@@ -284,55 +284,7 @@ fn default_gravity() -> f64 {
     9.8
 }
 
-/// `[mission]`: where the flight starts and ends. `start` and `goal` are required whenever the
-/// table is given (and the table is required for a planned reference).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MissionSpec {
-    /// Start position (hovering at rest), m.
-    pub start: [f64; 3],
-    /// Goal position, m (planned references).
-    pub goal: [f64; 3],
-    /// Goal reached within this distance, m. Default 0.1.
-    #[serde(default = "default_goal_tolerance")]
-    pub goal_tolerance: f64,
-    /// … and below this speed, m/s. Default 0.2.
-    #[serde(default = "default_goal_speed")]
-    pub goal_speed: f64,
-    /// Run ends after this simulated time, s. Default 60.
-    #[serde(default = "default_time_limit")]
-    pub time_limit: f64,
-    /// Ground contacts within this horizontal distance of start or goal are take-off / landing,
-    /// not collisions, m. Default 0.3.
-    #[serde(default = "default_takeoff_zone")]
-    pub takeoff_zone_radius: f64,
-}
-
-fn default_goal_tolerance() -> f64 {
-    0.1
-}
-fn default_goal_speed() -> f64 {
-    0.2
-}
-fn default_time_limit() -> f64 {
-    60.0
-}
-fn default_takeoff_zone() -> f64 {
-    0.3
-}
-
-impl Default for MissionSpec {
-    fn default() -> Self {
-        Self {
-            start: [0.0, 0.0, 1.0],
-            goal: [0.0, 0.0, 1.0],
-            goal_tolerance: default_goal_tolerance(),
-            goal_speed: default_goal_speed(),
-            time_limit: default_time_limit(),
-            takeoff_zone_radius: default_takeoff_zone(),
-        }
-    }
-}
+pub use quadnav_autonomy::MissionSpec;
 
 /// `[reference]`: what the controller tracks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -388,16 +340,16 @@ pub struct ScenarioFile {
     #[serde(default)]
     pub sim: PlantConfig,
     /// How the drone perceives the obstacles it cannot know beforehand
-    /// (`quadnav_sim::perception::PerceptionConfig`; ideal by default).
+    /// (`quadnav_autonomy::perception::PerceptionConfig`; ideal by default).
     #[serde(default)]
-    pub perception: quadnav_sim::perception::PerceptionConfig,
-    /// Iterative replanning (`quadnav::replan::ReplanConfig`).
+    pub perception: quadnav_autonomy::perception::PerceptionConfig,
+    /// Iterative replanning (`quadnav_autonomy::ReplanConfig`).
     #[serde(default)]
-    pub replan: crate::replan::ReplanConfig,
+    pub replan: quadnav_autonomy::ReplanConfig,
     /// Reference pacing: the reference waits for a drone held back
-    /// (`quadnav_sim::pacing::PacingConfig`; off by default).
+    /// (`quadnav_autonomy::pacing::PacingConfig`; off by default).
     #[serde(default)]
-    pub pacing: quadnav_sim::pacing::PacingConfig,
+    pub pacing: quadnav_autonomy::pacing::PacingConfig,
     /// What the drone measures of itself and how it estimates its state
     /// (`quadnav_sim::sensors::SensorsConfig`; the true state by default).
     #[serde(default)]
@@ -643,6 +595,34 @@ impl Scenario {
             Vector3::from(self.file.mission.goal),
             &mut rng,
         )
+    }
+
+    /// The scenario's configurations resolved for the assembler of `quadnav-autonomy`, handed
+    /// to `f` (the crowd generator borrows the scenario).
+    pub fn with_resolved<R>(&self, f: impl FnOnce(&quadnav_autonomy::Resolved<'_>) -> R) -> R {
+        let people = |seed: u64| self.crowd(seed);
+        let r = quadnav_autonomy::Resolved {
+            vehicle: &self.vehicle,
+            world: &self.world,
+            planning_bounds: self.planning_bounds,
+            task: match self.figure8() {
+                Some(f) => quadnav_autonomy::Task::Figure8(f),
+                None => quadnav_autonomy::Task::Planned,
+            },
+            mission: &self.file.mission,
+            initial_state: self.initial_state(),
+            planner: &self.file.planner,
+            controller: &self.file.controller,
+            sim: self.file.sim,
+            perception: &self.file.perception,
+            replan: &self.file.replan,
+            pacing: &self.file.pacing,
+            sensors: &self.file.sensors,
+            wind: &self.file.wind,
+            mismatch: &self.file.mismatch,
+            people: &people,
+        };
+        f(&r)
     }
 
     /// The analytic figure-8, when the scenario flies one.

@@ -28,9 +28,9 @@ use std::io::{BufRead, Write};
 use std::sync::Arc;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use quadnav_autonomy::{Autonomy, ClientObservation, Scene};
 use quadnav_control::ControllerKind;
 use quadnav_core::{Command, RefPoint, Reference, State};
-use quadnav_sim::episode::{Autonomy, ClientObservation, Scene};
 use serde::{Deserialize, Serialize};
 
 use quadnav_core::limits::{MAX_BODY_RATE, MAX_CLIENT_TIME, MAX_COORD, MAX_LINE_BYTES, MAX_SPEED};
@@ -226,16 +226,16 @@ impl Server {
         };
         let (crowd, people) = scn.crowd(scn.file.seed)?;
         let scene = Scene::new(scn.world.clone(), crowd, people)?;
-        let autonomy = crate::runner::build_autonomy(
-            scn,
-            &scene,
-            static_world,
-            reference.clone(),
-            kind,
-            scn.file.seed,
-            planned,
-            scn.file.mission.time_limit,
-        )?;
+        let autonomy = scn.with_resolved(|r| {
+            r.autonomy(
+                &scene,
+                static_world,
+                reference.clone(),
+                kind,
+                scn.file.seed,
+                planned,
+            )
+        })?;
         let tracked_world = scene.world().tracked_indices();
         let names = autonomy
             .tracked()

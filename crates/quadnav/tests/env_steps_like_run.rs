@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use quadnav::env::{ActionKind, EnvConfig, NavEnv, ObsLayout, VecNavEnv, VecStep};
 use quadnav::Scenario;
-use quadnav_sim::episode::Outcome;
+use quadnav_autonomy::episode::Outcome;
 
 fn corridor() -> Arc<Scenario> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/corridor.toml");

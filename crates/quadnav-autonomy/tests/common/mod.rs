@@ -5,11 +5,11 @@
 
 use std::sync::Arc;
 
+use quadnav_autonomy::perception::{Perception, PerceptionConfig};
+use quadnav_autonomy::{Autonomy, Episode, EpisodeRules, Outcome, Scene, Tick};
 use quadnav_control::{build_controller, Controller, ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
 use quadnav_core::{Aabb, RefPoint, Reference, State, Vehicle, World};
-use quadnav_sim::episode::{Autonomy, Episode, EpisodeRules, Outcome, Scene, Tick};
-use quadnav_sim::perception::{Perception, PerceptionConfig};
 use quadnav_sim::{Plant, PlantConfig};
 
 /// Plant step, s.
@@ -112,7 +112,7 @@ pub fn fly_in(
     plant: PlantConfig,
     inspect: impl FnMut(&Tick<'_>),
 ) -> Flight {
-    let pacing = quadnav_sim::pacing::PacingConfig::default();
+    let pacing = quadnav_autonomy::pacing::PacingConfig::default();
     fly_paced(
         world, controller, reference, start, duration, plant, &pacing, inspect,
     )
@@ -127,7 +127,7 @@ pub fn fly_paced(
     start: State,
     duration: f64,
     plant: PlantConfig,
-    pacing: &quadnav_sim::pacing::PacingConfig,
+    pacing: &quadnav_autonomy::pacing::PacingConfig,
     mut inspect: impl FnMut(&Tick<'_>),
 ) -> Flight {
     let static_world = Arc::new(world.static_view().expect("static view"));

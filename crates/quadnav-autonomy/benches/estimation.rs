@@ -4,9 +4,10 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{UnitQuaternion, Vector3};
+use quadnav_autonomy::ekf::{Ekf, ImuSample, Mat15, NoiseModel, Nominal};
+use quadnav_autonomy::estimation::Sensing;
 use quadnav_core::{State, Vehicle};
-use quadnav_sim::ekf::{Ekf, ImuSample, Mat15, NoiseModel, Nominal};
-use quadnav_sim::sensors::{Sensing, SensorsConfig, Source};
+use quadnav_sim::sensors::{SensorsConfig, Source};
 use quadnav_sim::{Plant, PlantConfig};
 use std::hint::black_box;
 

@@ -30,6 +30,7 @@ use std::collections::VecDeque;
 
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use quadnav_core::State;
+pub use quadnav_sim::sensors::ImuSample;
 
 /// Error-state dimension: δp, δv, δθ, δb_g, δb_a.
 pub const N: usize = 15;
@@ -46,18 +47,6 @@ const V: usize = 3;
 const TH: usize = 6;
 const BG: usize = 9;
 const BA: usize = 12;
-
-/// One IMU sample: body-frame angular rate (rad/s) and specific force (m/s²), each averaged
-/// over the `dt` (s) that ends at the sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ImuSample {
-    /// Gyro, rad/s.
-    pub gyro: Vector3<f64>,
-    /// Accelerometer, m/s².
-    pub accel: Vector3<f64>,
-    /// Interval it covers, s.
-    pub dt: f64,
-}
 
 /// The filter's noise model: continuous-time densities, as IMU datasheets give them.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -8,10 +8,10 @@ mod common;
 use std::sync::Arc;
 
 use common::*;
+use quadnav_autonomy::pacing::PacingConfig;
 use quadnav_control::{ControllerConfig, ControllerKind};
 use quadnav_core::nalgebra::Vector3;
 use quadnav_core::{Aabb, Motion, Obstacle, Shape, State, World};
-use quadnav_sim::pacing::PacingConfig;
 use quadnav_sim::PlantConfig;
 
 fn corridor() -> Arc<World> {

@@ -4,8 +4,9 @@
 //! sensor.
 
 use nalgebra::{UnitQuaternion, Vector3};
+use quadnav_autonomy::estimation::Sensing;
 use quadnav_core::State;
-use quadnav_sim::sensors::{Sensing, SensorsConfig, Source};
+use quadnav_sim::sensors::{SensorsConfig, Source};
 
 const G: f64 = 9.8;
 

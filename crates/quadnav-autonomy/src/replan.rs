@@ -4,18 +4,71 @@
 //! plans against the static world plus those standing obstacles, from where the drone will be
 //! when the plan takes over (`deadline` later in simulated time: the loop keeps flying the old
 //! reference meanwhile), and the new reference joins the old one smoothly over `blend` seconds.
+//!
+//! [`Replanner`] is the seam the loop calls at every control tick; [`PathReplanner`] is the
+//! implementation over `quadnav-plan`'s planners.
 
 use std::sync::Arc;
 
 use nalgebra::Vector3;
 use quadnav_core::{Motion, Obstacle, RefPoint, Reference, State, World};
 use quadnav_plan::PlannerConfig;
-use quadnav_sim::episode::{Known, Replan, Replanner};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use quadnav_core::{Aabb, CoreError};
+use quadnav_core::{Aabb, CoreError, Observation, Tracked};
+
+/// What the drone knows when it replans.
+pub struct Known<'a> {
+    /// The static world it was given.
+    pub world: &'a World,
+    /// The obstacles it tracks.
+    pub tracked: &'a [Tracked],
+    /// Its last observation of each (`None`: not seen yet).
+    pub last: &'a [Option<Observation>],
+}
+
+/// A replanner's decision.
+pub struct Replan {
+    /// Why it replanned (`blocked by box`, `stalled`, `scheduled`).
+    pub reason: String,
+    /// The new reference (for all t), or why planning failed.
+    pub reference: Result<Arc<dyn Reference>, String>,
+    /// Simulated time from which it is flown, s (the planner's deadline after the request).
+    pub apply_at: f64,
+    /// Wall time the planner took, s.
+    pub wall_s: f64,
+}
+
+/// Decides when to replan and plans (implemented over the planners by the `quadnav` crate).
+pub trait Replanner: Send {
+    /// Called at every control tick with the reference flown; returns a replan when one is
+    /// due (and was carried out).
+    fn check(
+        &mut self,
+        t: f64,
+        state: &State,
+        reference: &Arc<dyn Reference>,
+        known: &Known<'_>,
+    ) -> Option<Replan>;
+}
+
+/// One replan of an episode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReplanEvent {
+    /// Request time, s.
+    pub t: f64,
+    /// Why.
+    pub reason: String,
+    /// When the new reference took over, s (`None`: planning failed, the old one stays).
+    pub applied_at: Option<f64>,
+    /// Planner wall time, s.
+    pub wall_s: f64,
+    /// Why planning failed, if it did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
 
 /// Step of the samples of the path ahead checked for blockage, s.
 const LOOK_STEP: f64 = 0.1;
@@ -269,10 +322,8 @@ impl Replanner for PathReplanner {
             } else {
                 state.pos_world
             };
-            let mut rng = ChaCha8Rng::seed_from_u64(crate::runner::episode_seed(
-                self.seed,
-                self.count as u64,
-            ));
+            let mut rng =
+                ChaCha8Rng::seed_from_u64(crate::episode_seed(self.seed, self.count as u64));
             let plan = quadnav_plan::plan_reference(
                 &world,
                 &self.planner,
