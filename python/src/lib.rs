@@ -382,7 +382,7 @@ fn sweep_shard(
 ) -> PyResult<(String, String, String)> {
     let kind = controller_kind(controller)?;
     let vary = quadnav::cli::parse_varies(&vary).map_err(err)?;
-    let shard = quadnav::shard::Shard::parse(&format!("{index}/{count}")).map_err(err)?;
+    let shard = quadnav::sweep::Shard::parse(&format!("{index}/{count}")).map_err(err)?;
     let module: PathBuf = py
         .import("quadnav._quadnav")?
         .getattr("__file__")?

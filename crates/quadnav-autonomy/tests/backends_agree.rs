@@ -55,7 +55,7 @@ fn recorded_qps() -> Vec<OcpQp> {
         4.0,
         PlantConfig::default(),
         |tick| {
-            if let Some(mpc) = tick.autonomy.controller().mpc() {
+            if let Some(mpc) = quadnav_control::mpc_of(tick.autonomy.controller()) {
                 if tick.cmd.solve.is_some() && tick.step % 20 == 0 {
                     qps.push(mpc.problem().clone());
                 }

@@ -73,7 +73,7 @@ fn a_low_flight_under_a_table_never_touches_the_ground() {
         PlantConfig::default(),
         |tick| {
             lowest = lowest.min(tick.state.pos_world.z);
-            let Some(mpc) = tick.autonomy.controller().mpc() else {
+            let Some(mpc) = quadnav_control::mpc_of(tick.autonomy.controller()) else {
                 return;
             };
             if tick.cmd.solve.is_some() {

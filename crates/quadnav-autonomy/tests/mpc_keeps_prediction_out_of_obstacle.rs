@@ -40,7 +40,7 @@ fn fly_past(world: Arc<World>, backend: Backend) -> (f64, f64, f64, f64) {
         PlantConfig::default(),
         |tick| {
             let t = tick.t;
-            let Some(mpc) = tick.autonomy.controller().mpc() else {
+            let Some(mpc) = quadnav_control::mpc_of(tick.autonomy.controller()) else {
                 return;
             };
             if tick.cmd.solve.is_some() {

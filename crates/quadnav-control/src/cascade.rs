@@ -15,10 +15,11 @@ use quadnav_core::{
 };
 
 use crate::attitude::{desired_rotation, world_to_yaw_frame, AttitudeLoop};
+use crate::config::ReactiveConfig;
 use crate::config::{ControllerConfig, YawMode};
 use crate::error::ControlError;
 use crate::mpc::Mpc;
-use crate::reactive::{self, ReactiveConfig};
+use crate::reactive;
 use crate::schedule::Schedule;
 use crate::{check_inputs, check_rpm, Controller};
 
@@ -160,6 +161,11 @@ impl MpcCascade {
     pub fn mpc(&self) -> &Mpc {
         &self.mpc
     }
+
+    /// MPC ticks at which the reactive safety layer replaced the command, since the last reset.
+    pub fn reactive_activations(&self) -> usize {
+        self.activations
+    }
 }
 
 impl MpcCascade {
@@ -216,12 +222,8 @@ impl Controller for MpcCascade {
         self.mpc.observe(observations);
     }
 
-    fn mpc(&self) -> Option<&Mpc> {
-        Some(&self.mpc)
-    }
-
-    fn reactive_activations(&self) -> usize {
-        self.activations
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 
     fn control_period(&self) -> f64 {
@@ -302,13 +304,5 @@ impl Controller for MpcCascade {
             },
             solve,
         })
-    }
-
-    fn predicted_path(&self) -> Option<&[Vector3<f64>]> {
-        Some(self.mpc.predicted_path())
-    }
-
-    fn active_half_spaces(&self) -> Option<usize> {
-        Some(self.mpc.active_half_spaces())
     }
 }

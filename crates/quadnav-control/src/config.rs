@@ -28,7 +28,7 @@ pub struct ControllerConfig {
     /// How the MPC predicts the obstacles it observes along its horizon.
     pub prediction: PredictionConfig,
     /// The reactive ORCA safety layer between the MPC and the attitude loop.
-    pub reactive: crate::reactive::ReactiveConfig,
+    pub reactive: ReactiveConfig,
 }
 
 /// Prediction model of the observed (moving or appearing) obstacles. TOML:
@@ -176,35 +176,12 @@ impl Default for ControllerConfig {
             attitude: AttitudeConfig::default(),
             pid: PidConfig::default(),
             prediction: PredictionConfig::default(),
-            reactive: crate::reactive::ReactiveConfig::default(),
+            reactive: ReactiveConfig::default(),
         }
     }
 }
 
-/// QP solver behind the MPC.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Backend {
-    /// Clarabel (interior point on the assembled sparse QP, pure Rust); always available.
-    Clarabel,
-    /// OSQP (ADMM); needs the crate feature `osqp`.
-    Osqp,
-    /// quadnav's stage-structured interior-point solver (`qp::riccati`), pure Rust, the
-    /// fastest; the default.
-    #[default]
-    Riccati,
-}
-
-impl Backend {
-    /// Lowercase name, as in the TOML.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Clarabel => "clarabel",
-            Self::Osqp => "osqp",
-            Self::Riccati => "riccati",
-        }
-    }
-}
+pub use crate::qp::Backend;
 
 /// How the MPC's tilt inputs become the attitude target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -598,6 +575,50 @@ fn positive(key: &str, v: f64) -> Result<(), ControlError> {
 
 /// Finite and within [lo, hi] (a plausible range, so that the message points at the key, not at
 /// the numerical trouble the value would cause later).
+/// `[controller.reactive]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReactiveConfig {
+    /// The layer on (default false).
+    pub enabled: bool,
+    /// ORCA time horizon: collisions within it are avoided, s (default 1.5).
+    pub time_horizon: f64,
+    /// Where along the MPC's plan the preferred velocity is read, s (default 0.25).
+    pub look_ahead: f64,
+    /// Time to reach the safe velocity, s (default 0.3).
+    pub response_time: f64,
+    /// Fastest safe velocity, m/s (default 1.5).
+    pub max_speed: f64,
+    /// Added to the drone's and the obstacles' radii, m (default 0.1).
+    pub margin: f64,
+}
+
+impl Default for ReactiveConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            time_horizon: 1.5,
+            look_ahead: 0.25,
+            response_time: 0.3,
+            max_speed: 1.5,
+            margin: 0.1,
+        }
+    }
+}
+
+impl ReactiveConfig {
+    /// Checks every value; errors name `<prefix>.<key>`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ControlError> {
+        let check =
+            |key: &str, v: f64, lo: f64, hi: f64| range(&format!("{prefix}.{key}"), v, lo, hi, "");
+        check("time_horizon", self.time_horizon, 0.05, 20.0)?;
+        check("look_ahead", self.look_ahead, 0.0, 5.0)?;
+        check("response_time", self.response_time, 0.02, 5.0)?;
+        check("max_speed", self.max_speed, 0.01, 20.0)?;
+        check("margin", self.margin, 0.0, 2.0)
+    }
+}
+
 pub(crate) fn range(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ControlError> {
     finite(key, v)?;
     if (lo..=hi).contains(&v) {

@@ -220,6 +220,10 @@ impl DslPid {
 }
 
 impl Controller for DslPid {
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
     fn name(&self) -> &str {
         self.name
     }

@@ -36,11 +36,11 @@ mod schedule;
 use std::str::FromStr;
 use std::sync::Arc;
 
-use nalgebra::Vector3;
 use quadnav_core::{Command, Observation, Reference, State, Tracked, Vehicle, World};
 use serde::{Deserialize, Serialize};
 
 pub use cascade::MpcCascade;
+pub use config::ReactiveConfig;
 pub use config::{
     AttitudeConfig, AttitudeLaw, Backend, ControllerConfig, MpcConfig, PidConfig, PredictionConfig,
     PredictionModel, TerminalCost, TiltMapping, YawMode,
@@ -48,7 +48,6 @@ pub use config::{
 pub use dslpid::{DslPid, PidMode};
 pub use error::ControlError;
 pub use mpc::Mpc;
-pub use reactive::ReactiveConfig;
 
 /// A closed-loop controller, called once per plant step.
 pub trait Controller: Send {
@@ -74,24 +73,27 @@ pub trait Controller: Send {
         state: &State,
         reference: &dyn Reference,
     ) -> Result<Command, ControlError>;
-    /// The MPC inside, for controllers that have one (its predictions, half-spaces and problem
-    /// are what recorders and tests look at).
-    fn mpc(&self) -> Option<&Mpc> {
-        None
-    }
-    /// Predicted positions over the horizon (m, world frame), for controllers that plan.
-    fn predicted_path(&self) -> Option<&[Vector3<f64>]> {
-        None
-    }
-    /// MPC ticks at which a reactive safety layer replaced the command, since the last reset.
-    fn reactive_activations(&self) -> usize {
-        0
-    }
-    /// Number of obstacle half-spaces the current plan violates (slack > 1e-6), for controllers
-    /// that have them.
-    fn active_half_spaces(&self) -> Option<usize> {
-        None
-    }
+    /// The controller as `Any`, so that recorders and tests reach a concrete controller's own
+    /// inspection methods (the MPC's plan, half-spaces and problem: [`mpc_of`]) without the
+    /// trait knowing any of them.
+    fn as_any(&self) -> &dyn std::any::Any;
+}
+
+/// The MPC inside `controller`, when it is the MPC cascade.
+pub fn mpc_of(controller: &dyn Controller) -> Option<&Mpc> {
+    controller
+        .as_any()
+        .downcast_ref::<MpcCascade>()
+        .map(MpcCascade::mpc)
+}
+
+/// MPC ticks at which the MPC cascade's reactive safety layer replaced the command since the last
+/// reset (0 for other controllers).
+pub fn reactive_activations(controller: &dyn Controller) -> usize {
+    controller
+        .as_any()
+        .downcast_ref::<MpcCascade>()
+        .map_or(0, MpcCascade::reactive_activations)
 }
 
 /// Which controller to fly. Names: `mpc`, `pid`, `pid-vel`.

@@ -11,13 +11,11 @@
 
 use std::borrow::Cow;
 
+use crate::config::ReactiveConfig;
+use crate::mpc::Predictor;
 use dodgy_2d::{Agent, AvoidanceOptions, Vec2};
 use nalgebra::Vector3;
 use quadnav_core::{Shape, State};
-use serde::{Deserialize, Serialize};
-
-use crate::error::ControlError;
-use crate::mpc::Predictor;
 
 /// A safe velocity this close to the preferred one (m/s) leaves the MPC's command alone.
 const ACTIVATION: f64 = 0.05;
@@ -25,51 +23,6 @@ const ACTIVATION: f64 = 0.05;
 const PEOPLE_SHARE: f32 = 1e-3;
 /// Observed obstacles farther than this (m) are not considered.
 const NEIGHBOUR_RANGE: f64 = 6.0;
-
-/// `[controller.reactive]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ReactiveConfig {
-    /// The layer on (default false).
-    pub enabled: bool,
-    /// ORCA time horizon: collisions within it are avoided, s (default 1.5).
-    pub time_horizon: f64,
-    /// Where along the MPC's plan the preferred velocity is read, s (default 0.25).
-    pub look_ahead: f64,
-    /// Time to reach the safe velocity, s (default 0.3).
-    pub response_time: f64,
-    /// Fastest safe velocity, m/s (default 1.5).
-    pub max_speed: f64,
-    /// Added to the drone's and the obstacles' radii, m (default 0.1).
-    pub margin: f64,
-}
-
-impl Default for ReactiveConfig {
-    fn default() -> Self {
-        Self {
-            enabled: false,
-            time_horizon: 1.5,
-            look_ahead: 0.25,
-            response_time: 0.3,
-            max_speed: 1.5,
-            margin: 0.1,
-        }
-    }
-}
-
-impl ReactiveConfig {
-    /// Checks every value; errors name `<prefix>.<key>`.
-    pub fn validate(&self, prefix: &str) -> Result<(), ControlError> {
-        let check = |key: &str, v: f64, lo: f64, hi: f64| {
-            crate::config::range(&format!("{prefix}.{key}"), v, lo, hi, "")
-        };
-        check("time_horizon", self.time_horizon, 0.05, 20.0)?;
-        check("look_ahead", self.look_ahead, 0.0, 5.0)?;
-        check("response_time", self.response_time, 0.02, 5.0)?;
-        check("max_speed", self.max_speed, 0.01, 20.0)?;
-        check("margin", self.margin, 0.0, 2.0)
-    }
-}
 
 /// The layer's decision at one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]

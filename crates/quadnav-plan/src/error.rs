@@ -2,9 +2,8 @@
 //! blocked or out of bounds), a planner that found no path within its budget, and plot output.
 
 use quadnav_core::CoreError;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
-
-use crate::planner::PlanStatus;
 
 /// What `quadnav-plan` cannot do, named precisely.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -92,5 +91,29 @@ pub(crate) fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), Pl
             key,
             format!("must be in [{lo}, {hi}], got {value}"),
         ))
+    }
+}
+
+/// How a planning attempt ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanStatus {
+    /// A valid path from the start to exactly the goal.
+    Exact,
+    /// A valid path from the start to a point within the goal tolerance, whose last link to the
+    /// goal itself is blocked.
+    Approximate,
+    /// The wall-time budget ran out before a solution.
+    Timeout,
+    /// The iteration budget ran out before a solution.
+    IterationLimit,
+    /// The search space (grid or roadmap) holds no path.
+    Exhausted,
+}
+
+impl PlanStatus {
+    /// True for [`PlanStatus::Exact`] and [`PlanStatus::Approximate`].
+    pub fn is_solved(self) -> bool {
+        matches!(self, PlanStatus::Exact | PlanStatus::Approximate)
     }
 }

@@ -11,33 +11,10 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PlanError;
+pub use crate::error::PlanStatus;
 use crate::nn::NodeIndex;
 use crate::problem::{Budget, PlanProblem};
 use crate::validity::Validity;
-
-/// How a planning attempt ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlanStatus {
-    /// A valid path from the start to exactly the goal.
-    Exact,
-    /// A valid path from the start to a point within the goal tolerance, whose last link to the
-    /// goal itself is blocked.
-    Approximate,
-    /// The wall-time budget ran out before a solution.
-    Timeout,
-    /// The iteration budget ran out before a solution.
-    IterationLimit,
-    /// The search space (grid or roadmap) holds no path.
-    Exhausted,
-}
-
-impl PlanStatus {
-    /// True for [`PlanStatus::Exact`] and [`PlanStatus::Approximate`].
-    pub fn is_solved(self) -> bool {
-        matches!(self, PlanStatus::Exact | PlanStatus::Approximate)
-    }
-}
 
 /// What a planning attempt cost.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

@@ -7,7 +7,9 @@
 pub mod anim;
 pub mod cli;
 pub mod env;
+pub mod error;
 pub mod metrics;
+pub mod overrides;
 pub mod plot;
 #[cfg(feature = "rerun")]
 pub mod record;
@@ -16,6 +18,7 @@ pub mod runner;
 pub mod scenario;
 pub mod serve;
 pub mod shard;
+pub mod sweep;
 
 pub use metrics::{Metrics, Sample};
 pub use quadnav_autonomy::Assembled;

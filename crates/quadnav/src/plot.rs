@@ -274,9 +274,10 @@ pub fn xy(
 }
 
 /// Success rate (with its 95% interval) and median RMSE against the first varied parameter.
-pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> PlotResult {
+pub fn sweep(summaries: &[crate::sweep::SweepSummary], key: &str, out: &Path) -> PlotResult {
     register_font();
-    let pts: Vec<&crate::cli::SweepSummary> = summaries.iter().filter(|s| s.x.is_some()).collect();
+    let pts: Vec<&crate::sweep::SweepSummary> =
+        summaries.iter().filter(|s| s.x.is_some()).collect();
     if pts.is_empty() {
         return Ok(());
     }
@@ -326,7 +327,7 @@ pub fn sweep(summaries: &[crate::cli::SweepSummary], key: &str, out: &Path) -> P
     )
     .map_err(err)?;
     let collided =
-        |s: &crate::cli::SweepSummary| s.collision_episodes as f64 / s.episodes.max(1) as f64;
+        |s: &crate::sweep::SweepSummary| s.collision_episodes as f64 / s.episodes.max(1) as f64;
     c.draw_series(LineSeries::new(
         pts.iter().filter_map(|s| Some((s.x?, collided(s)))),
         PALETTE[3].stroke_width(2),

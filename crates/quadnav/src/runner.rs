@@ -105,7 +105,7 @@ impl Observer for Recorder<'_> {
                 self.fallbacks += 1;
             }
             if self.log_mpc {
-                if let Some(mpc) = tick.autonomy.controller().mpc() {
+                if let Some(mpc) = quadnav_control::mpc_of(tick.autonomy.controller()) {
                     let slots = mpc.obstacle_slots().max(1);
                     let half_spaces = mpc
                         .half_spaces()
@@ -270,7 +270,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         });
     }
     metrics.replans = autonomy.replans().len();
-    metrics.reactive_activations = autonomy.controller().reactive_activations();
+    metrics.reactive_activations = quadnav_control::reactive_activations(autonomy.controller());
     metrics.pacing_delay_s = autonomy.pacing_delay();
     metrics.prediction = prediction.as_str();
     if estimation.is_some() {

@@ -202,7 +202,7 @@ impl Server {
     ) -> anyhow::Result<Self> {
         if substeps == 0 {
             return Err(
-                crate::cli::UsageError("--attitude-substeps must be at least 1".into()).into(),
+                crate::error::UsageError("--attitude-substeps must be at least 1".into()).into(),
             );
         }
         let static_world = Arc::new(scn.world.static_view()?);

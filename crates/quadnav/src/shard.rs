@@ -20,53 +20,21 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::cli::{ComboLabel, SummaryAcc, SweepRow, SweepSummary, Vary};
+use quadnav_control::ControllerKind;
+
+use crate::overrides::Vary;
+use crate::scenario::Scenario;
+use crate::sweep::{ComboLabel, Shard, SummaryAcc, SweepRow, SweepSummary};
 
 /// Refuses the input (exit code 2, as bad scenario input).
 macro_rules! bail {
     ($($t:tt)*) => {
-        return Err(crate::cli::UsageError(format!($($t)*)).into())
+        return Err(crate::error::UsageError(format!($($t)*)).into())
     };
 }
 
 /// Version of the shard files' format.
 pub const FORMAT: u32 = 1;
-
-/// Shard `index` of `count`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    /// 0-based index.
-    pub index: usize,
-    /// Number of shards.
-    pub count: usize,
-}
-
-impl Shard {
-    /// The whole sweep.
-    pub const ALL: Shard = Shard { index: 0, count: 1 };
-
-    /// Parses `I/K` (0 ≤ I < K ≤ 10⁶).
-    pub fn parse(text: &str) -> Result<Shard> {
-        let bad = || {
-            crate::cli::UsageError(format!(
-                "--shard `{text}`: expected I/K with 0 <= I < K <= 1000000 (e.g. 3/8)"
-            ))
-        };
-        let (i, k) = text.split_once('/').ok_or_else(bad)?;
-        let index: usize = i.trim().parse().map_err(|_| bad())?;
-        let count: usize = k.trim().parse().map_err(|_| bad())?;
-        if count == 0 || index >= count || count > 1_000_000 {
-            return Err(bad().into());
-        }
-        Ok(Shard { index, count })
-    }
-
-    /// The episode ids of this shard among `total`.
-    pub fn range(&self, total: usize) -> std::ops::Range<usize> {
-        let at = |i: usize| ((i as u128 * total as u128) / self.count as u128) as usize;
-        at(self.index)..at(self.index + 1)
-    }
-}
 
 /// The machine a shard ran on, as far as it can change floating-point results.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -398,7 +366,7 @@ pub struct Merged {
 /// complete, streams the rows in id order.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
     if dirs.is_empty() {
-        return Err(crate::cli::UsageError("sweep-merge: give the shard folders".into()).into());
+        return Err(crate::error::UsageError("sweep-merge: give the shard folders".into()).into());
     }
     let mut manifests: Vec<(Manifest, &PathBuf)> = dirs
         .iter()
@@ -539,5 +507,72 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
         manifests: manifests.into_iter().map(|(m, _)| m).collect(),
         summaries,
         rows: next,
+    })
+}
+
+/// What a sweep ran: the program and the scenario, fingerprinted before the first episode (a
+/// rebuild or an edit while it runs must not change what its manifest says, nor fail it).
+pub struct Provenance {
+    binary: std::path::PathBuf,
+    binary_blake3: String,
+    scenario_blake3: String,
+    table: toml::Table,
+}
+
+impl Provenance {
+    /// Fingerprints `binary` (the program running the sweep) and the scenario at `path`. The
+    /// scenario is read first, so that a missing or unreadable one is the input error (exit 2)
+    /// that the sweep itself would report.
+    pub fn capture(path: &Path, binary: &Path) -> Result<Self> {
+        let table = Scenario::read_table(path)?;
+        Ok(Self {
+            binary: binary.to_path_buf(),
+            binary_blake3: file_blake3(binary)?,
+            scenario_blake3: file_blake3(path)?,
+            table,
+        })
+    }
+}
+
+/// The manifest of a shard of the sweep of `path` (`provenance`: captured before it ran).
+#[allow(clippy::too_many_arguments)]
+pub fn shard_manifest(
+    path: &Path,
+    seeds: u64,
+    vary: &[Vary],
+    controller: ControllerKind,
+    shard: Shard,
+    labels: &[ComboLabel],
+    provenance: &Provenance,
+    wall_time_s: f64,
+) -> Result<Manifest> {
+    let table = &provenance.table;
+    let total = labels.len() * seeds as usize;
+    let r = shard.range(total);
+    Ok(Manifest {
+        format: FORMAT,
+        quadnav_version: env!("CARGO_PKG_VERSION").to_string(),
+        binary: provenance.binary.display().to_string(),
+        binary_blake3: provenance.binary_blake3.clone(),
+        target: Target::here(),
+        definition_blake3: definition_blake3(table, seeds, vary, controller.as_str())?,
+        scenario: path.display().to_string(),
+        scenario_blake3: provenance.scenario_blake3.clone(),
+        controller: controller.as_str().to_string(),
+        seeds,
+        vary: vary
+            .iter()
+            .map(|v| {
+                (
+                    v.key.clone(),
+                    v.values.iter().map(|x| x.to_string()).collect(),
+                )
+            })
+            .collect(),
+        combinations: labels.to_vec(),
+        shard,
+        episodes: (r.start, r.end),
+        total_episodes: total,
+        wall_time_s,
     })
 }

@@ -12,8 +12,34 @@ pub mod osqp;
 pub mod riccati;
 pub mod sparse;
 
-use crate::config::Backend;
+use serde::{Deserialize, Serialize};
+
 use crate::error::ControlError;
+
+/// QP solver behind the MPC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// Clarabel (interior point on the assembled sparse QP, pure Rust); always available.
+    Clarabel,
+    /// OSQP (ADMM); needs the crate feature `osqp`.
+    Osqp,
+    /// quadnav's stage-structured interior-point solver (`qp::riccati`), pure Rust, the
+    /// fastest; the default.
+    #[default]
+    Riccati,
+}
+
+impl Backend {
+    /// Lowercase name, as in the TOML.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Clarabel => "clarabel",
+            Self::Osqp => "osqp",
+            Self::Riccati => "riccati",
+        }
+    }
+}
 pub use ocp::{OcpQp, OcpSolution, OcpSolver, QpStatus};
 
 /// A sparse matrix in compressed sparse column form (the layout both solvers take).

@@ -22,8 +22,8 @@ use nalgebra::{Vector3, Vector6};
 
 use super::ocp::{self, OcpQp, OcpSolution, OcpSolver, QpStatus};
 use super::{make_backend, Csc, QpBackend, QpProblem, QpSettings, RowKind};
-use crate::config::Backend;
 use crate::error::ControlError;
+use crate::qp::Backend;
 
 /// Lower bound written into unused soft rows: s ≥ −1 m never binds (s ≥ 0 anyway).
 const INACTIVE_BOUND: f64 = -1.0;
