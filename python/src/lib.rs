@@ -5,6 +5,9 @@
 //!
 //! Errors: every quadnav error becomes `quadnav.QuadnavError` (a `ValueError`) with the message
 //! the CLI prints for it.
+//!
+//! One piece (about 720 lines of code): the extension module's classes and functions must be
+//! registered in one `#[pymodule]`, and each is a thin wrapper over the `quadnav` library.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};

@@ -8,7 +8,7 @@ use quadnav_core::vehicle::N_ROTORS;
 use quadnav_core::{State, Vehicle};
 
 use crate::config::{AttitudeConfig, AttitudeLaw};
-use crate::dslpid::{pwm_from_thrust, vee, DslAttitude};
+use crate::dsl_attitude::{pwm_from_thrust, vee, DslAttitude};
 
 /// Clip of the torque law's attitude-error integral, rad·s.
 const TORQUE_INTEGRAL_LIMIT: f64 = 0.5;

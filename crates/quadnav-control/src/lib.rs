@@ -26,6 +26,7 @@
 pub mod attitude;
 pub mod cascade;
 pub mod config;
+pub mod dsl_attitude;
 pub mod dslpid;
 pub mod error;
 pub mod mpc;

@@ -18,6 +18,10 @@
 //! people, the obstacle jitter, the planner. `reset(None)` after `reset(Some(s))` uses
 //! [`crate::episode_seed`]`(s, k)` for the k-th following episode, so N environments reset with
 //! seeds s, s+1, … give the same episodes stepped alone or together, whatever the thread count.
+//!
+//! One piece (about 780 lines of code with its settings): the settings, the observation
+//! layout and the reward are read by `NavEnv::step` and `observe` line for line, and `VecNavEnv`
+//! is their parallel loop.
 
 use std::str::FromStr;
 use std::sync::Arc;

@@ -164,7 +164,22 @@ const CRATES: &[(&str, &str)] = &[
     ("crates/quadnav-autonomy/src", "crate::"),
     ("crates/quadnav/src", "crate::"),
     ("crates/quadnav/src/cli", "super::"),
+    ("crates/quadnav/src/scenario", "super::"),
 ];
+
+/// Directory modules whose children must not import one another in a circle either.
+#[test]
+fn no_directory_module_has_an_import_circle() {
+    for (c, prefix) in [
+        ("crates/quadnav-sim/src/crowd", "super::"),
+        ("crates/quadnav-core/src/world", "super::"),
+    ] {
+        let g = graph(&root().join(c), prefix);
+        if let Some(cy) = cycle(&g) {
+            panic!("{c}: import circle {}", cy.join(" → "));
+        }
+    }
+}
 
 #[test]
 fn no_crate_has_an_import_circle() {

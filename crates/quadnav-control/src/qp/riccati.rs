@@ -17,6 +17,10 @@
 //! OSQP) factor the whole KKT system and take several times longer on this problem (BENCHMARKS.md).
 //! Agreement with clarabel and the independent KKT check are tested in
 //! `tests/riccati_agrees_with_clarabel.rs`.
+//!
+//! One piece (about 850 lines of code with its tests): the factorisation, the Newton step and
+//! the Mehrotra iteration share the stage buffers and the slack elimination, which splitting would
+//! have to expose between files.
 
 // Stage loops index several per-stage arrays at once: k is the stage, clearer than zips.
 #![allow(clippy::needless_range_loop)]
