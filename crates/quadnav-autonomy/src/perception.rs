@@ -62,7 +62,9 @@ impl PerceptionConfig {
     /// Checks every value; errors name `perception.<key>`.
     pub fn validate(&self) -> Result<(), CoreError> {
         let check = |key: &str, v: f64, lo: f64, hi: f64| {
-            quadnav_core::limits::in_range(&format!("perception.{key}"), v, lo, hi, "").map(|_| ())
+            quadnav_core::limits::in_range(&format!("perception.{key}"), v, lo, hi, "")
+                .map(|_| ())
+                .map_err(CoreError::from)
         };
         check("rate_hz", self.rate_hz, 0.1, 10_000.0)?;
         check("noise_std", self.noise_std, 0.0, 10.0)?;

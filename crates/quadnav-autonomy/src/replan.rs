@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 use quadnav_core::{Motion, Obstacle, RefPoint, Reference, State, World};
-use quadnav_plan::PlannerConfig;
+use quadnav_plan::{PlanError, PlannerConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -34,7 +34,7 @@ pub struct Replan {
     /// Why it replanned (`blocked by box`, `stalled`, `scheduled`).
     pub reason: String,
     /// The new reference (for all t), or why planning failed.
-    pub reference: Result<Arc<dyn Reference>, String>,
+    pub reference: Result<Arc<dyn Reference>, PlanError>,
     /// Simulated time from which it is flown, s (the planner's deadline after the request).
     pub apply_at: f64,
     /// Wall time the planner took, s.
@@ -65,9 +65,16 @@ pub struct ReplanEvent {
     pub applied_at: Option<f64>,
     /// Planner wall time, s.
     pub wall_s: f64,
-    /// Why planning failed, if it did.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub error: Option<String>,
+    /// Why planning failed, if it did (written as its message).
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "message_of")]
+    pub error: Option<PlanError>,
+}
+
+fn message_of<S: serde::Serializer>(e: &Option<PlanError>, s: S) -> Result<S::Ok, S::Error> {
+    match e {
+        Some(e) => s.collect_str(e),
+        None => s.serialize_none(),
+    }
 }
 
 /// Step of the samples of the path ahead checked for blockage, s.
@@ -122,7 +129,9 @@ impl ReplanConfig {
     /// Checks every value; errors name `replan.<key>`.
     pub fn validate(&self) -> Result<(), CoreError> {
         let check = |key: &str, v: f64, lo: f64, hi: f64| {
-            quadnav_core::limits::in_range(&format!("replan.{key}"), v, lo, hi, "").map(|_| ())
+            quadnav_core::limits::in_range(&format!("replan.{key}"), v, lo, hi, "")
+                .map(|_| ())
+                .map_err(CoreError::from)
         };
         check("look_ahead", self.look_ahead, 0.0, 60.0)?;
         check("stationary_speed", self.stationary_speed, 0.0, 10.0)?;
@@ -301,7 +310,7 @@ impl Replanner for PathReplanner {
         // Where the drone will be when the plan takes over, if that is free; else where it is.
         let ahead = state.pos_world + state.vel_world * self.cfg.deadline;
         let clock = std::time::Instant::now();
-        let result = (|| -> Result<Arc<dyn Reference>, String> {
+        let result = (|| -> Result<Arc<dyn Reference>, PlanError> {
             let mut obstacles: Vec<Obstacle> = known
                 .world
                 .obstacles()
@@ -315,8 +324,7 @@ impl Replanner for PathReplanner {
                 known.world.has_ground(),
                 known.world.gravity(),
                 obstacles,
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             let start = if self.bounds.contains(&ahead) {
                 ahead
             } else {
@@ -343,8 +351,7 @@ impl Replanner for PathReplanner {
                     self.goal,
                     &mut rng,
                 )
-            })
-            .map_err(|e| e.to_string())?;
+            })?;
             Ok(Arc::new(Blend {
                 old: reference.clone(),
                 new: Shifted {

@@ -4,6 +4,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use quadnav_core::error::positive;
+use quadnav_core::limits::in_range as range;
+
 use crate::error::ControlError;
 
 /// All controller settings. TOML: `[controller]`, `[controller.mpc]`, `[controller.attitude]`,
@@ -111,7 +114,8 @@ impl PredictionConfig {
             0.0,
             5.0,
             "m",
-        )
+        )?;
+        Ok(())
     }
 }
 
@@ -553,26 +557,6 @@ impl PidConfig {
     }
 }
 
-fn finite(key: &str, v: f64) -> Result<(), ControlError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(ControlError::invalid(
-            key,
-            format!("must be finite, got {v}"),
-        ))
-    }
-}
-
-fn positive(key: &str, v: f64) -> Result<(), ControlError> {
-    finite(key, v)?;
-    if v > 0.0 {
-        Ok(())
-    } else {
-        Err(ControlError::invalid(key, format!("must be > 0, got {v}")))
-    }
-}
-
 /// Finite and within [lo, hi] (a plausible range, so that the message points at the key, not at
 /// the numerical trouble the value would cause later).
 /// `[controller.reactive]`.
@@ -615,24 +599,8 @@ impl ReactiveConfig {
         check("look_ahead", self.look_ahead, 0.0, 5.0)?;
         check("response_time", self.response_time, 0.02, 5.0)?;
         check("max_speed", self.max_speed, 0.01, 20.0)?;
-        check("margin", self.margin, 0.0, 2.0)
-    }
-}
-
-pub(crate) fn range(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ControlError> {
-    finite(key, v)?;
-    if (lo..=hi).contains(&v) {
+        check("margin", self.margin, 0.0, 2.0)?;
         Ok(())
-    } else {
-        let unit = if unit.is_empty() {
-            String::new()
-        } else {
-            format!(" {unit}")
-        };
-        Err(ControlError::invalid(
-            key,
-            format!("must be in [{lo:e}, {hi:e}]{unit}, got {v:e}"),
-        ))
     }
 }
 

@@ -1,20 +1,20 @@
 //! The one error type of `quadnav-control`: bad configuration and inputs a controller cannot act
 //! on. A QP that fails to converge is not an error but an outcome (`SolveStatus`).
 
+use quadnav_core::ConfigError;
 use thiserror::Error;
 
 /// What a controller cannot accept. Keys are dotted paths into the scenario file
 /// (`controller.mpc.horizon`).
 #[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum ControlError {
     /// A configuration value is out of range or inconsistent.
-    #[error("`{key}`: {problem}")]
-    InvalidConfig {
-        /// Dotted path of the offending key.
-        key: String,
-        /// What is wrong.
-        problem: String,
-    },
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The world the controller was given could not answer (its static view could not be made).
+    #[error("world: {0}")]
+    World(#[from] quadnav_core::CoreError),
     /// The measured state handed to `update` has a NaN or infinite component.
     #[error("non-finite state at t = {t} s")]
     NonFiniteState {
@@ -46,11 +46,8 @@ pub enum ControlError {
 }
 
 impl ControlError {
-    /// Shorthand for [`ControlError::InvalidConfig`].
+    /// Shorthand for a [`ControlError::Config`] about `key`.
     pub fn invalid(key: impl Into<String>, problem: impl Into<String>) -> Self {
-        Self::InvalidConfig {
-            key: key.into(),
-            problem: problem.into(),
-        }
+        Self::Config(ConfigError::new(key, problem))
     }
 }

@@ -21,7 +21,7 @@ pub mod vehicle;
 pub mod world;
 
 pub use aabb::Aabb;
-pub use error::CoreError;
+pub use error::{ConfigError, CoreError};
 pub use observe::{Observation, Sampled, Track, Tracked};
 pub use path::Path;
 pub use reference::{Figure8, Hover, RefPoint, Reference};

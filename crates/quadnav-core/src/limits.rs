@@ -6,7 +6,7 @@
 //! work caps, not wall-clock timers, so results stay deterministic whatever the machine's load;
 //! the planner's `time_limit` is only an outer guard. `docs/limits.md` lists them for users.
 
-use crate::error::CoreError;
+use crate::error::ConfigError;
 
 /// Largest |coordinate| of any position, bound, motion point or target, m (10 km: far beyond
 /// any indoor or campus scene, small enough that sampling, plotting and grid arithmetic stay exact).
@@ -45,7 +45,7 @@ pub const MAX_BODY_RATE: f64 = 1.0e3;
 pub const MAX_CLIENT_TIME: f64 = 1.0e7;
 
 /// Checks that `value` is finite and within [lo, hi]; the error names `key`, the range and the unit.
-pub fn in_range(key: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f64, CoreError> {
+pub fn in_range(key: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f64, ConfigError> {
     if value.is_finite() && value >= lo && value <= hi {
         Ok(value)
     } else {
@@ -54,31 +54,33 @@ pub fn in_range(key: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f
         } else {
             format!(" {unit}")
         };
-        Err(CoreError::invalid(
+        Err(ConfigError::outside(
             key,
-            format!("must be in [{lo:e}, {hi:e}]{unit}, got {value:e}"),
+            format!("{value:e}"),
+            format!("in [{lo:e}, {hi:e}]{unit}"),
         ))
     }
 }
 
 /// Checks that every component of `v` is a finite coordinate with |v_i| ≤ [`MAX_COORD`].
-pub fn coord3(key: &str, v: [f64; 3]) -> Result<[f64; 3], CoreError> {
+pub fn coord3(key: &str, v: [f64; 3]) -> Result<[f64; 3], ConfigError> {
     if v.iter().all(|x| x.is_finite() && x.abs() <= MAX_COORD) {
         Ok(v)
     } else {
-        Err(CoreError::invalid(
+        Err(ConfigError::outside(
             key,
-            format!("must be finite coordinates within ±{MAX_COORD:e} m, got {v:?}"),
+            format!("{v:?}"),
+            format!("finite coordinates within ±{MAX_COORD:e} m"),
         ))
     }
 }
 
 /// Checks a count against its cap; the error names `key`.
-pub fn count(key: &str, n: u64, max: u64) -> Result<u64, CoreError> {
+pub fn count(key: &str, n: u64, max: u64) -> Result<u64, ConfigError> {
     if n <= max {
         Ok(n)
     } else {
-        Err(CoreError::invalid(key, format!("must be ≤ {max}, got {n}")))
+        Err(ConfigError::outside(key, n, format!("≤ {max}")))
     }
 }
 

@@ -171,7 +171,7 @@ impl Planner for GridAstar {
             let built = match built {
                 // A refined grid over the work caps: the search ends as it stood (no path), it is
                 // not the user's resolution that is wrong.
-                Err(PlanError::Config { .. }) if level > 0 => break,
+                Err(PlanError::Config(_)) if level > 0 => break,
                 other => other?,
             };
             let Some(grid) = built else {

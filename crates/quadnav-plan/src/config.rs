@@ -36,6 +36,7 @@
 //! yaw = "constant"         # constant | heading
 //! ```
 
+use quadnav_core::ConfigError;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{in_range, positive, PlanError};
@@ -361,17 +362,16 @@ pub const MAX_SMOOTHING_ROUNDS: usize = 20;
 const LENGTH_RANGE: (f64, f64) = (1e-3, 1e4);
 
 fn length(key: &str, v: f64) -> Result<(), PlanError> {
-    in_range(key, v, LENGTH_RANGE.0, LENGTH_RANGE.1)
+    in_range(key, v, LENGTH_RANGE.0, LENGTH_RANGE.1)?;
+    Ok(())
 }
 
 fn at_most(key: &str, v: u64, max: u64) -> Result<(), PlanError> {
     if v == 0 {
-        Err(PlanError::config(key, "must be > 0, got 0"))
-    } else if v > max {
-        Err(PlanError::config(key, format!("must be ≤ {max}, got {v}")))
-    } else {
-        Ok(())
+        return Err(ConfigError::outside(key, v, "> 0").into());
     }
+    quadnav_core::limits::count(key, v, max)?;
+    Ok(())
 }
 
 impl PlannerConfig {

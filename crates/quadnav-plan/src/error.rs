@@ -1,21 +1,17 @@
 //! The one error type of `quadnav-plan`: bad configuration, impossible problems (start or goal
 //! blocked or out of bounds), a planner that found no path within its budget, and plot output.
 
-use quadnav_core::CoreError;
+use quadnav_core::{ConfigError, CoreError};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// What `quadnav-plan` cannot do, named precisely.
 #[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum PlanError {
-    /// A configuration value is out of range; `key` is its dotted path, e.g. `planner.rrt.step`.
-    #[error("{key} {problem}")]
-    Config {
-        /// Dotted path of the offending key.
-        key: String,
-        /// What is wrong, e.g. `must be > 0, got -1`.
-        problem: String,
-    },
+    /// A configuration value is out of range; its key is a dotted path, e.g. `planner.rrt.step`.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
     /// The start or the goal cannot be planned from or to.
     #[error("{which} ({:.3}, {:.3}, {:.3}) {problem}", pos[0], pos[1], pos[2])]
     BadEndpoint {
@@ -57,41 +53,16 @@ pub enum PlanError {
 impl PlanError {
     /// Shorthand for [`PlanError::Config`].
     pub fn config(key: impl Into<String>, problem: impl Into<String>) -> Self {
-        Self::Config {
-            key: key.into(),
-            problem: problem.into(),
-        }
+        Self::Config(ConfigError::new(key, problem))
     }
 }
 
-/// Checks `value` is finite and > 0; the error names `key`.
-pub(crate) fn positive(key: &str, value: f64) -> Result<(), PlanError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(PlanError::config(key, format!("must be > 0, got {value}")))
-    }
-}
+/// The workspace's range helpers, for this crate's checks.
+pub(crate) use quadnav_core::error::{non_negative, positive};
 
-/// Checks `value` is finite and ≥ 0; the error names `key`.
-pub(crate) fn non_negative(key: &str, value: f64) -> Result<(), PlanError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(PlanError::config(key, format!("must be >= 0, got {value}")))
-    }
-}
-
-/// Checks `value` lies in [lo, hi]; the error names `key`.
-pub(crate) fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), PlanError> {
-    if value.is_finite() && (lo..=hi).contains(&value) {
-        Ok(())
-    } else {
-        Err(PlanError::config(
-            key,
-            format!("must be in [{lo}, {hi}], got {value}"),
-        ))
-    }
+/// Checks `value` lies in [lo, hi] (no unit); the error names `key`.
+pub(crate) fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<f64, ConfigError> {
+    quadnav_core::limits::in_range(key, value, lo, hi, "")
 }
 
 /// How a planning attempt ended.

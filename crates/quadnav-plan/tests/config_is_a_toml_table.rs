@@ -36,16 +36,28 @@ fn unknown_keys_and_bad_values_are_errors() {
         .expect_err("unknown algorithm");
     assert!(e.to_string().contains("dijkstra"), "{e}");
     let cfg: PlannerConfig = toml::from_str("[rrt]\ngoal_bias = 1.5\n").expect("parses");
+    let e = cfg.validate().expect_err("out of range");
     assert_eq!(
-        cfg.validate().expect_err("out of range").to_string(),
-        "planner.rrt.goal_bias must be in [0, 1], got 1.5"
+        e.to_string(),
+        "`planner.rrt.goal_bias`: must be in [0e0, 1e0], got 1.5e0"
+    );
+    let quadnav_plan::PlanError::Config(c) = e else {
+        panic!("not a configuration error");
+    };
+    assert_eq!(
+        (c.key.as_str(), c.value.as_deref(), c.allowed.as_deref()),
+        (
+            "planner.rrt.goal_bias",
+            Some("1.5e0"),
+            Some("in [0e0, 1e0]")
+        )
     );
     let cfg: PlannerConfig = toml::from_str("[timing]\nmax_accel = -1.0\n").expect("parses");
     assert!(cfg
         .validate()
         .expect_err("negative")
         .to_string()
-        .starts_with("planner.timing.max_accel"));
+        .starts_with("`planner.timing.max_accel`"));
     PlannerConfig::default()
         .validate()
         .expect("defaults are valid");

@@ -184,6 +184,13 @@ impl Plant {
         }
     }
 
+    /// The attitude quaternion (world_from_body) exactly as the integrator stores it, not
+    /// normalised on the way out as [`Plant::state`] does: for inspection only (tests, e.g. that
+    /// the projection after every RK4 step keeps it on the unit sphere).
+    pub fn integrated_attitude(&self) -> Quaternion<f64> {
+        self.x.q
+    }
+
     /// Actual rotor speeds, RPM (equal to the last clipped command without motor lag).
     pub fn rotor_rpm(&self) -> [f64; N_ROTORS] {
         self.x.rpm

@@ -32,7 +32,9 @@ use quadnav_autonomy::{
     RunError, RunOptions,
 };
 use quadnav_control::{build_controller, Controller, ControllerKind};
-use quadnav_core::{Aabb, Command, RefPoint, Reference, State, World};
+use quadnav_core::error::positive;
+use quadnav_core::limits::{count, in_range};
+use quadnav_core::{Aabb, Command, ConfigError, RefPoint, Reference, State, World};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -44,13 +46,8 @@ use crate::scenario::Scenario;
 #[non_exhaustive]
 pub enum EnvError {
     /// A setting is out of range.
-    #[error("env: `{key}`: {msg}")]
-    Config {
-        /// The setting.
-        key: String,
-        /// What is wrong.
-        msg: String,
-    },
+    #[error("env: {0}")]
+    Config(#[from] ConfigError),
     /// An action has the wrong length or is not finite.
     #[error("env: action: {0}")]
     Action(String),
@@ -69,10 +66,7 @@ pub enum EnvError {
 }
 
 fn config(key: &str, msg: impl Into<String>) -> EnvError {
-    EnvError::Config {
-        key: key.to_string(),
-        msg: msg.into(),
-    }
+    EnvError::Config(ConfigError::new(key, msg))
 }
 
 /// What the policy's action means. Every action is 4 numbers in [−1, 1] (clipped).
@@ -240,12 +234,10 @@ impl EnvConfig {
     /// Checks every setting; returns the number of plant substeps per env step at plant step
     /// `dt` (s).
     pub fn validate(&self, dt: f64) -> Result<usize, EnvError> {
-        let pos = |key: &str, v: f64, max: f64| {
-            if v.is_finite() && v > 0.0 && v <= max {
-                Ok(())
-            } else {
-                Err(config(key, format!("must be in (0, {max}], got {v}")))
-            }
+        let pos = |key: &str, v: f64, max: f64| -> Result<(), EnvError> {
+            positive(key, v)?;
+            in_range(key, v, 0.0, max, "")?;
+            Ok(())
         };
         pos("control_hz", self.control_hz, 1.0 / dt)?;
         pos("sense_range", self.sense_range, 1e3)?;
@@ -254,18 +246,8 @@ impl EnvConfig {
         pos("max_rate", self.max_rate, 50.0)?;
         pos("rate_gain", self.rate_gain, 1e3)?;
         pos("residual_scale", self.residual_scale, 1.0)?;
-        if !(self.jitter.is_finite() && (0.0..=10.0).contains(&self.jitter)) {
-            return Err(config(
-                "jitter",
-                format!("must be in [0, 10] m, got {}", self.jitter),
-            ));
-        }
-        if self.nearest > MAX_NEAREST {
-            return Err(config(
-                "nearest",
-                format!("at most {MAX_NEAREST}, got {}", self.nearest),
-            ));
-        }
+        in_range("jitter", self.jitter, 0.0, 10.0, "m")?;
+        count("nearest", self.nearest as u64, MAX_NEAREST as u64)?;
         let w = &self.reward;
         for (k, v) in [
             ("progress", w.progress),
@@ -275,12 +257,7 @@ impl EnvConfig {
             ("effort", w.effort),
             ("alive", w.alive),
         ] {
-            if !(v.is_finite() && v.abs() <= 1e6) {
-                return Err(config(
-                    &format!("reward.{k}"),
-                    format!("must be finite within ±1e6, got {v}"),
-                ));
-            }
+            in_range(&format!("reward.{k}"), v, -1e6, 1e6, "")?;
         }
         let ratio = 1.0 / (dt * self.control_hz);
         let n = ratio.round();

@@ -214,7 +214,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         plan,
         plan_wall_s,
         window,
-        moving: people_idx,
+        moving,
         prediction,
         mismatch,
         ..
@@ -225,7 +225,7 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         sample_every: ((period / scn.file.sim.dt).round() as usize).max(1),
         window,
         period,
-        people: &people_idx,
+        people: &moving,
         samples: Vec::new(),
         fallbacks: 0,
         last_solve: (f64::NAN, None, 0),
@@ -261,9 +261,9 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         recorder.fallbacks,
         |id| world.name(id).to_string(),
     );
-    if !people_idx.is_empty() {
+    if !moving.is_empty() {
         metrics.people = Some(PeopleMetrics {
-            count: people_idx.len(),
+            count: moving.len(),
             min_clearance_m: recorder.people_min,
             intrusion_s: recorder.intrusion_s,
             personal_space_m: PERSONAL_SPACE,

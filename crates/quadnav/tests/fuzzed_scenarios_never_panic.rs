@@ -143,11 +143,12 @@ fn names_a_key(e: &ScenarioError) -> bool {
         ScenarioError::Parse { message, .. } => {
             message.contains('`') || message.contains("field") || message.contains("key")
         }
-        ScenarioError::Invalid { source, .. } => match source {
-            quadnav_core::CoreError::Invalid { key, .. } => !key.is_empty(),
-            quadnav_core::CoreError::Urdf { file, .. } => !file.is_empty(),
-        },
+        ScenarioError::Invalid {
+            source: quadnav_core::CoreError::Urdf { file, .. },
+            ..
+        } => !file.is_empty(),
         ScenarioError::Io { .. } => false,
+        other => other.config().is_some_and(|c| !c.key.is_empty()),
     }
 }
 

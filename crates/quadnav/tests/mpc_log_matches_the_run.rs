@@ -2,10 +2,25 @@
 //! `trajectory.csv`, the first predicted state is the state the MPC was given at that tick (the
 //! truth, or the estimate when the drone flies on one), and every logged half-space holds on the
 //! predicted position it was imposed on up to its slack.
+//!
+//! Both files come out of one recorder, so beyond their agreement the log is checked against
+//! facts it cannot satisfy unless it is the controller's own plan: consecutive stages obey the
+//! MPC's prediction model (forward Euler, p_{k+1} = p_k + dt·v_k) to rounding, and, where the
+//! cascade flies the MPC's first input unchanged (the truth-fed run), the roll and pitch that
+//! the plan's first step implies are the attitude commanded at that step.
 
 mod run_folder;
 
 use std::path::Path;
+
+/// The MPC's stage spacing, s: both scenarios leave `controller.mpc.rate_hz` at its default of
+/// 48 Hz (the ticks' spacing is checked against it).
+const DT: f64 = 1.0 / 48.0;
+/// `world.gravity` of both scenarios, m/s².
+const G: f64 = 9.8;
+/// Largest residual of the model between logged stages, m: the solver's states are the exact
+/// rollout of its inputs (a fallback plan is rolled out too), so only rounding remains.
+const MODEL_TOL: f64 = 1e-9;
 
 /// trajectory.csv as (header, rows of fields).
 fn trajectory(dir: &Path) -> (Vec<String>, Vec<Vec<String>>) {
@@ -23,7 +38,15 @@ fn trajectory(dir: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     (header, rows)
 }
 
-fn check(scenario: &str, tag: &str, columns: [&str; 3], with_velocity: bool) {
+/// `flies_first_input`: the cascade flies the MPC's first input as it is (no disturbance
+/// cancellation, no reactive layer), so the commanded roll and pitch are that input's.
+fn check(
+    scenario: &str,
+    tag: &str,
+    columns: [&str; 3],
+    with_velocity: bool,
+    flies_first_input: bool,
+) {
     let dir = run_folder::run(scenario, &format!("mpc-log-{tag}"), &[]);
     let (header, rows) = trajectory(&dir);
     let col = |name: &str| {
@@ -36,18 +59,51 @@ fn check(scenario: &str, tag: &str, columns: [&str; 3], with_velocity: bool) {
     // The MPC runs at the control rate: one tick per trajectory row.
     assert_eq!(ticks.len(), rows.len());
     let mut checked = 0usize;
+    let mut last_t: Option<f64> = None;
     for (tick, row) in ticks.iter().zip(&rows) {
         let t = tick["t"].as_f64().expect("t");
         let t_row: f64 = row[col("t")].parse().expect("t");
         assert!((t - t_row).abs() < 1e-6, "tick at {t}, row at {t_row}");
+        if let Some(last) = last_t {
+            assert!((t - last - DT).abs() < 1e-9, "ticks at {last} and {t}");
+        }
+        last_t = Some(t);
         let states = tick["states"].as_array().expect("states");
         assert_eq!(states.len(), 49, "stages 0..=48");
-        let s0: Vec<f64> = states[0]
-            .as_array()
-            .expect("state")
+        let plan: Vec<[f64; 6]> = states
             .iter()
-            .map(|v| v.as_f64().expect("number"))
+            .map(|s| {
+                let s = s.as_array().expect("state");
+                assert_eq!(s.len(), 6, "t {t}: [x, y, z, vx, vy, vz]");
+                std::array::from_fn(|i| s[i].as_f64().expect("number"))
+            })
             .collect();
+        // The MPC's model between every two stages: the position rows (the velocity rows carry
+        // the inputs, which the log leaves out).
+        for k in 0..48 {
+            for i in 0..3 {
+                let r = plan[k + 1][i] - plan[k][i] - DT * plan[k][3 + i];
+                assert!(
+                    r.abs() < MODEL_TOL,
+                    "t {t}: stage {k} → {}: p{i} off the model by {r:e} m",
+                    k + 1
+                );
+            }
+        }
+        if flies_first_input {
+            // The model's velocity rows, v_x += g·dt·θ and v_y −= g·dt·φ, give the first input's
+            // world-frame roll and pitch; trajectory.csv has them from the command flown.
+            let roll = -(plan[1][4] - plan[0][4]) / (G * DT);
+            let pitch = (plan[1][3] - plan[0][3]) / (G * DT);
+            for (c, v) in [("cmd_roll", roll), ("cmd_pitch", pitch)] {
+                let cmd: f64 = row[col(c)].parse().expect("number");
+                assert!(
+                    (cmd - v).abs() < 2e-6,
+                    "t {t}: {c} {cmd} flown, the plan's first step implies {v}"
+                );
+            }
+        }
+        let s0 = plan[0];
         for (k, c) in columns.iter().enumerate() {
             let v: f64 = row[col(c)].parse().expect("number");
             assert!((s0[k] - v).abs() < 2e-6, "t {t}: {c} {v} vs {}", s0[k]);
@@ -85,7 +141,13 @@ fn check(scenario: &str, tag: &str, columns: [&str; 3], with_velocity: bool) {
 
 #[test]
 fn the_mpc_log_matches_a_truth_fed_run() {
-    check("scenarios/corridor.toml", "truth", ["x", "y", "z"], true);
+    check(
+        "scenarios/corridor.toml",
+        "truth",
+        ["x", "y", "z"],
+        true,
+        true,
+    );
 }
 
 #[test]
@@ -94,6 +156,8 @@ fn the_mpc_log_starts_from_the_estimate_on_estimates() {
         "scenarios/corridor_mocap.toml",
         "estimate",
         ["est_x", "est_y", "est_z"],
+        false,
+        // Its disturbance cancellation (`disturbance_tau`) shifts the input flown.
         false,
     );
 }

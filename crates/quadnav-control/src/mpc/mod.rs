@@ -134,11 +134,7 @@ impl Mpc {
         let world = if world.obstacles().iter().all(|o| o.is_static()) {
             world
         } else {
-            Arc::new(
-                world
-                    .static_view()
-                    .map_err(|e| ControlError::invalid("world", e.to_string()))?,
-            )
+            Arc::new(world.static_view()?)
         };
         let predictor = Predictor::new(prediction, tracked)?;
         let dt = cfg.dt();

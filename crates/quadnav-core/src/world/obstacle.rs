@@ -88,7 +88,7 @@ pub(crate) fn speed_and_offset(key: &str, speed: f64, s0: f64) -> Result<(), Cor
 /// A size: finite, > 0 and at most [`MAX_SIZE`] m.
 pub(crate) fn size_ok(key: &str, v: f64) -> Result<f64, CoreError> {
     positive(key, v)?;
-    in_range(key, v, 0.0, MAX_SIZE, "m")
+    Ok(in_range(key, v, 0.0, MAX_SIZE, "m")?)
 }
 
 #[derive(Debug, Clone)]

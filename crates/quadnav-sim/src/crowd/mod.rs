@@ -133,6 +133,8 @@ use std::borrow::Cow;
 
 use dodgy_2d::{Agent, AvoidanceOptions, Vec2};
 use nalgebra::Vector2;
+use quadnav_core::error::{finite2 as finite2_checked, non_negative, positive};
+use quadnav_core::ConfigError;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -294,22 +296,12 @@ pub struct DroneAgent {
     pub radius: f64,
 }
 
-/// Invalid crowd input; `key` names the offending entry (`people[3].model.goals`,
-/// `walls[0].max`, `params.tau_s`, …).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{key}: {reason}")]
-pub struct CrowdError {
-    /// Path of the offending key.
-    pub key: String,
-    /// What is wrong with it.
-    pub reason: String,
-}
+/// Invalid crowd input: the workspace's configuration error, whose key names the offending
+/// entry (`people[3].model.goals`, `walls[0].max`, `params.tau_s`, …).
+pub type CrowdError = ConfigError;
 
 fn err(key: impl Into<String>, reason: impl Into<String>) -> CrowdError {
-    CrowdError {
-        key: key.into(),
-        reason: reason.into(),
-    }
+    ConfigError::new(key, reason)
 }
 
 #[derive(Debug, Clone)]
@@ -378,27 +370,15 @@ fn v2(a: [f64; 2]) -> V2 {
 }
 
 fn check_finite(key: String, v: [f64; 2]) -> Result<(), CrowdError> {
-    if finite2(v) {
-        Ok(())
-    } else {
-        Err(err(key, format!("must be finite, got {v:?}")))
-    }
+    finite2_checked(&key, v).map(drop)
 }
 
 fn check_positive(key: String, x: f64) -> Result<(), CrowdError> {
-    if x.is_finite() && x > 0.0 {
-        Ok(())
-    } else {
-        Err(err(key, format!("must be finite and > 0, got {x}")))
-    }
+    positive(&key, x).map(drop)
 }
 
 fn check_nonneg(key: String, x: f64) -> Result<(), CrowdError> {
-    if x.is_finite() && x >= 0.0 {
-        Ok(())
-    } else {
-        Err(err(key, format!("must be finite and ≥ 0, got {x}")))
-    }
+    non_negative(&key, x).map(drop)
 }
 
 fn check_rect(prefix: &str, min: [f64; 2], max: [f64; 2], strict: bool) -> Result<(), CrowdError> {

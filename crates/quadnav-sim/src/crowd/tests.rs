@@ -360,7 +360,7 @@ fn key_of(people: Vec<PersonSpec>, walls: Vec<Wall2>, params: CrowdParams) -> St
     match Crowd::new(people, walls, [0.0, 0.0], [12.0, 8.0], params, 1) {
         Ok(_) => "ok".into(),
         Err(e) => {
-            assert!(e.to_string().starts_with(&e.key), "{e}");
+            assert!(e.to_string().starts_with(&format!("`{}`", e.key)), "{e}");
             e.key
         }
     }

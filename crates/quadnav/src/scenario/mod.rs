@@ -28,6 +28,7 @@ use world::build_world;
 
 /// Why a scenario was rejected. Displayed as `file: key: problem`.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum ScenarioError {
     /// The file could not be read (or is larger than `limits::MAX_FILE_BYTES`).
     #[error("{file}: cannot read: {problem}")]
@@ -53,6 +54,40 @@ pub enum ScenarioError {
         /// What and where.
         source: CoreError,
     },
+    /// The planner settings are impossible.
+    #[error("{file}: {source}")]
+    Planner {
+        /// The scenario file.
+        file: String,
+        /// What and where.
+        source: Box<quadnav_plan::PlanError>,
+    },
+    /// The controller settings are impossible, or a controller cannot be built from them.
+    #[error("{file}: {source}")]
+    Controller {
+        /// The scenario file.
+        file: String,
+        /// What and where.
+        source: Box<quadnav_control::ControlError>,
+    },
+}
+
+impl ScenarioError {
+    /// The configuration error inside, when the rejection is about one key's value.
+    pub fn config(&self) -> Option<&quadnav_core::ConfigError> {
+        match self {
+            Self::Invalid { source, .. } => source.config(),
+            Self::Planner { source, .. } => match source.as_ref() {
+                quadnav_plan::PlanError::Config(c) => Some(c),
+                _ => None,
+            },
+            Self::Controller { source, .. } => match source.as_ref() {
+                quadnav_control::ControlError::Config(c) => Some(c),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
 }
 
 impl Scenario {
@@ -138,13 +173,19 @@ impl Scenario {
         validate_mission(&file, &world, &planning_bounds, &vehicle).map_err(invalid)?;
         file.planner
             .validate()
-            .map_err(|e| invalid(CoreError::invalid("planner", e.to_string())))?;
+            .map_err(|source| ScenarioError::Planner {
+                file: name.clone(),
+                source: Box::new(source),
+            })?;
         file.controller
             .validate()
-            .map_err(|e| invalid(CoreError::invalid("controller", e.to_string())))?;
+            .map_err(|source| ScenarioError::Controller {
+                file: name.clone(),
+                source: Box::new(source),
+            })?;
         validate_against_mission(&file).map_err(invalid)?;
-        positive("sim.dt", file.sim.dt).map_err(invalid)?;
-        in_range("sim.dt", file.sim.dt, 1e-5, 0.05, "s").map_err(invalid)?;
+        positive("sim.dt", file.sim.dt).map_err(|e| invalid(e.into()))?;
+        in_range("sim.dt", file.sim.dt, 1e-5, 0.05, "s").map_err(|e| invalid(e.into()))?;
         if file.sim.dt > 0.05 {
             return Err(invalid(CoreError::invalid(
                 "sim.dt",
@@ -163,7 +204,8 @@ impl Scenario {
         file.sensors.substeps(file.sim.dt).map_err(invalid)?;
         file.wind.validate().map_err(invalid)?;
         file.mismatch.validate().map_err(invalid)?;
-        in_range("sim.actuator_delay", file.sim.actuator_delay, 0.0, 0.5, "s").map_err(invalid)?;
+        in_range("sim.actuator_delay", file.sim.actuator_delay, 0.0, 0.5, "s")
+            .map_err(|e| invalid(e.into()))?;
         // Build the controllers once, so that a Riccati equation that cannot be solved (or any
         // other set-up failure) is found by `check`, not by `run`; the oracle gets the futures
         // an episode would give it (none for people who react to the drone).
@@ -188,7 +230,10 @@ impl Scenario {
                 shared.clone(),
                 tracked.clone(),
             )
-            .map_err(|e| invalid(CoreError::invalid("controller", e.to_string())))?;
+            .map_err(|source| ScenarioError::Controller {
+                file: name.clone(),
+                source: Box::new(source),
+            })?;
         }
         let people = world
             .obstacles()

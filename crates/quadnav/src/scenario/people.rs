@@ -182,19 +182,20 @@ impl Scenario {
             self.file.world.crowd.params,
             seed,
         )
-        .map_err(|e| {
-            let key = if e.key.starts_with("params") {
+        .map_err(|mut e| {
+            // The crowd names its own keys; in the scenario they sit under `world`.
+            e.key = if e.key.starts_with("params") {
                 format!("world.crowd.{}", e.key)
             } else {
                 format!("world.{}", e.key)
             };
-            CoreError::invalid(key, e.reason.clone())
+            CoreError::Config(e)
         })?;
         Ok((Some(crowd), indices))
     }
 
-    /// World indices of the people: every obstacle that moves (scripted or walking).
-    pub fn people_indices(&self, world: &World) -> Vec<usize> {
+    /// World indices of every obstacle that moves (scripted, appearing or walking).
+    pub fn moving_indices(&self, world: &World) -> Vec<usize> {
         (0..world.obstacles().len())
             .filter(|&i| !world.obstacles()[i].motion.is_fixed())
             .collect()
