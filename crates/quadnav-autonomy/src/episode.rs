@@ -352,6 +352,10 @@ impl Episode {
         if let Some(o) = diverged(state, &self.bounds, t) {
             return Some(o);
         }
+        // With ideal sensing the estimate is the state just checked.
+        if self.sensing.is_none() {
+            return None;
+        }
         diverged(estimate, &self.bounds, t).map(|o| {
             let reason = match o {
                 Outcome::Diverged { reason, .. } => DivergenceReason::Estimate(Box::new(reason)),
