@@ -353,9 +353,7 @@ impl Episode {
             return Some(o);
         }
         // With ideal sensing the estimate is the state just checked.
-        if self.sensing.is_none() {
-            return None;
-        }
+        self.sensing.as_ref()?;
         diverged(estimate, &self.bounds, t).map(|o| {
             let reason = match o {
                 Outcome::Diverged { reason, .. } => DivergenceReason::Estimate(Box::new(reason)),
