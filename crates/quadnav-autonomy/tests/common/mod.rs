@@ -1,5 +1,5 @@
 //! Shared closed-loop helpers for the integration tests: flights through quadnav's one episode
-//! loop (`quadnav_sim::episode`) with an inspection hook, and the RMSE of SPEC §7 sampled at the
+//! loop (`quadnav_autonomy::episode`) with an inspection hook, and the RMSE of SPEC §7 sampled at the
 //! control rate.
 #![allow(dead_code)]
 
