@@ -56,9 +56,20 @@ pub fn in_range(key: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f
         };
         Err(ConfigError::outside(
             key,
-            format!("{value:e}"),
-            format!("in [{lo:e}, {hi:e}]{unit}"),
+            number(value),
+            format!("in [{}, {}]{unit}", number(lo), number(hi)),
         ))
+    }
+}
+
+/// `x` as a person writes it: plain for everyday magnitudes (`0.5`, `250`), in scientific
+/// notation for the very large and the very small (`1e-300`, not 300 digits).
+pub fn number(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 || (1e-4..1e7).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
     }
 }
 
@@ -204,6 +215,15 @@ mod tests {
         assert!(coord3("p", [0.0, 1e4, -1e4]).is_ok());
         assert!(coord3("p", [0.0, 1e5, 0.0]).is_err());
         assert!(count("n", 11, 10).is_err());
+        let e = in_range("sim.dt", 0.0, 1e-5, 0.05, "s").unwrap_err();
+        assert_eq!(e.to_string(), "`sim.dt`: must be in [1e-5, 0.05] s, got 0");
+        assert_eq!(
+            (e.value.as_deref(), e.allowed.as_deref()),
+            (Some("0"), Some("in [1e-5, 0.05] s"))
+        );
+        assert_eq!(number(1e-300), "1e-300");
+        assert_eq!(number(-2.5), "-2.5");
+        assert_eq!(number(f64::NAN), "NaN");
     }
 
     #[test]

@@ -96,11 +96,11 @@ fn bad_config_is_rejected_with_its_key() {
         panic!("not a configuration error: {e}");
     };
     assert_eq!(c.key, "planner.rrt.step");
-    assert_eq!(c.value.as_deref(), Some("0e0"));
-    assert_eq!(c.allowed.as_deref(), Some("in [1e-3, 1e4]"));
+    assert_eq!(c.value.as_deref(), Some("0"));
+    assert_eq!(c.allowed.as_deref(), Some("in [0.001, 10000]"));
     assert_eq!(
         e.to_string(),
-        "`planner.rrt.step`: must be in [1e-3, 1e4], got 0e0"
+        "`planner.rrt.step`: must be in [0.001, 10000], got 0"
     );
 }
 

@@ -39,18 +39,14 @@ fn unknown_keys_and_bad_values_are_errors() {
     let e = cfg.validate().expect_err("out of range");
     assert_eq!(
         e.to_string(),
-        "`planner.rrt.goal_bias`: must be in [0e0, 1e0], got 1.5e0"
+        "`planner.rrt.goal_bias`: must be in [0, 1], got 1.5"
     );
     let quadnav_plan::PlanError::Config(c) = e else {
         panic!("not a configuration error");
     };
     assert_eq!(
         (c.key.as_str(), c.value.as_deref(), c.allowed.as_deref()),
-        (
-            "planner.rrt.goal_bias",
-            Some("1.5e0"),
-            Some("in [0e0, 1e0]")
-        )
+        ("planner.rrt.goal_bias", Some("1.5"), Some("in [0, 1]"))
     );
     let cfg: PlannerConfig = toml::from_str("[timing]\nmax_accel = -1.0\n").expect("parses");
     assert!(cfg
