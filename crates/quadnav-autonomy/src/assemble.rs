@@ -169,8 +169,6 @@ pub struct Assembled {
     pub episode: Episode,
     /// The plan, for planned references.
     pub plan: Option<PlanResult>,
-    /// The reference flown first.
-    pub reference: Arc<dyn Reference>,
     /// Wall time of planning, s.
     pub plan_wall_s: f64,
     /// Start and end of the measured window, s.
@@ -452,7 +450,6 @@ impl Resolved<'_> {
                 .with_wind(wind),
             mismatch,
             plan,
-            reference,
             plan_wall_s,
             window,
             moving,

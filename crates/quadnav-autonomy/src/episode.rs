@@ -181,11 +181,6 @@ impl EpisodeRules {
             }
         }))
     }
-
-    /// The divergence outcome, if `state` is not finite or outside `bounds` at `t`.
-    pub fn diverged(state: &State, bounds: &quadnav_core::Aabb, t: f64) -> Option<Outcome> {
-        diverged(state, bounds, t)
-    }
 }
 
 /// What observers see after the controller has acted at one plant step.
@@ -313,11 +308,6 @@ impl Episode {
     /// Simulated time of the next step, s.
     pub fn time(&self) -> f64 {
         self.k as f64 * self.plant.dt()
-    }
-
-    /// Plant steps taken.
-    pub fn steps(&self) -> usize {
-        self.k
     }
 
     /// The true state now.

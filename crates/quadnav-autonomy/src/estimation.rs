@@ -53,8 +53,6 @@ pub struct EstimationStats {
 #[derive(Debug, Clone)]
 pub struct Sensing {
     sensors: Sensors,
-    cfg: SensorsConfig,
-    scale: f64,
     gravity: f64,
     est: Estimator,
     /// Time of the last IMU sample, s.
@@ -109,8 +107,6 @@ impl Sensing {
         truth.push_back(*state);
         Ok(Some(Self {
             sensors,
-            cfg: cfg.clone(),
-            scale: s,
             gravity,
             est,
             t: 0.0,
@@ -164,10 +160,11 @@ impl Sensing {
 
     /// A reading as the filter takes it: with the noise it models for it.
     fn model(&self, reading: Reading) -> Measurement {
-        let s = self.scale;
+        let cfg = self.sensors.config();
+        let s = cfg.noise_scale;
         match reading {
             Reading::Pose(z, q) => {
-                let c = self.cfg.mocap;
+                let c = cfg.mocap;
                 Measurement::Pose {
                     z,
                     std: (c.pos_noise * s).max(1e-9),
@@ -177,10 +174,10 @@ impl Sensing {
             }
             Reading::Position(z) => Measurement::Position {
                 z,
-                std: (self.cfg.lighthouse.pos_noise * s).max(1e-9),
+                std: (cfg.lighthouse.pos_noise * s).max(1e-9),
             },
             Reading::Flow { vel_xy, range } => {
-                let f = self.cfg.flow;
+                let f = cfg.flow;
                 let h_est = self.est.ekf().x.p.z.max(0.0);
                 Measurement::Flow {
                     vel_xy,

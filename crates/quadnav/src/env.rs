@@ -350,7 +350,6 @@ pub struct NavEnv {
     /// The reference planned once on the scenario's own static world (used while `jitter` is
     /// 0), or the analytic one.
     planned: Option<Arc<dyn Reference>>,
-    analytic: bool,
     hover_rpm: f64,
     weight: f64,
     /// Base seed and episodes since it was given.
@@ -443,7 +442,6 @@ impl NavEnv {
     pub fn new(scn: Arc<Scenario>, cfg: EnvConfig) -> Result<Self, EnvError> {
         let dt = scn.file.sim.dt;
         let substeps = cfg.validate(dt)?;
-        let analytic = scn.figure8().is_some();
         let planned: Option<Arc<dyn Reference>> = match scn.figure8() {
             Some(f) => Some(Arc::new(f)),
             None if cfg.jitter == 0.0 => {
@@ -466,7 +464,6 @@ impl NavEnv {
             cfg,
             substeps,
             planned,
-            analytic,
             hover_rpm,
             weight,
             seed_base,
@@ -539,11 +536,6 @@ impl NavEnv {
     /// The reference flown (planned path or figure-8).
     pub fn reference(&self) -> &Arc<dyn Reference> {
         &self.reference
-    }
-
-    /// Whether the reference is the analytic figure-8.
-    pub fn is_analytic(&self) -> bool {
-        self.analytic
     }
 
     /// The terms of the last step's reward.
@@ -644,25 +636,24 @@ impl NavEnv {
             acc: Vector3::zeros(),
             yaw: 0.0,
         });
+        // What the action asks for, worked out once for the step's substeps.
         let h = self.hover_rpm;
+        let k = h * self.cfg.residual_scale;
+        let residual = a.map(|x| k * x);
+        let rpm = a.map(|x| h * (1.0 + self.cfg.rpm_scale * x));
+        let thrust = self.weight * (1.0 + a[0]);
+        let want = Vector3::new(a[1], a[2], a[3]) * self.cfg.max_rate;
+        let j = self.scn.vehicle.inertia_vec();
+        let gain = self.cfg.rate_gain;
         let mut outcome = None;
         for _ in 0..self.substeps {
             let ended = match &mut self.inner {
-                Inner::Residual => {
-                    let k = h * self.cfg.residual_scale;
-                    self.episode
-                        .step(Pilot::Residual(a.map(|x| k * x)), &mut [])?
-                }
+                Inner::Residual => self.episode.step(Pilot::Residual(residual), &mut [])?,
                 Inner::Rpm => {
-                    let rpm = a.map(|x| h * (1.0 + self.cfg.rpm_scale * x));
                     let mut policy = |_: f64, _: &State| Ok(external_command(rpm));
                     self.episode.step(Pilot::External(&mut policy), &mut [])?
                 }
                 Inner::Ctbr(mixer) => {
-                    let thrust = self.weight * (1.0 + a[0]);
-                    let want = Vector3::new(a[1], a[2], a[3]) * self.cfg.max_rate;
-                    let j = self.scn.vehicle.inertia_vec();
-                    let gain = self.cfg.rate_gain;
                     let mixer = &*mixer;
                     let mut policy = |_: f64, state: &State| {
                         let w = state.omega_body;

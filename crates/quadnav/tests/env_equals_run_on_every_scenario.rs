@@ -3,16 +3,18 @@
 //! state after each env step equals the run's sample at that control step bit for bit, the
 //! observation's own state equals the estimate the run recorded, and both end alike.
 
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use quadnav::env::{ActionKind, EnvConfig, NavEnv, ObsLayout};
 use quadnav::{run_episode, RunOptions, Scenario};
 use quadnav_control::ControllerKind;
 
+#[macro_use]
+mod shipped;
+
 fn scenario(stem: &str) -> Arc<Scenario> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scenarios")
+    let path = shipped::root()
+        .join("scenarios")
         .join(format!("{stem}.toml"));
     Arc::new(Scenario::load(&path).expect("a shipped scenario loads"))
 }
@@ -90,52 +92,9 @@ macro_rules! every {
     )*};
 }
 
-every!(
-    blocked,
-    cluttered,
-    corridor,
-    corridor_fast,
-    corridor_mocap,
-    crowd,
-    figure8,
-    figure8_mocap,
-    figure8_pybullet,
-    forest,
-    office,
-    partition,
-    partition_narrow,
-    warehouse
-);
+shipped_scenarios!(every);
 
-/// The list above is every file of `scenarios/`.
 #[test]
 fn every_shipped_scenario_is_listed() {
-    let mut shipped: Vec<String> =
-        std::fs::read_dir(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios"))
-            .expect("scenarios/")
-            .filter_map(|e| {
-                let p = e.ok()?.path();
-                (p.extension()? == "toml").then(|| p.file_stem()?.to_str().map(str::to_string))?
-            })
-            .collect();
-    shipped.sort();
-    assert_eq!(
-        shipped,
-        [
-            "blocked",
-            "cluttered",
-            "corridor",
-            "corridor_fast",
-            "corridor_mocap",
-            "crowd",
-            "figure8",
-            "figure8_mocap",
-            "figure8_pybullet",
-            "forest",
-            "office",
-            "partition",
-            "partition_narrow",
-            "warehouse"
-        ]
-    );
+    shipped::assert_listed();
 }

@@ -11,15 +11,13 @@
 //! `QUADNAV_BLESS=1 cargo test --release -p quadnav --test golden_runs_are_unchanged`.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 use std::sync::Mutex;
 
 use serde_json::Value;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use shipped::root;
 
 fn golden_path() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden/runs.json")
@@ -186,38 +184,14 @@ fn sweep(stem: &str) {
     check(&format!("sweep {stem} 20 seeds"), entry);
 }
 
+#[macro_use]
+mod shipped;
+
 #[test]
 fn every_shipped_scenario_is_pinned() {
-    let mut shipped: Vec<String> = std::fs::read_dir(root().join("scenarios"))
-        .expect("scenarios/")
-        .filter_map(|e| {
-            let p = e.ok()?.path();
-            (p.extension()? == "toml").then(|| p.file_stem()?.to_str().map(str::to_string))?
-        })
-        .collect();
-    shipped.sort();
-    let tested: Vec<&str> = SCENARIOS.to_vec();
-    assert_eq!(shipped, tested, "a shipped scenario has no golden test");
-    assert!(Path::new(&golden_path()).exists() || blessing());
+    shipped::assert_listed();
+    assert!(golden_path().exists() || blessing());
 }
-
-/// Every file in `scenarios/`, sorted.
-const SCENARIOS: &[&str] = &[
-    "blocked",
-    "cluttered",
-    "corridor",
-    "corridor_fast",
-    "corridor_mocap",
-    "crowd",
-    "figure8",
-    "figure8_mocap",
-    "figure8_pybullet",
-    "forest",
-    "office",
-    "partition",
-    "partition_narrow",
-    "warehouse",
-];
 
 macro_rules! golden {
     ($($name:ident),*) => {$(
@@ -228,22 +202,7 @@ macro_rules! golden {
     )*};
 }
 
-golden!(
-    blocked,
-    cluttered,
-    corridor,
-    corridor_fast,
-    corridor_mocap,
-    crowd,
-    figure8,
-    figure8_mocap,
-    figure8_pybullet,
-    forest,
-    office,
-    partition,
-    partition_narrow,
-    warehouse
-);
+shipped_scenarios!(golden);
 
 #[test]
 fn sweep_corridor() {

@@ -123,11 +123,11 @@
 //! ignored. Nothing panics on input: accessors given an out-of-range index return NaN (or
 //! `false`).
 //!
-//! One piece (about 840 lines of code with its tests' module declaration, 500 more in `tests`):
-//! both walking models are stepped in one pass of `Crowd::step`, because social-force people
-//! feel every person whatever their model, and the ORCA avoidance, the wall projection and the
-//! random streams are shared; the plane geometry is in `geometry`. The people's generator (starts,
-//! goals, doors) is the scenario's (`quadnav::scenario`).
+//! One piece (about 690 lines of code): both walking models are stepped in one pass of
+//! `Crowd::step`, because social-force people feel every person whatever their model, and the
+//! ORCA avoidance, the wall projection and the random streams are shared. The specs and
+//! parameters with their checks are in `params`, the plane geometry in `geometry`, the tests in
+//! `tests`; the people's generator (starts, goals, doors) is the scenario's (`quadnav::scenario`).
 
 use std::borrow::Cow;
 
@@ -137,13 +137,15 @@ use quadnav_core::error::{finite2 as finite2_checked, non_negative, positive};
 use quadnav_core::ConfigError;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 use crate::noise::Normal;
 
 mod geometry;
+mod params;
 pub use geometry::Wall2;
 use geometry::{clamp_into, detour_target, push_out_of_wall};
+use params::{check_rect, validate_params};
+pub use params::{CrowdParams, PersonSpec, WalkModel};
 
 type V2 = Vector2<f64>;
 
@@ -161,129 +163,6 @@ pub const MAX_SUBSTEPS: usize = 1000;
 const PROJECTION_PASSES: usize = 4;
 /// Extra time a random-waypoint leg gets beyond twice its nominal duration, s.
 const LEG_SLACK_S: f64 = 5.0;
-
-/// How a person walks.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum WalkModel {
-    /// Straight legs between uniformly random waypoints in a rectangle, with pauses.
-    RandomWaypoint {
-        /// Lower-left corner of the waypoint region, m (the centre is kept inside it).
-        region_min: [f64; 2],
-        /// Upper-right corner of the waypoint region, m.
-        region_max: [f64; 2],
-        /// Mean leg speed, m/s.
-        speed_mean: f64,
-        /// Standard deviation of the leg speed, m/s.
-        speed_std: f64,
-        /// Pause at each waypoint, s.
-        pause_s: f64,
-    },
-    /// Helbing's social force toward goals (doors), crossing between them forever.
-    SocialForce {
-        /// Goals, m (at least two); the person starts heading to `goals[0]`.
-        goals: Vec<[f64; 2]>,
-        /// Mean desired speed, m/s (1.34 in the literature).
-        speed_mean: f64,
-        /// Standard deviation of the desired speed, m/s (0.26 in the literature).
-        speed_std: f64,
-    },
-}
-
-/// One person as configured.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PersonSpec {
-    /// Start position, m.
-    pub start: [f64; 2],
-    /// Disc radius, m (≈ 0.2–0.3 for an adult's shoulders).
-    pub radius: f64,
-    /// Walking model.
-    pub model: WalkModel,
-    /// Whether the person avoids the drone (ORCA); `false` ignores it entirely.
-    #[serde(default)]
-    pub reacts: bool,
-}
-
-/// Model constants shared by all people; see the module docs for their sources.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct CrowdParams {
-    /// Social-force relaxation time τ, s.
-    pub tau_s: f64,
-    /// Person–person repulsion amplitude A, m/s².
-    pub person_repulsion_a: f64,
-    /// Person–person repulsion range B, m.
-    pub person_repulsion_b: f64,
-    /// Body (contact) force per metre of overlap, 1/s² (per unit mass); 0 disables it.
-    pub body_force_k: f64,
-    /// Normal damping of the body force on contact, 1/s (per unit mass); makes bumps inelastic.
-    pub contact_damping: f64,
-    /// Person–wall repulsion amplitude A_w, m/s².
-    pub wall_repulsion_a: f64,
-    /// Person–wall repulsion range B_w, m.
-    pub wall_repulsion_b: f64,
-    /// Social forces are ignored beyond this gap between discs (or disc and wall), m.
-    pub interaction_range_m: f64,
-    /// Standard deviation of the per-(sub)step force fluctuation, m/s² per axis.
-    pub force_noise_std: f64,
-    /// Speed cap as a multiple of the desired (or leg) speed.
-    pub max_speed_factor: f64,
-    /// A social-force person picks a new goal within this distance of its goal, m.
-    pub goal_radius_m: f64,
-    /// A random-waypoint person has arrived within this distance of its waypoint, m.
-    pub waypoint_tolerance_m: f64,
-    /// Draws of a waypoint before one inside an inflated wall is accepted anyway.
-    pub waypoint_redraws: u32,
-    /// Stationary standard deviation of the random-waypoint heading offset, rad.
-    pub heading_noise_std_rad: f64,
-    /// Correlation time of the random-waypoint heading offset, s.
-    pub heading_noise_tau_s: f64,
-    /// ORCA time horizon, s.
-    pub orca_time_horizon_s: f64,
-    /// People within this centre distance are ORCA neighbours of a reacting person, m.
-    pub orca_neighbour_dist_m: f64,
-    /// At most this many people (nearest first) are ORCA neighbours.
-    pub orca_max_neighbours: usize,
-    /// A reacting person's share of avoiding the drone, in (0, 1] (0.5 = reciprocal).
-    pub orca_drone_share: f64,
-    /// Longest integration substep, s.
-    pub max_substep_s: f64,
-    /// Clearance of the detour corners beyond the radius, m; 0 walks straight at the goal
-    /// even through walls (see the module docs).
-    pub detour_clearance_m: f64,
-    /// How often a person re-plans its detour, s.
-    pub detour_period_s: f64,
-}
-
-impl Default for CrowdParams {
-    fn default() -> Self {
-        Self {
-            tau_s: 0.5,
-            person_repulsion_a: 2.1,
-            person_repulsion_b: 0.3,
-            body_force_k: 1500.0,
-            contact_damping: 55.0,
-            wall_repulsion_a: 10.0,
-            wall_repulsion_b: 0.2,
-            interaction_range_m: 2.0,
-            force_noise_std: 0.3,
-            max_speed_factor: 1.3,
-            goal_radius_m: 0.5,
-            waypoint_tolerance_m: 0.1,
-            waypoint_redraws: 32,
-            heading_noise_std_rad: 0.1,
-            heading_noise_tau_s: 1.0,
-            orca_time_horizon_s: 2.0,
-            orca_neighbour_dist_m: 4.0,
-            orca_max_neighbours: 6,
-            orca_drone_share: 0.5,
-            max_substep_s: 0.01,
-            detour_clearance_m: 0.3,
-            detour_period_s: 0.1,
-        }
-    }
-}
 
 /// The drone as the people see it (its horizontal disc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -369,68 +248,6 @@ fn v2(a: [f64; 2]) -> V2 {
     V2::new(a[0], a[1])
 }
 
-fn check_finite(key: String, v: [f64; 2]) -> Result<(), CrowdError> {
-    finite2_checked(&key, v).map(drop)
-}
-
-fn check_positive(key: String, x: f64) -> Result<(), CrowdError> {
-    positive(&key, x).map(drop)
-}
-
-fn check_nonneg(key: String, x: f64) -> Result<(), CrowdError> {
-    non_negative(&key, x).map(drop)
-}
-
-fn check_rect(prefix: &str, min: [f64; 2], max: [f64; 2], strict: bool) -> Result<(), CrowdError> {
-    check_finite(format!("{prefix}min"), min)?;
-    check_finite(format!("{prefix}max"), max)?;
-    let bad = if strict {
-        max[0] <= min[0] || max[1] <= min[1]
-    } else {
-        max[0] < min[0] || max[1] < min[1]
-    };
-    if bad {
-        let rel = if strict { ">" } else { "≥" };
-        return Err(err(
-            format!("{prefix}max"),
-            format!("must be {rel} {prefix}min component-wise, got min {min:?}, max {max:?}"),
-        ));
-    }
-    Ok(())
-}
-
-fn validate_params(p: &CrowdParams) -> Result<(), CrowdError> {
-    let k = |name: &str| format!("params.{name}");
-    check_positive(k("tau_s"), p.tau_s)?;
-    check_nonneg(k("person_repulsion_a"), p.person_repulsion_a)?;
-    check_positive(k("person_repulsion_b"), p.person_repulsion_b)?;
-    check_nonneg(k("body_force_k"), p.body_force_k)?;
-    check_nonneg(k("contact_damping"), p.contact_damping)?;
-
-    check_nonneg(k("wall_repulsion_a"), p.wall_repulsion_a)?;
-    check_positive(k("wall_repulsion_b"), p.wall_repulsion_b)?;
-    check_nonneg(k("interaction_range_m"), p.interaction_range_m)?;
-    check_nonneg(k("force_noise_std"), p.force_noise_std)?;
-    check_positive(k("max_speed_factor"), p.max_speed_factor)?;
-    check_positive(k("goal_radius_m"), p.goal_radius_m)?;
-    check_positive(k("waypoint_tolerance_m"), p.waypoint_tolerance_m)?;
-    check_nonneg(k("heading_noise_std_rad"), p.heading_noise_std_rad)?;
-    check_positive(k("heading_noise_tau_s"), p.heading_noise_tau_s)?;
-    check_positive(k("orca_time_horizon_s"), p.orca_time_horizon_s)?;
-    check_nonneg(k("orca_neighbour_dist_m"), p.orca_neighbour_dist_m)?;
-    check_positive(k("max_substep_s"), p.max_substep_s)?;
-    check_nonneg(k("detour_clearance_m"), p.detour_clearance_m)?;
-    check_nonneg(k("detour_period_s"), p.detour_period_s)?;
-    let s = p.orca_drone_share;
-    if !(s.is_finite() && s > 0.0 && s <= 1.0) {
-        return Err(err(
-            k("orca_drone_share"),
-            format!("must be in (0, 1], got {s}"),
-        ));
-    }
-    Ok(())
-}
-
 fn to_glam(v: V2) -> Vec2 {
     Vec2::new(v.x as f32, v.y as f32)
 }
@@ -447,8 +264,8 @@ impl Crowd {
         seed: u64,
     ) -> Result<Self, CrowdError> {
         validate_params(&params)?;
-        check_finite("bounds_min".into(), bounds_min)?;
-        check_finite("bounds_max".into(), bounds_max)?;
+        finite2_checked("bounds_min", bounds_min)?;
+        finite2_checked("bounds_max", bounds_max)?;
         if bounds_max[0] <= bounds_min[0] || bounds_max[1] <= bounds_min[1] {
             return Err(err(
                 "bounds_max",
@@ -462,8 +279,8 @@ impl Crowd {
         let mut out = Vec::with_capacity(people.len());
         for (i, spec) in people.into_iter().enumerate() {
             let key = |name: &str| format!("people[{i}].{name}");
-            check_finite(key("start"), spec.start)?;
-            check_positive(key("radius"), spec.radius)?;
+            finite2_checked(&key("start"), spec.start)?;
+            positive(&key("radius"), spec.radius)?;
             let r = spec.radius;
             if !(spec.start[0] >= bounds_min[0]
                 && spec.start[0] <= bounds_max[0]
@@ -503,9 +320,9 @@ impl Crowd {
                     pause_s,
                 } => {
                     check_rect(&key("model.region_"), region_min, region_max, false)?;
-                    check_positive(key("model.speed_mean"), speed_mean)?;
-                    check_nonneg(key("model.speed_std"), speed_std)?;
-                    check_nonneg(key("model.pause_s"), pause_s)?;
+                    positive(&key("model.speed_mean"), speed_mean)?;
+                    non_negative(&key("model.speed_std"), speed_std)?;
+                    non_negative(&key("model.pause_s"), pause_s)?;
                     let (lo, hi) = (v2(region_min), v2(region_max));
                     if p.x < lo.x || p.x > hi.x || p.y < lo.y || p.y > hi.y {
                         return Err(err(
@@ -545,7 +362,7 @@ impl Crowd {
                     }
                     for (g, goal) in goals.iter().enumerate() {
                         let gk = key(&format!("model.goals[{g}]"));
-                        check_finite(gk.clone(), *goal)?;
+                        finite2_checked(&gk.clone(), *goal)?;
                         if bounds.distance(*goal) > 0.0 {
                             return Err(err(gk, format!("{goal:?} is outside the bounds")));
                         }
@@ -553,8 +370,8 @@ impl Crowd {
                             return Err(err(gk, format!("{goal:?} is inside walls[{j}]")));
                         }
                     }
-                    check_positive(key("model.speed_mean"), speed_mean)?;
-                    check_nonneg(key("model.speed_std"), speed_std)?;
+                    positive(&key("model.speed_mean"), speed_mean)?;
+                    non_negative(&key("model.speed_std"), speed_std)?;
                     let v0 = (speed_mean + speed_std * normal.standard())
                         .clamp(SOCIAL_SPEED_MIN, SOCIAL_SPEED_MAX);
                     Kind::Social {

@@ -18,17 +18,21 @@
 //! Agreement with clarabel and the independent KKT check are tested in
 //! `tests/riccati_agrees_with_clarabel.rs`.
 //!
-//! One piece (about 850 lines of code with its tests): the factorisation, the Newton step and
+//! One piece (about 720 lines of code with its tests): the factorisation, the Newton step and
 //! the Mehrotra iteration share the stage buffers and the slack elimination, which splitting would
-//! have to expose between files.
+//! have to expose between files; the block algebra on A and B is in `blocks`.
 
 // Stage loops index several per-stage arrays at once: k is the stage, clearer than zips.
 #![allow(clippy::needless_range_loop)]
 
-use nalgebra::{Matrix3, Matrix3x6, Matrix6, Matrix6x3, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix3x6, Matrix6, Vector3, Vector6};
 
 use super::ocp::{self, OcpQp, OcpSolution, OcpSolver, QpStatus, Residuals, Tolerances};
 use crate::error::ControlError;
+
+mod blocks;
+
+use blocks::{a_mul, at_mul, at_p_a, double_integrator, SparseB};
 
 /// Settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -308,155 +312,6 @@ impl OcpSolver for RiccatiSolver {
         self.write_solution(qp, status, res);
         Ok(&self.sol)
     }
-}
-
-/// x⁺ = A x with A = [[I, a I], [0, I]] when `a` is given, else general.
-#[inline]
-fn a_mul(am: &Matrix6<f64>, a: Option<f64>, x: &Vector6<f64>) -> Vector6<f64> {
-    match a {
-        Some(a) => Vector6::new(
-            x[0] + a * x[3],
-            x[1] + a * x[4],
-            x[2] + a * x[5],
-            x[3],
-            x[4],
-            x[5],
-        ),
-        None => am * x,
-    }
-}
-
-/// Aᵀ y, structured as in [`a_mul`].
-#[inline]
-fn at_mul(am: &Matrix6<f64>, a: Option<f64>, y: &Vector6<f64>) -> Vector6<f64> {
-    match a {
-        Some(a) => Vector6::new(
-            y[0],
-            y[1],
-            y[2],
-            a * y[0] + y[3],
-            a * y[1] + y[4],
-            a * y[2] + y[5],
-        ),
-        None => am.transpose() * y,
-    }
-}
-
-/// Aᵀ P A for symmetric P, structured as in [`a_mul`].
-#[inline]
-fn at_p_a(am: &Matrix6<f64>, a: Option<f64>, p: &Matrix6<f64>) -> Matrix6<f64> {
-    let Some(a) = a else {
-        return am.transpose() * p * am;
-    };
-    let p11 = p.fixed_view::<3, 3>(0, 0).into_owned();
-    let p12 = p.fixed_view::<3, 3>(0, 3).into_owned();
-    let p22 = p.fixed_view::<3, 3>(3, 3).into_owned();
-    let m12 = p11 * a + p12;
-    let m22 = p11 * (a * a) + (p12 + p12.transpose()) * a + p22;
-    let mut out = Matrix6::zeros();
-    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&p11);
-    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&m12);
-    out.fixed_view_mut::<3, 3>(3, 0).copy_from(&m12.transpose());
-    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&m22);
-    out
-}
-
-/// The non-zero entries of B (row, column, value): the MPC's B has three.
-#[derive(Debug, Clone, Copy)]
-struct SparseB {
-    nz: [(usize, usize, f64); 18],
-    len: usize,
-}
-
-impl SparseB {
-    #[allow(non_snake_case)]
-    fn new(B: &Matrix6x3<f64>) -> Self {
-        let mut nz = [(0, 0, 0.0); 18];
-        let mut len = 0;
-        for c in 0..3 {
-            for r in 0..6 {
-                if B[(r, c)] != 0.0 {
-                    nz[len] = (r, c, B[(r, c)]);
-                    len += 1;
-                }
-            }
-        }
-        Self { nz, len }
-    }
-    fn entries(&self) -> &[(usize, usize, f64)] {
-        &self.nz[..self.len]
-    }
-    /// B u.
-    #[inline]
-    fn mul(&self, u: &Vector3<f64>) -> Vector6<f64> {
-        let mut y = Vector6::zeros();
-        for &(r, c, v) in self.entries() {
-            y[r] += v * u[c];
-        }
-        y
-    }
-    /// Bᵀ y.
-    #[inline]
-    fn tr_mul(&self, y: &Vector6<f64>) -> Vector3<f64> {
-        let mut u = Vector3::zeros();
-        for &(r, c, v) in self.entries() {
-            u[c] += v * y[r];
-        }
-        u
-    }
-    /// P B for a 6 × 6 P.
-    #[inline]
-    #[allow(non_snake_case)]
-    fn left_mul(&self, P: &Matrix6<f64>) -> Matrix6x3<f64> {
-        let mut out = Matrix6x3::zeros();
-        for &(r, c, v) in self.entries() {
-            for i in 0..6 {
-                out[(i, c)] += P[(i, r)] * v;
-            }
-        }
-        out
-    }
-    /// Bᵀ M for a 6 × 3 M.
-    #[inline]
-    #[allow(non_snake_case)]
-    fn tr_left(&self, M: &Matrix6x3<f64>) -> Matrix3<f64> {
-        let mut out = Matrix3::zeros();
-        for &(r, c, v) in self.entries() {
-            for j in 0..3 {
-                out[(c, j)] += v * M[(r, j)];
-            }
-        }
-        out
-    }
-}
-
-impl Default for SparseB {
-    fn default() -> Self {
-        Self {
-            nz: [(0, 0, 0.0); 18],
-            len: 0,
-        }
-    }
-}
-
-/// `Some(a)` when A = [[I, a I], [0, I]] exactly.
-#[allow(non_snake_case)]
-fn double_integrator(A: &Matrix6<f64>) -> Option<f64> {
-    let a = A[(0, 3)];
-    let s = A.as_slice();
-    // Column-major: entry (r, c) is s[6c + r].
-    let ok = (0..36).all(|i| {
-        let (r, c) = (i % 6, i / 6);
-        let want = if r == c {
-            1.0
-        } else if c == r + 3 && r < 3 {
-            a
-        } else {
-            0.0
-        };
-        s[i] == want
-    });
-    ok.then_some(a)
 }
 
 /// Largest α' ≤ α with v + α' dv ≥ 0 (v ≥ 0); divides only when the step α would cross zero.
