@@ -12,9 +12,9 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 use quadnav_control::{
-    build_controller, ControlError, ControllerConfig, ControllerKind, PredictionModel,
+    build_controller, ControlError, Controller, ControllerConfig, ControllerKind, PredictionModel,
 };
-use quadnav_core::{Aabb, CoreError, Figure8, Motion, Reference, State, Vehicle, World};
+use quadnav_core::{Aabb, CoreError, Figure8, Motion, Reference, State, Tracked, Vehicle, World};
 use quadnav_plan::{PlanError, PlanResult, PlannerConfig};
 use quadnav_sim::mismatch::{Mismatch, MismatchConfig};
 use quadnav_sim::sensors::SensorsConfig;
@@ -26,6 +26,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::autonomy::Autonomy;
+use crate::client::ClientLoop;
 use crate::episode::{Episode, EpisodeError, EpisodeRules, Goal};
 use crate::estimation::Sensing;
 use crate::pacing::PacingConfig;
@@ -173,7 +174,8 @@ pub struct Assembled {
     pub plan_wall_s: f64,
     /// Start and end of the measured window, s.
     pub window: (f64, f64),
-    /// World indices of the moving obstacles (scripted, appearing and walking).
+    /// World indices of the moving obstacles (scripted ones and people; not the fixed ones that
+    /// appear).
     pub moving: Vec<usize>,
     /// The prediction model of the controller.
     pub prediction: PredictionModel,
@@ -319,10 +321,46 @@ impl Resolved<'_> {
         )
     }
 
-    /// The drone's software for `scene`: the controller `kind` built for the static world and
-    /// the scene's tracked obstacles (with their futures for the `oracle` prediction), the
-    /// perception and, for a `planned` reference, the replanner, all seeded from `seed`, flying
-    /// `reference`.
+    /// The controller `kind` built for the static world and the scene's tracked obstacles, and
+    /// those tracked obstacles: with their futures for the `oracle` prediction, `foresee` s of
+    /// them (motion laws for scripted obstacles, the simulated future of people who ignore the
+    /// drone, none for people who react).
+    pub fn controller(
+        &self,
+        kind: ControllerKind,
+        scene: &Scene,
+        static_world: Arc<World>,
+        foresee: f64,
+    ) -> Result<(Box<dyn Controller>, Vec<Tracked>), ControlError> {
+        let cfg = self.controller;
+        let tracked = if cfg.prediction.model == PredictionModel::Oracle {
+            let dt = self.sim.dt;
+            let keep = (cfg.mpc.dt() / dt).round().max(1.0) as usize;
+            scene.tracked_with_oracles(dt, keep, foresee)
+        } else {
+            scene.world().tracked()
+        };
+        let controller = build_controller(kind, cfg, self.vehicle, static_world, tracked.clone())?;
+        Ok((controller, tracked))
+    }
+
+    /// Builds every controller for the scene of `seed` once, so that a set-up failure (a
+    /// Riccati equation without a solution, an `oracle` for people who react) is found when a
+    /// scenario is checked, not when it runs.
+    pub fn check_controllers(&self, seed: u64) -> Result<(), ControlError> {
+        let (crowd, people) = (self.people)(seed)?;
+        let scene = Scene::new(self.world.clone(), crowd, people)?;
+        let static_world = Arc::new(self.world.static_view()?);
+        for kind in ControllerKind::ALL {
+            // The futures' length does not change what is built: one step of them is enough.
+            self.controller(kind, &scene, static_world.clone(), 0.0)?;
+        }
+        Ok(())
+    }
+
+    /// The drone's software for `scene`: the controller `kind` (see [`Resolved::controller`]),
+    /// the perception and, for a `planned` reference, the replanner, all seeded from `seed`,
+    /// flying `reference`.
     pub fn autonomy(
         &self,
         scene: &Scene,
@@ -332,21 +370,12 @@ impl Resolved<'_> {
         seed: u64,
         planned: bool,
     ) -> Result<Autonomy, RunError> {
-        let cfg = self.controller;
-        let tracked = if cfg.prediction.model == PredictionModel::Oracle {
-            let dt = self.sim.dt;
-            let horizon = cfg.mpc.horizon as f64 * cfg.mpc.dt();
-            let keep = (cfg.mpc.dt() / dt).round().max(1.0) as usize;
-            scene.tracked_with_oracles(dt, keep, self.time_limit() + horizon + 1.0)
-        } else {
-            scene.world().tracked()
-        };
-        let controller = build_controller(
+        let horizon = self.controller.mpc.horizon as f64 * self.controller.mpc.dt();
+        let (controller, tracked) = self.controller(
             kind,
-            cfg,
-            self.vehicle,
+            scene,
             static_world.clone(),
-            tracked.clone(),
+            self.time_limit() + horizon + 1.0,
         )?;
         let perception = Perception::new(self.perception, scene.world().tracked_indices(), seed)?;
         let replanner: Option<Box<dyn Replanner>> = (planned && self.replan.enabled).then(|| {
@@ -368,6 +397,30 @@ impl Resolved<'_> {
             replanner,
         )
         .with_pacing(self.pacing))
+    }
+
+    /// Plans (for planned references) and assembles the loop for a client that is the plant
+    /// (`quadnav serve`): the scene of `seed` at its configured phases, the autonomy with
+    /// controller `kind` flying the analytic or planned reference. Returns the plan too.
+    pub fn assemble_client(
+        &self,
+        kind: ControllerKind,
+        seed: u64,
+    ) -> Result<(ClientLoop, Option<PlanResult>), RunError> {
+        let static_world = Arc::new(self.world.static_view()?);
+        let (reference, plan): (Arc<dyn Reference>, _) = match self.task {
+            Task::Figure8(f) => (Arc::new(f), None),
+            Task::Planned => {
+                let plan = self.plan(&static_world, self.planner, seed)?;
+                (Arc::new(plan.reference.clone()), Some(plan))
+            }
+        };
+        let (crowd, people) = (self.people)(seed)?;
+        let scene = Scene::new(self.world.clone(), crowd, people)?;
+        let planned = plan.is_some();
+        let autonomy = self.autonomy(&scene, static_world, reference, kind, seed, planned)?;
+        let radius = self.vehicle.collision_radius;
+        Ok((ClientLoop::new(autonomy, scene, radius), plan))
     }
 
     /// Plans (for planned references) and assembles one episode: the scene (moving obstacles,

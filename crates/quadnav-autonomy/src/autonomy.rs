@@ -1,7 +1,7 @@
 //! What runs on the drone: perception turns the scene into observations, the optional
 //! [`Replanner`] replaces the reference, the pacer slows it for a drone held back, and the
-//! controller flies it. It never reads a motion law; `serve` drives it directly with the
-//! client's state (the client is the plant).
+//! controller flies it. It never reads a motion law. [`crate::Episode::step`] ticks it once
+//! per plant step; [`crate::ClientLoop::step`] once per request of a client that is the plant.
 
 use std::sync::Arc;
 

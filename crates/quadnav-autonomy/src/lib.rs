@@ -8,6 +8,8 @@
 //! - [`autonomy`]: all of it around the controller, one tick per plant step;
 //! - [`scene`] and [`episode`]: the true world as it evolves, and the loop (`Episode::step`,
 //!   `Episode::run`) that every client steps — `quadnav run`, sweeps, the Gym environments;
+//! - [`client`]: the same tick for a client that is the plant itself (`quadnav serve`, the
+//!   Python `Controller`);
 //! - [`assemble`]: the one assembler from a scenario's resolved configurations.
 //!
 //! It sits above the simulator (`quadnav-sim`: the world's physics), the planners
@@ -16,6 +18,7 @@
 
 pub mod assemble;
 pub mod autonomy;
+pub mod client;
 pub mod ekf;
 pub mod episode;
 pub mod estimation;
@@ -29,6 +32,7 @@ pub use assemble::{
     Resolved, RunError, RunOptions, Task,
 };
 pub use autonomy::{Autonomy, ClientObservation};
+pub use client::{ClientError, ClientLoop, ClientStep};
 pub use episode::{
     external_command, DivergenceReason, Episode, EpisodeError, EpisodeRules, Goal, Observer,
     Outcome, Pilot, Tick,

@@ -257,26 +257,27 @@ pub struct MpcConfig {
     pub slack_quadratic: f64,
     /// Extra clearance kept from fixed obstacles (pillars, tables, boxes) beyond
     /// `obstacle_margin`, m (default 0). Their half-spaces are taken with this much more
-    /// inflation; observed obstacles (people) are not affected. The MPC's model has no attitude
-    /// lag, so a plan that brakes hard along a fixed obstacle's plane is flown a few centimetres
-    /// past it; this keeps that overshoot off the obstacle without pushing people's planes out.
+    /// inflation; observed obstacles (moving and appearing ones) are not affected. The MPC's
+    /// model has no attitude lag, so a plan that brakes hard along a fixed obstacle's plane is
+    /// flown a few centimetres past it; this keeps that overshoot off the obstacle without
+    /// pushing the observed obstacles' planes out.
     pub static_margin: f64,
-    /// Barrier time τ of observed obstacles (people), s (default 0: off). Each observed
-    /// obstacle's half-space nᵀp ≥ b gets a row on the state too, nᵀ(v − v_o) ≥ −(nᵀp − b)/τ
-    /// (v_o: the obstacle's predicted velocity at that stage), priced like the half-space: the
-    /// plan may close on a person only as fast as its distance allows (a discrete control
-    /// barrier function). In `scenarios/crowd.toml` it cost more collisions than it saved
+    /// Barrier time τ of observed obstacles (moving and appearing ones), s (default 0: off).
+    /// Each observed obstacle's half-space nᵀp ≥ b gets a row on the state too,
+    /// nᵀ(v − v_o) ≥ −(nᵀp − b)/τ (v_o: the obstacle's predicted velocity at that stage), priced
+    /// like the half-space: the plan may close on an observed obstacle only as fast as its
+    /// distance allows (a discrete control barrier function). In `scenarios/crowd.toml` it cost more collisions than it saved
     /// (BENCHMARKS.md), so the crowd leaves it off.
     pub barrier_time: f64,
-    /// People closer together than this, edge to edge (m, default 0: off), are one obstacle:
+    /// Observed obstacles closer together than this, edge to edge (m, default 0: off), are one:
     /// each one's half-space takes the normal of the group's convex hull toward the
     /// linearisation point (out through the nearest side where that point is between them),
     /// so the plan passes the group instead of threading a gap between two of its members that
-    /// the prediction shows open while the people close it.
+    /// the prediction shows open while its members close it.
     pub group_gap: f64,
-    /// Personal space kept around observed obstacles (people) beyond `obstacle_margin`, m
-    /// (default 0: off). Each observed obstacle's half-space gets a second, cheaper row pushed
-    /// out by this much: the drone keeps its distance from people when it can, and gives the
+    /// Personal space kept around observed obstacles (moving and appearing ones) beyond
+    /// `obstacle_margin`, m (default 0: off). Each observed obstacle's half-space gets a second, cheaper row pushed
+    /// out by this much: the drone keeps its distance from them when it can, and gives the
     /// room up (its slack) when the reference pulls it through, still held off by the first.
     pub personal_space: f64,
     /// Linear slack price of the personal-space rows, per m (default 40).

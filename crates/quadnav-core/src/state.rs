@@ -121,3 +121,15 @@ pub struct Command {
     /// Present when the outer loop ran during this call.
     pub solve: Option<SolveInfo>,
 }
+
+impl Command {
+    /// True when the rotor speeds, the attitude target and the solve's wall time are all finite.
+    pub fn is_finite(&self) -> bool {
+        let t = &self.target;
+        self.rpm
+            .iter()
+            .chain(&[t.roll, t.pitch, t.yaw, t.thrust])
+            .chain(self.solve.as_ref().map(|s| &s.wall_time))
+            .all(|x| x.is_finite())
+    }
+}

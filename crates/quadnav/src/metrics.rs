@@ -200,9 +200,10 @@ pub struct Metrics {
     /// How far the paced reference fell behind the planned one by the end, s (0 without
     /// `[pacing]`).
     pub pacing_delay_s: f64,
-    /// How close the drone came to people (moving obstacles), when there are any.
+    /// How close the drone came to the obstacles that move (scripted ones and people), when
+    /// there are any.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub people: Option<PeopleMetrics>,
+    pub moving_obstacles: Option<MovingMetrics>,
     /// Root mean square of ‖p̂ − p‖ (the estimate the controllers flew on against the truth)
     /// over the measured window, m; only when the drone flies on an estimate.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -215,14 +216,19 @@ pub struct Metrics {
     pub mismatch: Option<quadnav_sim::mismatch::Mismatch>,
 }
 
-/// The drone among people (every moving obstacle counts as one).
+/// The drone among the obstacles that move: scripted ones (a motion law) and people (a walking
+/// model). Fixed obstacles that appear are not among them.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct PeopleMetrics {
-    /// Number of people.
+pub struct MovingMetrics {
+    /// Number of moving obstacles.
     pub count: usize,
-    /// Smallest distance between the drone's collision shape and any person, m (0: contact).
+    /// How many of them are people.
+    pub people: usize,
+    /// Smallest distance between the drone's collision shape and any moving obstacle, m
+    /// (0: contact).
     pub min_clearance_m: f64,
-    /// Time the drone spent within `personal_space_m` of a person, s (control steps × period).
+    /// Time the drone spent within `personal_space_m` of a moving obstacle, s (control steps ×
+    /// period).
     pub intrusion_s: f64,
     /// The personal-space distance, m.
     pub personal_space_m: f64,
@@ -339,7 +345,7 @@ impl Metrics {
             replans: 0,
             reactive_activations: 0,
             pacing_delay_s: 0.0,
-            people: None,
+            moving_obstacles: None,
             estimation_rmse_m: None,
             estimation: None,
             mismatch: None,

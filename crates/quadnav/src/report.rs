@@ -122,7 +122,7 @@ pub struct PredictionJson<'a> {
     pub personal_space_m: f64,
     /// τ of the MPC's barrier rows on observed obstacles (`controller.mpc.barrier_time`; 0: none), s.
     pub barrier_time_s: f64,
-    /// Gap (edge to edge) below which the MPC takes people as one obstacle
+    /// Gap (edge to edge) below which the MPC takes observed obstacles as one
     /// (`controller.mpc.group_gap`; 0: never), m.
     pub group_gap_m: f64,
 }
@@ -510,7 +510,11 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
             let _ = write!(room, "; barrier rows τ {} s", mpc.barrier_time);
         }
         if mpc.group_gap > 0.0 {
-            let _ = write!(room, "; people nearer than {} m grouped", mpc.group_gap);
+            let _ = write!(
+                room,
+                "; observed obstacles nearer than {} m grouped",
+                mpc.group_gap
+            );
         }
         let _ = writeln!(
             s,
@@ -518,11 +522,11 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
             ep.prediction.as_str()
         );
     }
-    if let Some(pm) = &m.people {
+    if let Some(mm) = &m.moving_obstacles {
         let _ = writeln!(
             s,
-            "people                 {:>12}   (min clearance {:.3} m, {:.2} s within {} m)",
-            pm.count, pm.min_clearance_m, pm.intrusion_s, pm.personal_space_m
+            "moving obstacles       {:>12}   ({} people; min clearance {:.3} m, {:.2} s within {} m)",
+            mm.count, mm.people, mm.min_clearance_m, mm.intrusion_s, mm.personal_space_m
         );
     }
     if !ep.replans.is_empty() {

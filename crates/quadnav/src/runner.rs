@@ -7,10 +7,10 @@ use std::sync::Arc;
 
 use quadnav_autonomy::{Assembled, Observer, ReplanEvent, Tick};
 use quadnav_control::PredictionModel;
-use quadnav_core::{SolveStatus, World};
+use quadnav_core::{Motion, SolveStatus, World};
 use quadnav_plan::PlanResult;
 
-use crate::metrics::{CollisionEvent, Metrics, PeopleMetrics, Sample};
+use crate::metrics::{CollisionEvent, Metrics, MovingMetrics, Sample};
 use crate::scenario::Scenario;
 
 pub use quadnav_autonomy::{episode_seed, Outcome, RunError, RunOptions};
@@ -74,20 +74,22 @@ pub struct MpcTick {
     pub obstacles: Vec<(String, Vec<[f64; 4]>)>,
 }
 
-/// Distance to a person within which the drone intrudes on personal space, m.
+/// Distance to a moving obstacle (a person or a scripted one) within which the drone intrudes
+/// on personal space, m.
 pub const PERSONAL_SPACE: f64 = 0.5;
 
-/// Records one [`Sample`] per control step, counts fallbacks and measures the people's
-/// clearances.
+/// Records one [`Sample`] per control step, counts fallbacks and measures the clearances to
+/// the moving obstacles.
 struct Recorder<'a> {
     sample_every: usize,
     window: (f64, f64),
     period: f64,
-    people: &'a [usize],
+    /// World indices of the moving obstacles.
+    moving: &'a [usize],
     samples: Vec<Sample>,
     fallbacks: usize,
     last_solve: (f64, Option<SolveStatus>, u32),
-    people_min: f64,
+    moving_min: f64,
     intrusion_s: f64,
     /// Record the MPC's ticks.
     log_mpc: bool,
@@ -156,12 +158,12 @@ impl Observer for Recorder<'_> {
         }
         let r = tick.autonomy.reference().sample(t);
         let clearance = tick.world.clearance(t, state, tick.vehicle)?;
-        let mut nearest_person = f64::INFINITY;
-        for &i in self.people {
-            nearest_person =
-                nearest_person.min(tick.world.obstacle_clearance(i, t, state, tick.vehicle)?);
+        let mut nearest_moving = f64::INFINITY;
+        for &i in self.moving {
+            nearest_moving =
+                nearest_moving.min(tick.world.obstacle_clearance(i, t, state, tick.vehicle)?);
         }
-        self.people_min = self.people_min.min(nearest_person);
+        self.moving_min = self.moving_min.min(nearest_moving);
         if self.log_mpc {
             let world = tick.world;
             self.moving_track.push(
@@ -172,7 +174,7 @@ impl Observer for Recorder<'_> {
                     .collect(),
             );
         }
-        if nearest_person < PERSONAL_SPACE {
+        if nearest_moving < PERSONAL_SPACE {
             self.intrusion_s += self.period;
         }
         let rpy = state.rpy();
@@ -225,11 +227,11 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         sample_every: ((period / scn.file.sim.dt).round() as usize).max(1),
         window,
         period,
-        people: &moving,
+        moving: &moving,
         samples: Vec::new(),
         fallbacks: 0,
         last_solve: (f64::NAN, None, 0),
-        people_min: f64::INFINITY,
+        moving_min: f64::INFINITY,
         intrusion_s: 0.0,
         log_mpc: opts.keep_samples,
         mpc_ticks: Vec::new(),
@@ -262,9 +264,14 @@ pub fn run_episode(scn: &Scenario, opts: &RunOptions) -> Result<Episode, RunErro
         |id| world.name(id).to_string(),
     );
     if !moving.is_empty() {
-        metrics.people = Some(PeopleMetrics {
+        let people = moving
+            .iter()
+            .filter(|&&i| matches!(world.obstacles()[i].motion, Motion::Driven { .. }))
+            .count();
+        metrics.moving_obstacles = Some(MovingMetrics {
             count: moving.len(),
-            min_clearance_m: recorder.people_min,
+            people,
+            min_clearance_m: recorder.moving_min,
             intrusion_s: recorder.intrusion_s,
             personal_space_m: PERSONAL_SPACE,
         });

@@ -28,18 +28,15 @@ use std::io::{BufRead, Write};
 use std::sync::Arc;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use quadnav_autonomy::{Autonomy, ClientObservation, Scene};
+use quadnav_autonomy::client::MAX_SCENE_ADVANCE;
+use quadnav_autonomy::{ClientLoop, ClientObservation};
 use quadnav_control::ControllerKind;
-use quadnav_core::{Command, RefPoint, Reference, State};
+use quadnav_core::{RefPoint, Reference, State};
 use serde::{Deserialize, Serialize};
 
 use quadnav_core::limits::{MAX_BODY_RATE, MAX_CLIENT_TIME, MAX_COORD, MAX_LINE_BYTES, MAX_SPEED};
 
 use crate::scenario::Scenario;
-
-/// Longest stretch of the client's time the server's own people are walked through in one
-/// request, s.
-const MAX_SCENE_ADVANCE: f64 = 1.0;
 
 /// One request line.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -170,23 +167,17 @@ impl Reference for ClientTarget {
     }
 }
 
-/// The server: the drone's autonomy (controller, perception, replanner), the scene it
-/// simulates itself until the client sends observations, the scenario's reference and the last
-/// client target.
+/// The server: the client loop (the drone's autonomy, and the scene it simulates itself until
+/// the client sends observations), the scenario's reference and the last client target.
 pub struct Server {
-    autonomy: Autonomy,
-    scene: Scene,
-    scene_t: f64,
+    client: ClientLoop,
     /// Tracked id of each obstacle name the client may send.
     names: std::collections::HashMap<String, usize>,
     /// World index of tracked obstacle j.
     tracked_world: Vec<usize>,
-    client_perception: bool,
-    drone_radius: f64,
     reference: Arc<dyn Reference>,
     target: Option<ClientTarget>,
     substeps: usize,
-    last_t: Option<f64>,
 }
 
 /// What `Server::handle` made of a line.
@@ -205,38 +196,19 @@ impl Server {
                 crate::error::UsageError("--attitude-substeps must be at least 1".into()).into(),
             );
         }
-        let static_world = Arc::new(scn.world.static_view()?);
-        let mut planned = false;
-        let reference: Arc<dyn Reference> = match scn.figure8() {
-            Some(f) => Arc::new(f),
-            None => {
-                let plan = scn
-                    .plan(&static_world, &scn.file.planner, scn.file.seed)
-                    .map_err(crate::runner::RunError::from)?;
-                let _ = writeln!(
-                    log,
-                    "quadnav serve: planned with {} ({:.2} m, reference {:.1} s)",
-                    plan.algorithm.name(),
-                    plan.smoothed.path.length(),
-                    plan.reference.duration()
-                );
-                planned = true;
-                Arc::new(plan.reference)
-            }
-        };
-        let (crowd, people) = scn.crowd(scn.file.seed)?;
-        let scene = Scene::new(scn.world.clone(), crowd, people)?;
-        let autonomy = scn.with_resolved(|r| {
-            r.autonomy(
-                &scene,
-                static_world,
-                reference.clone(),
-                kind,
-                scn.file.seed,
-                planned,
-            )
-        })?;
-        let tracked_world = scene.world().tracked_indices();
+        let (client, plan) = scn.with_resolved(|r| r.assemble_client(kind, scn.file.seed))?;
+        if let Some(plan) = &plan {
+            let _ = writeln!(
+                log,
+                "quadnav serve: planned with {} ({:.2} m, reference {:.1} s)",
+                plan.algorithm.name(),
+                plan.smoothed.path.length(),
+                plan.reference.duration()
+            );
+        }
+        let autonomy = client.autonomy();
+        let reference = autonomy.reference().clone();
+        let tracked_world = client.scene().world().tracked_indices();
         let names = autonomy
             .tracked()
             .iter()
@@ -252,17 +224,12 @@ impl Server {
             scn.file.controller.prediction.model.as_str()
         );
         Ok(Self {
-            autonomy,
-            scene,
-            scene_t: 0.0,
+            client,
             names,
             tracked_world,
-            client_perception: false,
-            drone_radius: scn.vehicle.collision_radius,
             reference,
             target: None,
             substeps,
-            last_t: None,
         })
     }
 
@@ -311,14 +278,15 @@ impl Server {
 
     /// Where the server's simulation has the observable obstacles at `t`.
     fn simulated_obstacles(&self, t: f64) -> Vec<ObstacleJson> {
-        let world = self.scene.world();
+        let scene = self.client.scene();
+        let world = scene.world();
         self.tracked_world
             .iter()
             .filter(|&&i| world.present(i, t))
             .map(|&i| {
                 let o = &world.obstacles()[i];
                 let pos = world.obstacle_position(i, t);
-                let vel = self.scene.velocity(i, t).map(Into::into);
+                let vel = scene.velocity(i, t).map(Into::into);
                 ObstacleJson {
                     name: o.name.clone(),
                     pos: pos.into(),
@@ -383,7 +351,7 @@ impl Server {
         if req.t < 0.0 {
             warnings.push(format!("t = {} s is negative", req.t));
         }
-        if let Some(t0) = self.last_t.filter(|&t0| req.t < t0) {
+        if let Some(t0) = self.client.last_time().filter(|&t0| req.t < t0) {
             warnings.push(format!(
                 "t = {} s went backwards from {t0} s: the controller's rates and integrators assume increasing time",
                 req.t
@@ -391,7 +359,7 @@ impl Server {
         }
         let client_obs = match &req.obstacles {
             Some(list) => {
-                if !self.client_perception {
+                if !self.client.client_perception() {
                     warnings.push(
                         "obstacles given: from now on this session uses the client's observations, not its own simulation of the moving obstacles (the controller restarts without the simulated ones)"
                             .to_string(),
@@ -401,7 +369,7 @@ impl Server {
             }
             None => None,
         };
-        let client_perception = self.client_perception || client_obs.is_some();
+        let client_perception = self.client.client_perception() || client_obs.is_some();
         let reference: Arc<dyn Reference> = match &target {
             Some(t) => Arc::new(*t),
             None => self.reference.clone(),
@@ -410,52 +378,23 @@ impl Server {
         if !(r.pos.iter().chain(r.vel.iter()).all(|x| x.is_finite())) {
             return Err("the reference is not finite at this `t`".into());
         }
-        // The server's own scene follows the client's clock forward (never back), by at most
-        // MAX_SCENE_ADVANCE per request: a jump in `t` does not stall the server.
-        if !client_perception && req.t > self.scene_t {
-            let step = req.t - self.scene_t;
-            if step > MAX_SCENE_ADVANCE && self.scene.crowd().is_some() {
-                warnings.push(format!(
-                    "t jumped by {step} s: the people were walked {MAX_SCENE_ADVANCE} s only"
-                ));
-            }
-            self.scene
-                .advance(step.min(MAX_SCENE_ADVANCE), &state, self.drone_radius)
-                .map_err(|e| format!("scene: {e}"))?;
-            self.scene_t = req.t;
-        }
         if target.is_some() {
-            self.autonomy.set_reference(reference.clone(), false);
+            self.client
+                .autonomy_mut()
+                .set_reference(reference.clone(), false);
         }
-        // Switching to the client's observations: nothing of the server's own simulation may
-        // linger in the estimates or the prediction.
-        if client_perception && !self.client_perception {
-            self.autonomy.forget_observations();
+        let step = self
+            .client
+            .step(req.t, &state, client_obs.as_deref(), self.substeps)
+            .map_err(|e| e.to_string())?;
+        if step.scene_skipped_s > 0.0 {
+            warnings.push(format!(
+                "t jumped by {} s: the people were walked {MAX_SCENE_ADVANCE} s only",
+                step.scene_skipped_s + MAX_SCENE_ADVANCE
+            ));
         }
-        let span = self.last_t.map_or(0.0, |t0| (req.t - t0).max(0.0));
-        let mut solve: Option<quadnav_core::SolveInfo> = None;
-        let mut cmd: Option<Command> = None;
-        for k in 0..self.substeps {
-            // Substeps cover the interval since the previous request, ending at `t`.
-            let t = req.t - span * (self.substeps - 1 - k) as f64 / self.substeps as f64;
-            let last = k + 1 == self.substeps;
-            // Observations at the request's time only, so with its last substep.
-            let (scene, client) = if client_perception {
-                (None, client_obs.as_deref().filter(|_| last))
-            } else {
-                (last.then(|| self.scene.world()), None)
-            };
-            let c = self
-                .autonomy
-                .tick(t, &state, scene, client)
-                .map_err(|e| format!("controller: {e}"))?;
-            solve = c.solve.or(solve);
-            cmd = Some(c);
-        }
-        let Some(c) = cmd else {
-            return Err("no controller update ran".into());
-        };
-        let r = self.autonomy.reference().sample(req.t);
+        let (c, solve) = (step.command, step.solve);
+        let r = self.client.autonomy().reference().sample(req.t);
         let obstacles = (!client_perception && !self.tracked_world.is_empty())
             .then(|| self.simulated_obstacles(req.t));
         let reply = Reply {
@@ -480,13 +419,11 @@ impl Server {
             obstacles,
         };
         if !reply.all_finite() {
-            // Never `null` on the wire; the controller restarts from this request's state.
-            self.autonomy.reset();
-            return Err("the controller produced a non-finite command; it was reset".into());
+            // Never `null` on the wire; the controller restarts from the next request's state.
+            self.client.autonomy_mut().reset();
+            return Err("the reply is not finite; the controller was reset".into());
         }
         self.target = target;
-        self.client_perception = client_perception;
-        self.last_t = Some(req.t);
         Ok(reply)
     }
 }

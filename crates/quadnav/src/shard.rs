@@ -202,7 +202,7 @@ fn csv_fields(line: &str) -> Vec<std::borrow::Cow<'_, str>> {
 }
 
 /// Columns of `episodes.csv` and `rows.csv`.
-pub const COLUMNS: &str = "combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms,collision_with,collision_fault,people_clearance_m,intrusion_s,replans,reactive_activations,time_ratio,estimation_rmse_m";
+pub const COLUMNS: &str = "combo,params,episode,seed,outcome,error,rmse_m,collisions,min_clearance_m,time_to_goal_s,solve_median_ms,solve_p99_ms,solve_max_ms,fallbacks,almost_solved,iterations_p99,iterations_max,path_length_m,plan_ms,collision_with,collision_fault,moving_clearance_m,intrusion_s,replans,reactive_activations,time_ratio,estimation_rmse_m";
 
 /// Appends one row to `out` (no newline): `exact` writes every float in its shortest round-trip
 /// form (`rows.csv`), otherwise with `episodes.csv`'s fixed decimals.
@@ -249,7 +249,7 @@ pub fn write_csv_line(out: &mut String, r: &SweepRow, exact: bool) {
     float(out, r.plan_ms, 3, exact);
     text(out, &r.collision_with);
     text(out, &r.collision_fault);
-    float(out, r.people_clearance_m, 4, exact);
+    float(out, r.moving_clearance_m, 4, exact);
     float(out, r.intrusion_s, 3, exact);
     int(out, r.replans);
     int(out, r.reactive_activations);
@@ -293,7 +293,7 @@ pub fn parse_row(line: &str) -> Result<SweepRow> {
         plan_ms: num(&v, 18, "plan_ms")?,
         collision_with: v[19].to_string(),
         collision_fault: v[20].to_string(),
-        people_clearance_m: num(&v, 21, "people_clearance_m")?,
+        moving_clearance_m: num(&v, 21, "moving_clearance_m")?,
         intrusion_s: num(&v, 22, "intrusion_s")?,
         replans: num(&v, 23, "replans")?,
         reactive_activations: num(&v, 24, "reactive_activations")?,

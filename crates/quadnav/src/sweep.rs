@@ -61,12 +61,12 @@ pub struct SweepRow {
     pub plan_ms: f64,
     /// The obstacle of the collision, empty without one.
     pub collision_with: String,
-    /// `drone` (it moved into the obstacle), `passive` (a person ran into a drone that was
+    /// `drone` (it moved into the obstacle), `passive` (a moving obstacle ran into a drone that was
     /// stationary or moving away), empty without a collision.
     pub collision_fault: String,
-    /// Smallest clearance to a person, m (NaN without people).
-    pub people_clearance_m: f64,
-    /// Time within the personal-space distance of a person, s.
+    /// Smallest clearance to a moving obstacle (scripted or a person), m (NaN without any).
+    pub moving_clearance_m: f64,
+    /// Time within the personal-space distance of a moving obstacle, s.
     pub intrusion_s: f64,
     /// Replans requested.
     pub replans: usize,
@@ -116,10 +116,10 @@ pub struct SweepSummary {
     pub iterations_max: u32,
     /// Collisions in which the drone moved into the obstacle.
     pub collisions_at_fault: usize,
-    /// Collisions in which a person ran into a stationary or retreating drone.
+    /// Collisions in which a moving obstacle ran into a stationary or retreating drone.
     pub collisions_passive: usize,
-    /// Smallest clearance to a person over all episodes, m.
-    pub people_clearance_m: f64,
+    /// Smallest clearance to a moving obstacle over all episodes, m.
+    pub moving_clearance_m: f64,
     /// Median time within personal space, s.
     pub intrusion_median_s: f64,
     /// Replans in all episodes.
@@ -189,12 +189,16 @@ pub(crate) fn row_of(
                 }
                 _ => String::new(),
             },
-            people_clearance_m: ep
+            moving_clearance_m: ep
                 .metrics
-                .people
+                .moving_obstacles
                 .as_ref()
                 .map_or(nan, |p| p.min_clearance_m),
-            intrusion_s: ep.metrics.people.as_ref().map_or(0.0, |p| p.intrusion_s),
+            intrusion_s: ep
+                .metrics
+                .moving_obstacles
+                .as_ref()
+                .map_or(0.0, |p| p.intrusion_s),
             replans: ep.metrics.replans,
             reactive_activations: ep.metrics.reactive_activations,
             time_ratio: match (&ep.outcome, &ep.plan) {
@@ -227,7 +231,7 @@ pub(crate) fn row_of(
             plan_ms: nan,
             collision_with: String::new(),
             collision_fault: String::new(),
-            people_clearance_m: nan,
+            moving_clearance_m: nan,
             intrusion_s: 0.0,
             replans: 0,
             reactive_activations: 0,
@@ -267,7 +271,7 @@ pub struct SummaryAcc {
     iterations_max: u32,
     at_fault: usize,
     passive: usize,
-    people_clearance: f64,
+    moving_clearance: f64,
     replans: usize,
     replans_min: Option<usize>,
     reactive: usize,
@@ -295,7 +299,7 @@ impl SummaryAcc {
             iterations_max: 0,
             at_fault: 0,
             passive: 0,
-            people_clearance: f64::INFINITY,
+            moving_clearance: f64::INFINITY,
             replans: 0,
             replans_min: None,
             reactive: 0,
@@ -327,8 +331,8 @@ impl SummaryAcc {
         if r.min_clearance_m.is_finite() {
             self.min_clearance = self.min_clearance.min(r.min_clearance_m);
         }
-        if r.people_clearance_m.is_finite() {
-            self.people_clearance = self.people_clearance.min(r.people_clearance_m);
+        if r.moving_clearance_m.is_finite() {
+            self.moving_clearance = self.moving_clearance.min(r.moving_clearance_m);
         }
         self.intrusion.push(r.intrusion_s);
         self.collision_episodes += usize::from(r.collisions > 0);
@@ -378,7 +382,7 @@ impl SummaryAcc {
             iterations_max: self.iterations_max,
             collisions_at_fault: self.at_fault,
             collisions_passive: self.passive,
-            people_clearance_m: self.people_clearance,
+            moving_clearance_m: self.moving_clearance,
             intrusion_median_s: percentile(&self.intrusion, 50.0),
             replans: self.replans,
             replans_min: self.replans_min.unwrap_or(0),

@@ -76,9 +76,14 @@ fn the_crowd_flies_on_observations_and_repeats_per_seed() {
     let (a, b, c) = (&results[0].1, &results[1].1, &results[2].1);
     for (seed, ep) in &results {
         assert_eq!(ep.metrics.prediction, "constant_velocity");
-        let people = ep.metrics.people.as_ref().expect("people metrics");
-        assert_eq!(people.count, 14, "seed {seed}");
-        assert!(people.min_clearance_m.is_finite(), "seed {seed}");
+        let moving = ep
+            .metrics
+            .moving_obstacles
+            .as_ref()
+            .expect("moving-obstacle metrics");
+        assert_eq!(moving.count, 14, "seed {seed}");
+        assert_eq!(moving.people, 14, "seed {seed}");
+        assert!(moving.min_clearance_m.is_finite(), "seed {seed}");
         assert!(ep.outcome.is_success(), "seed {seed}: {:?}", ep.outcome);
     }
     // Same seed, same numbers; another seed, another crowd.
@@ -86,7 +91,7 @@ fn the_crowd_flies_on_observations_and_repeats_per_seed() {
     assert_eq!(a.outcome, c.outcome);
     assert_eq!(a.metrics.rmse_m, c.metrics.rmse_m);
     assert_eq!(a.metrics.path_length_m, c.metrics.path_length_m);
-    assert_eq!(a.metrics.people, c.metrics.people);
+    assert_eq!(a.metrics.moving_obstacles, c.metrics.moving_obstacles);
     assert_eq!(a.metrics.solve_iterations, c.metrics.solve_iterations);
     assert_ne!(a.metrics.rmse_m, b.metrics.rmse_m);
 }
@@ -122,4 +127,28 @@ fn the_oracle_is_refused_for_people_who_react() {
         )
     })
     .expect("valid");
+}
+
+#[test]
+fn scripted_obstacles_are_moving_obstacles_not_people() {
+    // The corridor's two students move by a motion law: they are measured as moving
+    // obstacles, and none of them is counted as a person.
+    let scn = scenario("scenarios/corridor.toml", |_| {}).expect("valid");
+    let ep = run_episode(&scn, &opts(1)).expect("runs");
+    let moving = ep
+        .metrics
+        .moving_obstacles
+        .as_ref()
+        .expect("moving obstacles");
+    assert_eq!((moving.count, moving.people), (2, 0));
+    assert!(moving.min_clearance_m.is_finite() && moving.min_clearance_m > 0.0);
+    // A fixed obstacle that appears (the blocked corridor's dropped box) is not one of them.
+    let scn = scenario("scenarios/blocked.toml", |_| {}).expect("valid");
+    let ep = run_episode(&scn, &opts(1)).expect("runs");
+    let moving = ep
+        .metrics
+        .moving_obstacles
+        .as_ref()
+        .expect("moving obstacles");
+    assert_eq!((moving.count, moving.people), (2, 0));
 }

@@ -121,7 +121,7 @@ pub(crate) struct Member {
     pub(crate) inflate: f64,
 }
 
-/// Makes people standing or walking close together one obstacle (one stage), in place:
+/// Makes observed obstacles standing or moving close together one obstacle (one stage), in place:
 /// `planes[i]` is slot i's half-space from [`half_space_at`], `members[i]` its observed
 /// obstacle. Two of them whose horizontal footprints leave less than `gap` (m) between them,
 /// edge to edge, are in one group (transitively); a lone one keeps its plane. A footprint is the
@@ -132,7 +132,7 @@ pub(crate) struct Member {
 /// half-space linearised 100 m out along that normal (for a round shape the supporting plane
 /// with that normal; for a box within |he|/100 rad of it), inflated as before. Together they
 /// support the group's hull: the plan may pass the group but not thread the gap between two of
-/// its members, which constant-velocity prediction can show open while the people close it.
+/// its members, which constant-velocity prediction can show open while its members close it.
 /// Only mostly horizontal planes take part.
 pub(crate) fn group_planes(
     planes: &mut [HalfSpace],

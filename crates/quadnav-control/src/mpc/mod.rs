@@ -9,8 +9,8 @@
 //!   around the linearisation point (left out at a step where that point is more than
 //!   `FAR_HALF_SPACE` clear of it, or of an observed obstacle's outermost row); an observed
 //!   obstacle's plane may carry a personal-space row (pushed out) and a barrier row on the
-//!   state, nᵀ(v_k − v_o) ≥ −(nᵀp_k − b)/τ (`barrier_time`), and people close together may
-//!   share one plane, their group's (`group_gap`);
+//!   state, nᵀ(v_k − v_o) ≥ −(nᵀp_k − b)/τ (`barrier_time`), and observed obstacles close
+//!   together may share one plane, their group's (`group_gap`);
 //! - the floor (with ground) and the flight box: p_k within the world bounds shrunk by the
 //!   drone's radius, each side present at the steps where the linearisation point comes within
 //!   `BOUND_NEAR` of it.
@@ -513,7 +513,7 @@ impl Mpc {
         } else {
             f64::INFINITY
         };
-        // Fixed obstacles' planes keep the static margin too (people's keep `inflate`).
+        // Fixed obstacles' planes keep the static margin too (observed obstacles' keep `inflate`).
         let static_inflate = self.inflate + self.cfg.static_margin;
         let barrier = self.cfg.barrier_time;
         let group_gap = self.cfg.group_gap;
@@ -596,7 +596,7 @@ impl Mpc {
                 self.stage_vel[i] = obstacle_vel;
                 self.stage_members[i] = member.filter(|_| hs.obstacle.is_some());
             }
-            // People close together: one plane each, their group's.
+            // Observed obstacles close together: one plane each, their group's.
             if group_gap > 0.0 {
                 let row = (k - 1) * self.slots;
                 halfspaces::group_planes(

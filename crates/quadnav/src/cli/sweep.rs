@@ -42,7 +42,7 @@ pub(crate) fn write_summary(
     if quiet {
         return Ok(());
     }
-    sayln!("| params | episodes | success | 95% CI | collision eps (drone at fault / passive) | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] | people clearance [m] | personal space median [s] | replans (min per ep) | reactive activations | time ratio median | fallbacks | almost solved | max iterations | estimation error median [m] |");
+    sayln!("| params | episodes | success | 95% CI | collision eps (drone at fault / passive) | errors | RMSE median [m] | RMSE p95 [m] | solve median [ms] | worst p99 [ms] | min clearance [m] | moving clearance [m] | personal space median [s] | replans (min per ep) | reactive activations | time ratio median | fallbacks | almost solved | max iterations | estimation error median [m] |");
     sayln!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for s in summaries {
         sayln!(
@@ -65,7 +65,7 @@ pub(crate) fn write_summary(
             s.solve_median_ms,
             s.solve_p99_max_ms,
             s.min_clearance_m,
-            s.people_clearance_m,
+            s.moving_clearance_m,
             s.intrusion_median_s,
             s.replans,
             s.replans_min,

@@ -22,7 +22,7 @@ mod world;
 pub use schema::*;
 pub use units::unit_of;
 
-use people::{crowd_walls, people_specs, MAX_ORACLE_SAMPLES};
+use people::MAX_ORACLE_SAMPLES;
 use validate::{validate_against_mission, validate_mission, validate_rates, validate_work};
 use world::build_world;
 
@@ -206,35 +206,6 @@ impl Scenario {
         file.mismatch.validate().map_err(invalid)?;
         in_range("sim.actuator_delay", file.sim.actuator_delay, 0.0, 0.5, "s")
             .map_err(|e| invalid(e.into()))?;
-        // Build the controllers once, so that a Riccati equation that cannot be solved (or any
-        // other set-up failure) is found by `check`, not by `run`; the oracle gets the futures
-        // an episode would give it (none for people who react to the drone).
-        let shared = std::sync::Arc::new(world.static_view().map_err(invalid)?);
-        let mut tracked = world.tracked();
-        let reacting: Vec<String> = people_specs(&file, file.seed, &crowd_walls(world.obstacles()))
-            .map_err(invalid)?
-            .into_iter()
-            .filter(|p| p.reacts)
-            .map(|p| p.name)
-            .collect();
-        for t in &mut tracked {
-            if t.oracle.is_none() && !reacting.contains(&t.silhouette.name) {
-                t.oracle = Some(std::sync::Arc::new(t.silhouette.motion.clone()));
-            }
-        }
-        for kind in quadnav_control::ControllerKind::ALL {
-            quadnav_control::build_controller(
-                kind,
-                &file.controller,
-                &vehicle,
-                shared.clone(),
-                tracked.clone(),
-            )
-            .map_err(|source| ScenarioError::Controller {
-                file: name.clone(),
-                source: Box::new(source),
-            })?;
-        }
         let people = world
             .obstacles()
             .iter()
@@ -262,7 +233,13 @@ impl Scenario {
             world,
             planning_bounds,
         };
+        // People first: a crowd that cannot be built is the file's error, not a controller's.
         scn.crowd(scn.file.seed).map_err(invalid)?;
+        scn.with_resolved(|r| r.check_controllers(scn.file.seed))
+            .map_err(|source| ScenarioError::Controller {
+                file: name.clone(),
+                source: Box::new(source),
+            })?;
         Ok(scn)
     }
 
