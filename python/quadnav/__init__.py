@@ -38,6 +38,18 @@ __all__ = [
 
 __version__: str = _quadnav.version()
 
+_SUBMODULES = ("gym", "ray")
+
+
+def __getattr__(name: str) -> Any:
+    """``quadnav.gym`` and ``quadnav.ray`` after a plain ``import quadnav``: imported on first
+    use (they need gymnasium and ray, which the rest of the package does not)."""
+    if name in _SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'quadnav' has no attribute {name!r}")
+
 PathLike = Union[str, "os.PathLike[str]"]
 
 

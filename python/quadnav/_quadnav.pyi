@@ -77,7 +77,7 @@ class Controller:
     """quadnav's planner and controller for another simulator, in-process (`quadnav serve`'s
     session without the pipe)."""
 
-    def __init__(self, scenario: Scenario, controller: str = "mpc", attitude_substeps: int = 1) -> None: ...
+    def __init__(self, scenario: Union[Scenario, _Path, Dict[str, Any]], controller: str = "mpc", attitude_substeps: int = 1, seed: Optional[int] = None) -> None: ...
     def step(
         self,
         t: float,

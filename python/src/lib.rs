@@ -417,6 +417,16 @@ fn sweep_merge(py: Python<'_>, dirs: Vec<PathBuf>, out: PathBuf, force: bool) ->
 
 /// quadnav's planner and controller for another simulator, in-process: the session of
 /// `quadnav serve` without the pipe (same checks, semantics and reply fields).
+/// `scenario` as a loaded Scenario: as given, or through `quadnav.load` (paths, shipped
+/// names, dicts), so that every entry point takes what `quadnav.load` takes.
+fn loaded<'py>(scenario: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyScenario>> {
+    if let Ok(s) = scenario.downcast::<PyScenario>() {
+        return Ok(s.clone());
+    }
+    let load = scenario.py().import("quadnav")?.getattr("load")?;
+    Ok(load.call1((scenario,))?.downcast_into::<PyScenario>()?)
+}
+
 #[pyclass(module = "quadnav._quadnav", name = "Controller")]
 struct PyController {
     server: Mutex<Server>,
@@ -468,13 +478,22 @@ fn reply_dict<'py>(py: Python<'py>, r: &Reply) -> PyResult<Bound<'py, PyAny>> {
 impl PyController {
     /// Plans the scenario's reference (or builds its figure-8) and the controller `controller`
     /// (mpc, pid, pid-vel) with its perception and replanner, as `quadnav serve` does.
+    /// `scenario`: whatever `quadnav.load` takes (a Scenario, a path, a shipped name, a dict);
+    /// `seed`: of the plan, the people and the perception (default: the scenario's).
     #[new]
-    #[pyo3(signature = (scenario, controller="mpc", attitude_substeps=1))]
-    fn new(scenario: &PyScenario, controller: &str, attitude_substeps: usize) -> PyResult<Self> {
+    #[pyo3(signature = (scenario, controller="mpc", attitude_substeps=1, seed=None))]
+    fn new(
+        scenario: &Bound<'_, PyAny>,
+        controller: &str,
+        attitude_substeps: usize,
+        seed: Option<u64>,
+    ) -> PyResult<Self> {
         let kind = controller_kind(controller)?;
+        let scenario = loaded(scenario)?;
+        let scn = &scenario.get().inner;
+        let seed = seed.unwrap_or(scn.file.seed);
         let mut log = Vec::new();
-        let server =
-            Server::new(&scenario.inner, kind, attitude_substeps, &mut log).map_err(err)?;
+        let server = Server::new(scn, kind, attitude_substeps, seed, &mut log).map_err(err)?;
         Ok(Self {
             server: Mutex::new(server),
             last: Mutex::new(None),

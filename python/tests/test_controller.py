@@ -80,3 +80,23 @@ def test_pybullet_flies_the_corridor_in_process_like_quadnav_run(tmp_path):
     assert m["collisions"] == 0
     # PyBullet's own integrator and damping: within a few millimetres of quadnav run's RMSE.
     assert abs(m["rmse_m"] - run["metrics"]["metrics"]["rmse_m"]) < 0.003, (m, run["metrics"]["metrics"]["rmse_m"])
+
+
+def test_every_entry_point_takes_what_load_takes(tmp_path):
+    # A path, a shipped name and a dict give the controller of the loaded scenario.
+    path = str(ROOT / "scenarios" / "figure8.toml")
+    state = dict(t=0.0, pos=[0.0, 0.0, 1.0], quat_xyzw=[0.0, 0.0, 0.0, 1.0], vel=[0.0, 0.0, 0.0],
+                 ang_vel=[0.0, 0.0, 0.0])
+    loaded = quadnav.Controller(quadnav.load("figure8"), "mpc").step(**state)
+    for given in (path, "figure8", quadnav.load("figure8").to_dict()):
+        assert quadnav.Controller(given, "mpc").step(**state) == loaded
+    with pytest.raises(quadnav.QuadnavError, match="no such scenario"):
+        quadnav.Controller(str(tmp_path / "missing.toml"))
+
+
+def test_the_submodules_are_reachable_after_a_plain_import():
+    code = "import quadnav; print(quadnav.gym.NavEnv.__name__, quadnav.ray.sweep.__name__)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["NavEnv", "sweep"]
+    with pytest.raises(AttributeError):
+        quadnav.not_a_submodule

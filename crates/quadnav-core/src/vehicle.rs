@@ -106,6 +106,21 @@ impl Vehicle {
         for (i, j) in self.inertia.iter().enumerate() {
             in_range(&format!("{prefix}.inertia[{i}]"), *j, 1e-9, 100.0, "kg·m²")?;
         }
+        // Principal moments of a rigid body: each at most the sum of the other two.
+        let j = self.inertia;
+        for i in 0..3 {
+            let others = j[(i + 1) % 3] + j[(i + 2) % 3];
+            if j[i] > others * (1.0 + 1e-9) {
+                return Err(CoreError::invalid(
+                    format!("{prefix}.inertia[{i}]"),
+                    format!(
+                        "{} kg·m² exceeds the sum of the other two principal moments ({} kg·m²): no rigid body has these moments",
+                        crate::limits::number(j[i]),
+                        crate::limits::number(others)
+                    ),
+                ));
+            }
+        }
         in_range(&k("thrust_to_weight"), self.thrust_to_weight, 0.0, 20.0, "")?;
         if self.thrust_to_weight <= 1.0 {
             return Err(CoreError::invalid(

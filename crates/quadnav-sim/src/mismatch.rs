@@ -56,7 +56,13 @@ impl MismatchConfig {
             ("inertia", self.inertia),
             ("motor_time_constant", self.motor_time_constant),
         ] {
-            quadnav_core::limits::in_range(&format!("mismatch.{key}"), v, -0.9, 2.0, "")?;
+            let key = format!("mismatch.{key}");
+            quadnav_core::limits::in_range(&key, v, -0.9, 2.0, "")?;
+            // A draw spans ±|v|: beyond 0.9 it could make a mass, an inertia, a thrust
+            // constant or a time constant zero or negative.
+            if self.randomize {
+                quadnav_core::limits::in_range(&key, v, -0.9, 0.9, "with randomize = true")?;
+            }
         }
         Ok(())
     }
@@ -115,6 +121,41 @@ mod tests {
         assert!((v.mass - 1.1 * nominal.mass).abs() < 1e-12);
         assert!((v.max_rpm(9.8) - max_rpm).abs() < 1e-6 * max_rpm);
         assert!(v.hover_rpm(9.8) > nominal.hover_rpm(9.8));
+    }
+
+    #[test]
+    fn every_accepted_mismatch_flies_a_physically_possible_plant() {
+        let nominal = Vehicle::cf2x();
+        let values = [-0.9, -0.5, 0.0, 0.9, 1.5, 2.0, 2.5, -1.0];
+        for &v in &values {
+            for randomize in [false, true] {
+                let cfg = MismatchConfig {
+                    mass: v,
+                    kf: v,
+                    inertia: v,
+                    motor_time_constant: v,
+                    randomize,
+                };
+                if cfg.validate().is_err() {
+                    continue;
+                }
+                for seed in 0..200 {
+                    let (p, _) = cfg.draw(seed).apply(&nominal, 9.8);
+                    let positive = [p.mass, p.kf, p.km, p.motor_time_constant]
+                        .into_iter()
+                        .chain(p.inertia)
+                        .all(|x| x.is_finite() && x > 0.0);
+                    assert!(positive, "{cfg:?} seed {seed}: {p:?}");
+                }
+            }
+        }
+        // The planted defect of the issue: ±2 drawn per episode is refused.
+        let wide = MismatchConfig {
+            mass: 2.0,
+            randomize: true,
+            ..MismatchConfig::default()
+        };
+        assert!(wide.validate().is_err());
     }
 
     #[test]

@@ -68,7 +68,8 @@ fn controller_request(c: &mut Criterion) {
         quadnav_control::ControllerKind::Pid,
     ] {
         let mut server =
-            quadnav::serve::Server::new(&scn, kind, 1, &mut std::io::sink()).expect("server");
+            quadnav::serve::Server::new(&scn, kind, 1, scn.file.seed, &mut std::io::sink())
+                .expect("server");
         let mut req = quadnav::serve::Request {
             pos: [0.0, 0.0, 1.0],
             quat: [0.0, 0.0, 0.0, 1.0],

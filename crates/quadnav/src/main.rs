@@ -157,6 +157,9 @@ enum Command {
         /// (default 1: the attitude loop runs at the request rate; send requests at 240 Hz).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=quadnav_core::limits::MAX_ATTITUDE_SUBSTEPS as u64))]
         attitude_substeps: u64,
+        /// Seed of the plan, the people and the perception (default: the scenario's).
+        #[arg(long)]
+        seed: Option<u64>,
     },
 }
 
@@ -276,12 +279,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             scenario,
             controller,
             attitude_substeps,
+            seed,
         } => {
             let scn = cli::load(&scenario)?;
             let mut server = quadnav::serve::Server::new(
                 &scn,
                 controller,
                 attitude_substeps as usize,
+                seed.unwrap_or(scn.file.seed),
                 &mut std::io::stderr(),
             )?;
             quadnav::serve::serve(

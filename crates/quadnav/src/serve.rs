@@ -184,11 +184,14 @@ pub struct Server {
 pub type LineResult = Result<Reply, String>;
 
 impl Server {
-    /// Plans (or builds the analytic reference) and the autonomy. Log lines go to `log`.
+    /// Plans (or builds the analytic reference) and the autonomy, the plan, the people and the
+    /// perception drawn from `seed` (`quadnav run --seed` draws them alike). Log lines go to
+    /// `log`.
     pub fn new(
         scn: &Scenario,
         kind: ControllerKind,
         substeps: usize,
+        seed: u64,
         log: &mut dyn Write,
     ) -> anyhow::Result<Self> {
         if substeps == 0 {
@@ -196,7 +199,7 @@ impl Server {
                 crate::error::UsageError("--attitude-substeps must be at least 1".into()).into(),
             );
         }
-        let (client, plan) = scn.with_resolved(|r| r.assemble_client(kind, scn.file.seed))?;
+        let (client, plan) = scn.with_resolved(|r| r.assemble_client(kind, seed))?;
         if let Some(plan) = &plan {
             let _ = writeln!(
                 log,
@@ -360,10 +363,15 @@ impl Server {
         let client_obs = match &req.obstacles {
             Some(list) => {
                 if !self.client.client_perception() {
-                    warnings.push(
-                        "obstacles given: from now on this session uses the client's observations, not its own simulation of the moving obstacles (the controller restarts without the simulated ones)"
-                            .to_string(),
-                    );
+                    // Only a session that has already flown on its own simulation restarts.
+                    let restart = if self.client.last_time().is_some() {
+                        " (the controller restarts without the simulated ones)"
+                    } else {
+                        ""
+                    };
+                    warnings.push(format!(
+                        "obstacles given: from now on this session uses the client's observations, not its own simulation of the moving obstacles{restart}"
+                    ));
                 }
                 Some(self.client_observations(req.t, list)?)
             }

@@ -1,16 +1,20 @@
 //! Sharded sweeps that merge exactly (`quadnav sweep … --shard I/K`, `quadnav sweep-merge`).
 //!
-//! A sweep's definition — the scenario file's table, the seeds per combination, the `--vary`
-//! values and the controller — fixes every episode: its id (combination × seeds + episode), its
+//! A sweep's definition — the scenario file's table, the contents of every file it names (the
+//! vehicle, URDFs), the seeds per combination, the `--vary` values and the controller — fixes
+//! every episode: its id (combination × seeds + episode), its
 //! seed and its parameters. Shard I of K runs the contiguous id range [I·N/K, (I+1)·N/K) of the N
 //! episodes and writes the rows at full precision (`rows.csv`, every float in Rust's shortest
-//! round-trip form) with a [`Manifest`]: the definition's hash, the shard, the quadnav version,
-//! the hash of the binary that ran it, the target and the scenario file's hash. The manifest is
-//! written last, so a killed shard has none and the merge names it.
+//! round-trip form) with a [`Manifest`]: the definition itself and its hash, the hash of the
+//! rows, the shard, the quadnav version, the hash of the binary that ran it, the target and the
+//! scenario file's hash. The manifest is written last, so a killed shard has none and the merge
+//! names it.
 //!
-//! The merge checks that the manifests agree (definition, binary, version, shard count), that
-//! every shard is there once and that the ids run without gap or repeat, then streams the rows in
-//! id order into `episodes.csv` and the per-combination summaries (exact quantiles: only the
+//! The merge recomputes what the definition fixes (the seeds, the combinations, the episode
+//! count, each shard's id range) and refuses a manifest that disagrees with it or with its hash;
+//! it checks that the manifests agree (definition, binary, version, shard count), that every
+//! shard is there once, that each shard's rows hash to what its manifest says and that the ids
+//! run without gap or repeat, then streams the rows in id order into `episodes.csv` and the per-combination summaries (exact quantiles: only the
 //! columns they need are kept, 32 bytes per row), so `summary.json` and `sweep.png` equal a
 //! single machine's, timing fields aside.
 
@@ -34,7 +38,7 @@ macro_rules! bail {
 }
 
 /// Version of the shard files' format.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
 /// The machine a shard ran on, as far as it can change floating-point results.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -98,8 +102,13 @@ pub struct Manifest {
     pub binary_blake3: String,
     /// The machine.
     pub target: Target,
-    /// BLAKE3 of the sweep definition (scenario table, seeds, vary, controller).
+    /// BLAKE3 of [`Manifest::definition`].
     pub definition_blake3: String,
+    /// The sweep definition, JSON text: the scenario table, BLAKE3 of every file it names,
+    /// seeds, vary, controller.
+    pub definition: String,
+    /// BLAKE3 of this shard's `rows.csv`.
+    pub rows_blake3: String,
     /// The scenario file as given.
     pub scenario: String,
     /// BLAKE3 of the scenario file's bytes.
@@ -130,21 +139,122 @@ pub fn file_blake3(path: &Path) -> Result<String> {
     Ok(h.finalize().to_hex().to_string())
 }
 
-/// BLAKE3 of the sweep definition.
-pub fn definition_blake3(
+/// The files a scenario table names, as written and as the scenario at `path` resolves them:
+/// the vehicle file (unless built in) and the URDF of every obstacle.
+fn named_files(path: &Path, table: &toml::Table) -> Vec<(String, PathBuf)> {
+    let base = path.parent().unwrap_or(Path::new("."));
+    let mut files = Vec::new();
+    if let Some(v) = table.get("vehicle").and_then(|v| v.as_str()) {
+        if v != "cf2x" {
+            files.push((v.to_string(), base.join(v)));
+        }
+    }
+    let obstacles = table
+        .get("world")
+        .and_then(|w| w.get("obstacles"))
+        .and_then(|o| o.as_array());
+    for o in obstacles.into_iter().flatten() {
+        if let Some(u) = o.get("urdf").and_then(|u| u.as_str()) {
+            files.push((u.to_string(), base.join(u)));
+        }
+    }
+    files
+}
+
+/// The sweep definition as JSON text (what [`Manifest::definition`] holds and
+/// `definition_blake3` hashes): the scenario `table`, the BLAKE3 of every file it names
+/// (`files`: as written, hash), the seeds, the varied values and the controller.
+pub fn definition_text(
     table: &toml::Table,
+    files: &[(String, String)],
     seeds: u64,
     vary: &[Vary],
     controller: &str,
 ) -> Result<String> {
     let def = serde_json::json!({
         "scenario": table,
+        "files": files,
         "seeds": seeds,
         "vary": vary.iter().map(|v| (v.key.clone(), v.values.iter().map(|x| x.to_string()).collect::<Vec<_>>())).collect::<Vec<_>>(),
         "controller": controller,
     });
-    let text = serde_json::to_string(&def).context("hashing the sweep definition")?;
-    Ok(blake3::hash(text.as_bytes()).to_hex().to_string())
+    serde_json::to_string(&def).context("encoding the sweep definition")
+}
+
+/// What the merge reads back from a definition.
+#[derive(Deserialize)]
+struct Definition {
+    seeds: u64,
+    vary: Vec<(String, Vec<String>)>,
+    controller: String,
+}
+
+/// Checks `m` (read from `dir`) against its own definition: the hash, and every count and range
+/// the definition fixes.
+fn check_manifest(m: &Manifest, dir: &Path) -> Result<()> {
+    let name = dir.display();
+    if blake3::hash(m.definition.as_bytes()).to_hex().as_str() != m.definition_blake3 {
+        bail!(
+            "{name}: manifest.json's definition does not match its hash (the manifest was edited)"
+        );
+    }
+    let def: Definition = match serde_json::from_str(&m.definition) {
+        Ok(d) => d,
+        Err(e) => bail!("{name}: manifest.json's definition cannot be read: {e}"),
+    };
+    if def.seeds != m.seeds || def.vary != m.vary || def.controller != m.controller {
+        bail!("{name}: manifest.json's seeds, vary or controller differ from its definition");
+    }
+    let combos = def
+        .vary
+        .iter()
+        .try_fold(1usize, |acc, (_, v)| acc.checked_mul(v.len()));
+    let total = combos.and_then(|c| c.checked_mul(usize::try_from(def.seeds).ok()?));
+    let (Some(combos), Some(total)) = (combos, total) else {
+        bail!("{name}: manifest.json's definition has more episodes than can be counted");
+    };
+    if m.combinations.len() != combos {
+        bail!(
+            "{name}: manifest.json lists {} combinations, its definition {combos}",
+            m.combinations.len()
+        );
+    }
+    if m.total_episodes != total {
+        bail!(
+            "{name}: manifest.json says {} episodes, its definition {total} ({combos} combinations × {} seeds)",
+            m.total_episodes,
+            def.seeds
+        );
+    }
+    let (i, k) = (m.shard.index, m.shard.count);
+    if k == 0 || i >= k {
+        bail!("{name}: manifest.json names shard {i}/{k}: the index must be below the count");
+    }
+    let range = m.shard.range(total);
+    if m.episodes != (range.start, range.end) {
+        bail!(
+            "{name}: manifest.json says shard {i}/{k} holds episodes {}..{}; of {total} episodes it holds {}..{}",
+            m.episodes.0,
+            m.episodes.1,
+            range.start,
+            range.end
+        );
+    }
+    Ok(())
+}
+
+/// A reader that hashes what it reads.
+struct Hashing<R> {
+    inner: R,
+    hasher: blake3::Hasher,
+}
+
+impl<R: std::io::Read> std::io::Read for Hashing<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.hasher.update(&buf[..n]);
+        Ok(n)
+    }
 }
 
 /// Quotes a CSV field (RFC 4180: inner quotes doubled).
@@ -268,8 +378,9 @@ pub fn parse_row(line: &str) -> Result<SweepRow> {
         i: usize,
         name: &str,
     ) -> Result<T> {
-        v[i].parse()
-            .map_err(|_| anyhow::anyhow!("`{name}`: `{}` is not a number", v[i]))
+        v[i].parse().map_err(|_| {
+            crate::error::UsageError(format!("`{name}`: `{}` is not a number", v[i])).into()
+        })
     }
     Ok(SweepRow {
         combo: num(&v, 0, "combo")?,
@@ -316,7 +427,11 @@ pub fn shard_texts(rows: &[SweepRow], manifest: &Manifest) -> Result<(String, St
         write_csv_line(&mut rounded, r, false);
         rounded.push('\n');
     }
-    let text = serde_json::to_string_pretty(manifest).context("encoding manifest.json")?;
+    let manifest = Manifest {
+        rows_blake3: blake3::hash(exact.as_bytes()).to_hex().to_string(),
+        ..manifest.clone()
+    };
+    let text = serde_json::to_string_pretty(&manifest).context("encoding manifest.json")?;
     Ok((text + "\n", exact, rounded))
 }
 
@@ -359,6 +474,8 @@ pub struct Merged {
     pub summaries: Vec<SweepSummary>,
     /// Rows merged.
     pub rows: usize,
+    /// BLAKE3 of the merged `rows.csv`.
+    pub rows_blake3: String,
 }
 
 /// Merges shard folders `dirs` into `out` (`episodes.csv`, `rows.csv`, `summary.json`,
@@ -372,6 +489,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
         .iter()
         .map(|d| Ok((read_manifest(d)?, d)))
         .collect::<Result<_>>()?;
+    for (m, d) in &manifests {
+        check_manifest(m, d)?;
+    }
     manifests.sort_by_key(|(m, _)| m.shard.index);
     let (first, first_dir) = &manifests[0];
     for (m, d) in &manifests[1..] {
@@ -436,6 +556,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
     );
     writeln!(episodes, "{COLUMNS}")?;
     writeln!(exact, "{COLUMNS}")?;
+    let mut merged_hash = blake3::Hasher::new();
+    merged_hash.update(COLUMNS.as_bytes());
+    merged_hash.update(b"\n");
     let mut accs: Vec<SummaryAcc> = first
         .combinations
         .iter()
@@ -456,9 +579,18 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
             );
         }
         let path = d.join("rows.csv");
-        let f =
-            std::fs::File::open(&path).with_context(|| format!("reading {}", path.display()))?;
-        let mut lines = std::io::BufReader::new(f).lines();
+        let f = match std::fs::File::open(&path) {
+            Ok(f) => f,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                bail!("{}: no rows.csv (not a finished shard)", d.display())
+            }
+            Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+        };
+        let mut reader = std::io::BufReader::new(Hashing {
+            inner: f,
+            hasher: blake3::Hasher::new(),
+        });
+        let mut lines = (&mut reader).lines();
         match lines.next() {
             Some(Ok(h)) if h == COLUMNS => {}
             _ => bail!("{}: not a quadnav rows.csv", path.display()),
@@ -483,7 +615,16 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
             // rows.csv lines are already in the exact form: copied as they are.
             exact.write_all(line.as_bytes())?;
             exact.write_all(b"\n")?;
+            merged_hash.update(line.as_bytes());
+            merged_hash.update(b"\n");
             next += 1;
+        }
+        let hash = reader.into_inner().hasher.finalize().to_hex().to_string();
+        if hash != m.rows_blake3 {
+            bail!(
+                "{}: rows.csv does not hash to what manifest.json says (the rows were edited or cut)",
+                d.display()
+            );
         }
         if next != m.episodes.1 {
             bail!(
@@ -507,6 +648,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
         manifests: manifests.into_iter().map(|(m, _)| m).collect(),
         summaries,
         rows: next,
+        rows_blake3: merged_hash.finalize().to_hex().to_string(),
     })
 }
 
@@ -517,6 +659,8 @@ pub struct Provenance {
     binary_blake3: String,
     scenario_blake3: String,
     table: toml::Table,
+    /// Every file the scenario names: as written, BLAKE3.
+    files: Vec<(String, String)>,
 }
 
 impl Provenance {
@@ -525,11 +669,16 @@ impl Provenance {
     /// that the sweep itself would report.
     pub fn capture(path: &Path, binary: &Path) -> Result<Self> {
         let table = Scenario::read_table(path)?;
+        let files = named_files(path, &table)
+            .into_iter()
+            .map(|(written, f)| Ok((written, file_blake3(&f)?)))
+            .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             binary: binary.to_path_buf(),
             binary_blake3: file_blake3(binary)?,
             scenario_blake3: file_blake3(path)?,
             table,
+            files,
         })
     }
 }
@@ -547,6 +696,7 @@ pub fn shard_manifest(
     wall_time_s: f64,
 ) -> Result<Manifest> {
     let table = &provenance.table;
+    let definition = definition_text(table, &provenance.files, seeds, vary, controller.as_str())?;
     let total = labels.len() * seeds as usize;
     let r = shard.range(total);
     Ok(Manifest {
@@ -555,7 +705,9 @@ pub fn shard_manifest(
         binary: provenance.binary.display().to_string(),
         binary_blake3: provenance.binary_blake3.clone(),
         target: Target::here(),
-        definition_blake3: definition_blake3(table, seeds, vary, controller.as_str())?,
+        definition_blake3: blake3::hash(definition.as_bytes()).to_hex().to_string(),
+        definition,
+        rows_blake3: String::new(),
         scenario: path.display().to_string(),
         scenario_blake3: provenance.scenario_blake3.clone(),
         controller: controller.as_str().to_string(),
@@ -575,4 +727,32 @@ pub fn shard_manifest(
         total_episodes: total,
         wall_time_s,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_definition_covers_the_files_the_scenario_names() {
+        let dir = std::env::temp_dir().join(format!("quadnav-def-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let scenario = dir.join("s.toml");
+        std::fs::write(
+            &scenario,
+            "vehicle = \"v.toml\"\n[[world.obstacles]]\nname = \"desk\"\nurdf = \"desk.urdf\"\n",
+        )
+        .expect("scenario");
+        let definition = |vehicle: &str, urdf: &str| {
+            std::fs::write(dir.join("v.toml"), vehicle).expect("vehicle");
+            std::fs::write(dir.join("desk.urdf"), urdf).expect("urdf");
+            let p = Provenance::capture(&scenario, &scenario).expect("captured");
+            definition_text(&p.table, &p.files, 1, &[], "mpc").expect("definition")
+        };
+        let base = definition("mass = 1", "<robot/>");
+        assert_eq!(base, definition("mass = 1", "<robot/>"));
+        assert_ne!(base, definition("mass = 2", "<robot/>"), "vehicle file");
+        assert_ne!(base, definition("mass = 1", "<robot name=\"b\"/>"), "URDF");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

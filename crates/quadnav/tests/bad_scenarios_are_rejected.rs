@@ -109,6 +109,28 @@ case!(huge_time_limit, "mission.time_limit");
 case!(person_inside_wall, "world.people[0].start");
 case!(person_one_goal, "world.people[0].model.goals");
 case!(crowd_bad_param, "world.crowd.params.tau_s");
+case!(
+    crowd_huge_noise,
+    "world.crowd.params.force_noise_std",
+    "[0, 100]"
+);
+case!(
+    crowd_tiny_repulsion_range,
+    "world.crowd.params.person_repulsion_b",
+    "1e-300"
+);
+case!(
+    crowd_stiff_contact,
+    "world.crowd.params.body_force_k",
+    "max_substep_s"
+);
+case!(
+    mismatch_randomized_negative_mass,
+    "mismatch.mass",
+    "randomize"
+);
+case!(mismatch_light_plant_in_wind, "mismatch.mass", "too stiff");
+case!(impossible_inertia, "vehicle.inertia[2]", "rigid body");
 case!(perception_bad_dropout, "perception.dropout");
 case!(spawn_at_negative, "world.obstacles[1].spawn_at");
 case!(unknown_prediction, "clairvoyant");

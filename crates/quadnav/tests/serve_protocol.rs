@@ -109,9 +109,14 @@ fn the_server_reports_its_people_and_takes_the_clients_instead() {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/corridor.toml");
     let scn = quadnav::Scenario::load(&path).expect("valid");
     let mut log = Vec::new();
-    let mut server =
-        quadnav::serve::Server::new(&scn, quadnav_control::ControllerKind::Mpc, 1, &mut log)
-            .expect("server");
+    let mut server = quadnav::serve::Server::new(
+        &scn,
+        quadnav_control::ControllerKind::Mpc,
+        1,
+        scn.file.seed,
+        &mut log,
+    )
+    .expect("server");
     let s = State::at_rest(Vector3::new(0.5, 0.0, 0.5));
     // Its own simulation: every reply says where the students are, by their motion law.
     let r = server.handle(&request(0.5, &s)).expect("reply");
@@ -172,9 +177,14 @@ fn the_server_reports_its_people_and_takes_the_clients_instead() {
     // observed far away does not.
     let plan_x = |pos: &str| {
         let mut log = Vec::new();
-        let mut sv =
-            quadnav::serve::Server::new(&scn, quadnav_control::ControllerKind::Mpc, 1, &mut log)
-                .expect("server");
+        let mut sv = quadnav::serve::Server::new(
+            &scn,
+            quadnav_control::ControllerKind::Mpc,
+            1,
+            scn.file.seed,
+            &mut log,
+        )
+        .expect("server");
         let extra = format!(r#""obstacles":[{{"name":"student_1","pos":{pos},"vel":[0,0,0]}}]"#);
         let r = sv.handle(&request_with(0.0, &s, &extra)).expect("reply");
         r.cmd.pitch
@@ -182,4 +192,76 @@ fn the_server_reports_its_people_and_takes_the_clients_instead() {
     let near = plan_x("[0.9, 0.0, 0.5]");
     let far = plan_x("[0.9, 5.0, 0.5]");
     assert!(near < far - 0.01, "pitch near {near}, far {far}");
+}
+
+#[test]
+fn the_seed_draws_the_plan_and_the_people_and_the_first_switch_says_no_restart() {
+    let load = |stem: &str| {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("../../scenarios/{stem}.toml"));
+        quadnav::Scenario::load(&path).expect("valid")
+    };
+    // What the server's own simulation and reference say at t = 8 s.
+    let reply = |scn: &quadnav::Scenario, seed: u64| {
+        let mut log = Vec::new();
+        let mut sv = quadnav::serve::Server::new(
+            scn,
+            quadnav_control::ControllerKind::Mpc,
+            1,
+            seed,
+            &mut log,
+        )
+        .expect("server");
+        let s = State::at_rest(Vector3::from(scn.file.mission.start));
+        sv.handle(&request(0.0, &s)).expect("reply");
+        let r = sv.handle(&request(8.0, &s)).expect("reply");
+        (r.obstacles.expect("moving obstacles"), r.ref_pos)
+    };
+    // The crowd's people (its hall is empty: every plan smooths to the same line).
+    let crowd = load("crowd");
+    let own = reply(&crowd, crowd.file.seed).0;
+    assert_eq!(own, reply(&crowd, crowd.file.seed).0, "one seed, one crowd");
+    assert_ne!(
+        own,
+        reply(&crowd, crowd.file.seed + 1).0,
+        "another seed, another crowd"
+    );
+    // The corridor's plan.
+    let corridor = load("corridor");
+    let plan = reply(&corridor, corridor.file.seed).1;
+    assert_eq!(
+        plan,
+        reply(&corridor, corridor.file.seed).1,
+        "one seed, one plan"
+    );
+    assert_ne!(
+        plan,
+        reply(&corridor, corridor.file.seed + 1).1,
+        "another seed, another plan"
+    );
+    let scn = crowd;
+    let s = State::at_rest(Vector3::from(scn.file.mission.start));
+    // Observations in the very first request: nothing was simulated yet, nothing restarts.
+    let mut log = Vec::new();
+    let mut sv = quadnav::serve::Server::new(
+        &scn,
+        quadnav_control::ControllerKind::Mpc,
+        1,
+        scn.file.seed,
+        &mut log,
+    )
+    .expect("server");
+    let name = &own[0].name;
+    let first = sv
+        .handle(&request_with(
+            0.0,
+            &s,
+            &format!(r#""obstacles":[{{"name":"{name}","pos":[3,3,0.9]}}]"#),
+        ))
+        .expect("reply");
+    let w = first.warning.expect("the switch is said");
+    assert!(
+        w.contains("client's observations") && !w.contains("restarts"),
+        "{w}"
+    );
 }

@@ -200,3 +200,149 @@ fn the_slurm_array_scripts_run_as_a_loop_merge_into_the_single_sweep() {
     assert_eq!(summary(&single), summary(&merged));
     let _ = std::fs::remove_dir_all(&tmp);
 }
+
+/// Edits `dir/manifest.json` as JSON.
+fn edit_manifest(dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
+    let path = dir.join("manifest.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("manifest")).expect("json");
+    edit(&mut v);
+    std::fs::write(&path, serde_json::to_string_pretty(&v).expect("json")).expect("write");
+}
+
+/// Copies the files of shard folder `from` into a fresh folder `to`.
+fn copy_shard(from: &Path, to: &Path) {
+    let _ = std::fs::remove_dir_all(to);
+    std::fs::create_dir_all(to).expect("dir");
+    for f in ["manifest.json", "rows.csv", "episodes.csv"] {
+        std::fs::copy(from.join(f), to.join(f)).expect("copy");
+    }
+}
+
+#[test]
+fn merges_refuse_edited_shards_and_never_write_into_their_inputs() {
+    let tmp = std::env::temp_dir().join(format!("quadnav-edited-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).expect("tmp");
+    let shards: Vec<PathBuf> = (0..2).map(|i| tmp.join(format!("shard{i}"))).collect();
+    for (i, d) in shards.iter().enumerate() {
+        sweep(d, "3", Some(&format!("{i}/2")));
+    }
+    let refused = |out: std::process::Output, needle: &str| {
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(needle), "expected `{needle}` in: {err}");
+    };
+    let edited = tmp.join("edited");
+    let with_edit = |what: &str, edit: &dyn Fn(&Path)| {
+        copy_shard(&shards[1], &edited);
+        edit(&edited);
+        let out = merge(&tmp.join(format!("m-{what}")), &[&shards[0], &edited]);
+        assert!(
+            !tmp.join(format!("m-{what}")).exists(),
+            "{what}: a refused merge left its output"
+        );
+        out
+    };
+    // A shard index beyond the count: refused by name, no panic.
+    refused(
+        with_edit("index", &|d| {
+            edit_manifest(d, |m| m["shard"]["index"] = 5.into());
+        }),
+        "index must be below the count",
+    );
+    // A row deleted and the episode count edited to match, in both manifests.
+    copy_shard(&shards[0], &tmp.join("s0"));
+    let s0 = tmp.join("s0");
+    for d in [&s0, &edited] {
+        if d == &edited {
+            copy_shard(&shards[1], &edited);
+        }
+        edit_manifest(d, |m| {
+            m["total_episodes"] = 5.into();
+        });
+    }
+    let text = std::fs::read_to_string(edited.join("rows.csv")).expect("rows");
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.pop();
+    std::fs::write(edited.join("rows.csv"), lines.join("\n") + "\n").expect("write");
+    refused(
+        merge(&tmp.join("m-count"), &[&s0, &edited]),
+        "its definition 6",
+    );
+    // One number of the rows changed.
+    refused(
+        with_edit("rmse", &|d| {
+            let text = std::fs::read_to_string(d.join("rows.csv")).expect("rows");
+            let mut lines: Vec<String> = text.lines().map(String::from).collect();
+            let mut f: Vec<String> = lines[1].split(',').map(String::from).collect();
+            f[6] = "99".into();
+            lines[1] = f.join(",");
+            std::fs::write(d.join("rows.csv"), lines.join("\n") + "\n").expect("write");
+        }),
+        "does not hash",
+    );
+    // The rows cut inside their last number (a shard copied while it was written).
+    refused(
+        with_edit("cut", &|d| {
+            let text = std::fs::read_to_string(d.join("rows.csv")).expect("rows");
+            let text = text.trim_end().trim_end_matches("NaN").to_string() + "0.0123";
+            std::fs::write(d.join("rows.csv"), &text[..text.len() - 3]).expect("write");
+        }),
+        "does not hash",
+    );
+    // A shard folder without its rows is bad input (exit 2), not an I/O failure.
+    refused(
+        with_edit("norows", &|d| {
+            std::fs::remove_file(d.join("rows.csv")).expect("rm");
+        }),
+        "no rows.csv",
+    );
+    // --out onto an input is refused, and the input keeps its rows.
+    let before = std::fs::read(shards[0].join("rows.csv")).expect("rows");
+    refused(
+        merge(&shards[0], &[&shards[0], &shards[1]]),
+        "one of the shard folders",
+    );
+    assert_eq!(
+        std::fs::read(shards[0].join("rows.csv")).expect("rows"),
+        before
+    );
+    // A refused merge with --force leaves the folder it would have replaced as it was.
+    let good = tmp.join("good");
+    let out = merge(&good, &[&shards[0], &shards[1]]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let merged_rows = std::fs::read(good.join("rows.csv")).expect("rows");
+    let summary_before = std::fs::read(good.join("summary.json")).expect("summary");
+    copy_shard(&shards[1], &edited);
+    edit_manifest(&edited, |m| m["shard"]["index"] = 7.into());
+    refused(merge(&good, &[&shards[0], &edited]), "index must be below");
+    assert_eq!(
+        std::fs::read(good.join("rows.csv")).expect("rows"),
+        merged_rows
+    );
+    assert_eq!(
+        std::fs::read(good.join("summary.json")).expect("summary"),
+        summary_before
+    );
+    // The merged folder is itself a whole sweep whose rows hash to its manifest.
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(good.join("manifest.json")).expect("manifest"),
+    )
+    .expect("json");
+    assert_eq!(
+        m["rows_blake3"].as_str(),
+        Some(blake3::hash(&merged_rows).to_hex().as_str())
+    );
+    let leftovers: Vec<_> = std::fs::read_dir(&tmp)
+        .expect("tmp")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains("merging"))
+        .collect();
+    assert!(leftovers.is_empty(), "staging folders left: {leftovers:?}");
+    let _ = std::fs::remove_dir_all(&tmp);
+}

@@ -133,7 +133,8 @@ use std::borrow::Cow;
 
 use dodgy_2d::{Agent, AvoidanceOptions, Vec2};
 use nalgebra::Vector2;
-use quadnav_core::error::{finite2 as finite2_checked, non_negative, positive};
+use quadnav_core::error::finite2 as finite2_checked;
+use quadnav_core::limits::in_range;
 use quadnav_core::ConfigError;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -280,7 +281,7 @@ impl Crowd {
         for (i, spec) in people.into_iter().enumerate() {
             let key = |name: &str| format!("people[{i}].{name}");
             finite2_checked(&key("start"), spec.start)?;
-            positive(&key("radius"), spec.radius)?;
+            in_range(&key("radius"), spec.radius, 0.01, 5.0, "m")?;
             let r = spec.radius;
             if !(spec.start[0] >= bounds_min[0]
                 && spec.start[0] <= bounds_max[0]
@@ -320,9 +321,9 @@ impl Crowd {
                     pause_s,
                 } => {
                     check_rect(&key("model.region_"), region_min, region_max, false)?;
-                    positive(&key("model.speed_mean"), speed_mean)?;
-                    non_negative(&key("model.speed_std"), speed_std)?;
-                    non_negative(&key("model.pause_s"), pause_s)?;
+                    in_range(&key("model.speed_mean"), speed_mean, 1e-3, 10.0, "m/s")?;
+                    in_range(&key("model.speed_std"), speed_std, 0.0, 5.0, "m/s")?;
+                    in_range(&key("model.pause_s"), pause_s, 0.0, 3600.0, "s")?;
                     let (lo, hi) = (v2(region_min), v2(region_max));
                     if p.x < lo.x || p.x > hi.x || p.y < lo.y || p.y > hi.y {
                         return Err(err(
@@ -370,8 +371,8 @@ impl Crowd {
                             return Err(err(gk, format!("{goal:?} is inside walls[{j}]")));
                         }
                     }
-                    positive(&key("model.speed_mean"), speed_mean)?;
-                    non_negative(&key("model.speed_std"), speed_std)?;
+                    in_range(&key("model.speed_mean"), speed_mean, 1e-3, 10.0, "m/s")?;
+                    in_range(&key("model.speed_std"), speed_std, 0.0, 5.0, "m/s")?;
                     let v0 = (speed_mean + speed_std * normal.standard())
                         .clamp(SOCIAL_SPEED_MIN, SOCIAL_SPEED_MAX);
                     Kind::Social {

@@ -1,7 +1,8 @@
 //! What a crowd is built from: each person's walking model and spec, the models' parameters
 //! with their published defaults, and the checks they pass before anyone walks.
 
-use quadnav_core::error::{finite2 as finite2_checked, non_negative, positive};
+use quadnav_core::error::finite2 as finite2_checked;
+use quadnav_core::limits::in_range;
 use serde::{Deserialize, Serialize};
 
 use super::{err, CrowdError};
@@ -152,34 +153,118 @@ pub(super) fn check_rect(
     Ok(())
 }
 
+/// Every parameter in a checked range (docs/limits.md), and the substep short enough for the
+/// stiffest terms: the semi-implicit Euler step stays stable (h ≤ τ, k·h² ≤ 1, c·h ≤ 1), so no
+/// accepted value can walk a person to a non-finite position.
 pub(super) fn validate_params(p: &CrowdParams) -> Result<(), CrowdError> {
     let k = |name: &str| format!("params.{name}");
-    positive(&k("tau_s"), p.tau_s)?;
-    non_negative(&k("person_repulsion_a"), p.person_repulsion_a)?;
-    positive(&k("person_repulsion_b"), p.person_repulsion_b)?;
-    non_negative(&k("body_force_k"), p.body_force_k)?;
-    non_negative(&k("contact_damping"), p.contact_damping)?;
-
-    non_negative(&k("wall_repulsion_a"), p.wall_repulsion_a)?;
-    positive(&k("wall_repulsion_b"), p.wall_repulsion_b)?;
-    non_negative(&k("interaction_range_m"), p.interaction_range_m)?;
-    non_negative(&k("force_noise_std"), p.force_noise_std)?;
-    positive(&k("max_speed_factor"), p.max_speed_factor)?;
-    positive(&k("goal_radius_m"), p.goal_radius_m)?;
-    positive(&k("waypoint_tolerance_m"), p.waypoint_tolerance_m)?;
-    non_negative(&k("heading_noise_std_rad"), p.heading_noise_std_rad)?;
-    positive(&k("heading_noise_tau_s"), p.heading_noise_tau_s)?;
-    positive(&k("orca_time_horizon_s"), p.orca_time_horizon_s)?;
-    non_negative(&k("orca_neighbour_dist_m"), p.orca_neighbour_dist_m)?;
-    positive(&k("max_substep_s"), p.max_substep_s)?;
-    non_negative(&k("detour_clearance_m"), p.detour_clearance_m)?;
-    non_negative(&k("detour_period_s"), p.detour_period_s)?;
+    let r = |name: &str, v: f64, lo: f64, hi: f64, unit: &str| -> Result<(), CrowdError> {
+        in_range(&k(name), v, lo, hi, unit)?;
+        Ok(())
+    };
+    r("tau_s", p.tau_s, 0.05, 10.0, "s")?;
+    r(
+        "person_repulsion_a",
+        p.person_repulsion_a,
+        0.0,
+        100.0,
+        "m/s²",
+    )?;
+    r("person_repulsion_b", p.person_repulsion_b, 0.01, 10.0, "m")?;
+    r("body_force_k", p.body_force_k, 0.0, 1e5, "1/s²")?;
+    r("contact_damping", p.contact_damping, 0.0, 1000.0, "1/s")?;
+    r("wall_repulsion_a", p.wall_repulsion_a, 0.0, 1000.0, "m/s²")?;
+    r("wall_repulsion_b", p.wall_repulsion_b, 0.01, 10.0, "m")?;
+    r(
+        "interaction_range_m",
+        p.interaction_range_m,
+        0.0,
+        100.0,
+        "m",
+    )?;
+    r("force_noise_std", p.force_noise_std, 0.0, 100.0, "m/s²")?;
+    r("max_speed_factor", p.max_speed_factor, 0.1, 10.0, "")?;
+    r("goal_radius_m", p.goal_radius_m, 0.01, 100.0, "m")?;
+    r(
+        "waypoint_tolerance_m",
+        p.waypoint_tolerance_m,
+        1e-3,
+        100.0,
+        "m",
+    )?;
+    r(
+        "waypoint_redraws",
+        f64::from(p.waypoint_redraws),
+        0.0,
+        1000.0,
+        "",
+    )?;
+    r(
+        "heading_noise_std_rad",
+        p.heading_noise_std_rad,
+        0.0,
+        std::f64::consts::PI,
+        "rad",
+    )?;
+    r(
+        "heading_noise_tau_s",
+        p.heading_noise_tau_s,
+        0.01,
+        1000.0,
+        "s",
+    )?;
+    r(
+        "orca_time_horizon_s",
+        p.orca_time_horizon_s,
+        0.01,
+        100.0,
+        "s",
+    )?;
+    r(
+        "orca_neighbour_dist_m",
+        p.orca_neighbour_dist_m,
+        0.0,
+        100.0,
+        "m",
+    )?;
+    r(
+        "orca_max_neighbours",
+        p.orca_max_neighbours as f64,
+        0.0,
+        100.0,
+        "",
+    )?;
+    r("max_substep_s", p.max_substep_s, 1e-4, 0.05, "s")?;
+    r("detour_clearance_m", p.detour_clearance_m, 0.0, 10.0, "m")?;
+    r("detour_period_s", p.detour_period_s, 0.0, 100.0, "s")?;
     let s = p.orca_drone_share;
     if !(s.is_finite() && s > 0.0 && s <= 1.0) {
         return Err(err(
             k("orca_drone_share"),
             format!("must be in (0, 1], got {s}"),
         ));
+    }
+    let h = p.max_substep_s;
+    let stiff = [
+        ("tau_s", h / p.tau_s, "the substep must not exceed tau_s"),
+        (
+            "body_force_k",
+            p.body_force_k * h * h,
+            "body_force_k × max_substep_s² must be ≤ 1",
+        ),
+        (
+            "contact_damping",
+            p.contact_damping * h,
+            "contact_damping × max_substep_s must be ≤ 1",
+        ),
+    ];
+    for (name, ratio, rule) in stiff {
+        if ratio > 1.0 {
+            return Err(err(
+                k(name),
+                format!("{rule} for a stable step (max_substep_s = {h} s): shorten params.max_substep_s"),
+            ));
+        }
     }
     Ok(())
 }

@@ -57,7 +57,31 @@ pub fn write_new_file(path: &Path, text: &str, force: bool) -> Result<()> {
 }
 
 pub(crate) fn prepare_dir(out: &Path, force: bool) -> Result<PathBuf> {
-    report::claim_dir(out, force).with_context(|| format!("creating {}", out.display()))
+    report::claim_dir(out, force).map_err(|e| output_error(out, e))
+}
+
+/// The error for an output path that cannot be created: bad input (exit 2) when the path
+/// cannot be a folder the user may write — under a file, onto a file, read-only, not
+/// permitted — and an I/O failure (exit 1) otherwise (a full disk, a failing device).
+pub(crate) fn output_error(out: &Path, e: std::io::Error) -> anyhow::Error {
+    use std::io::ErrorKind as K;
+    let bad_input = matches!(
+        e.kind(),
+        K::NotADirectory
+            | K::IsADirectory
+            | K::AlreadyExists
+            | K::PermissionDenied
+            | K::ReadOnlyFilesystem
+            | K::InvalidInput
+    );
+    if bad_input {
+        crate::error::usage(format!(
+            "cannot create the output folder {}: {e}",
+            out.display()
+        ))
+    } else {
+        anyhow::Error::new(e).context(format!("creating {}", out.display()))
+    }
 }
 
 pub(crate) fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use quadnav_control::ControllerKind;
 
-use super::io::{prepare_dir, write_json};
+use super::io::{output_error, prepare_dir, write_json};
 use super::run::{check_rrd_supported, write_recording};
 use crate::overrides::{combo_scenario, parse_varies, Vary};
 use crate::runner::{run_episode, RunOptions};
@@ -202,14 +202,48 @@ pub(crate) fn record_worst(
 }
 
 /// `quadnav sweep-merge`: the shards of one sweep merged into the folder a single `quadnav
-/// sweep` writes.
+/// sweep` writes. The merge is written into a fresh folder beside `out` and moved into `out`
+/// only once it has succeeded: a refused merge leaves `out` as it was, and `out` may not be one
+/// of the shard folders.
 pub fn merge_command(dirs: &[PathBuf], out: &Path, force: bool, quiet: bool) -> Result<()> {
-    let dir = prepare_dir(out, force)?;
-    let merged = crate::shard::merge(dirs, &dir)?;
+    refuse_input_as_output(dirs, out)?;
+    let staging = staging_dir(out)?;
+    let merged = merge_into(dirs, &staging, quiet);
+    let merged = match merged {
+        Ok(m) => m,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&staging);
+            return Err(e);
+        }
+    };
+    let dir = match prepare_dir(out, force).and_then(|dir| move_files(&staging, &dir).map(|_| dir))
+    {
+        Ok(dir) => dir,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&staging);
+            return Err(e);
+        }
+    };
+    let _ = std::fs::remove_dir_all(&staging);
+    if quiet {
+        return Ok(());
+    }
+    sayln!(
+        "{} episodes from {} shards merged; folder {}",
+        merged.rows,
+        merged.manifests.len(),
+        dir.display()
+    );
+    Ok(())
+}
+
+/// Merges `dirs` into the empty folder `dir`: rows, summaries, plot and manifest.
+fn merge_into(dirs: &[PathBuf], dir: &Path, quiet: bool) -> Result<crate::shard::Merged> {
+    let merged = crate::shard::merge(dirs, dir)?;
     let first = &merged.manifests[0];
     let wall: f64 = merged.manifests.iter().map(|m| m.wall_time_s).sum();
     write_summary(
-        &dir,
+        dir,
         &first.scenario,
         &first.controller,
         first.seeds,
@@ -222,18 +256,71 @@ pub fn merge_command(dirs: &[PathBuf], out: &Path, force: bool, quiet: bool) -> 
         shard: crate::sweep::Shard::ALL,
         episodes: (0, first.total_episodes),
         wall_time_s: wall,
+        rows_blake3: merged.rows_blake3.clone(),
         ..first.clone()
     };
     let text = serde_json::to_string_pretty(&manifest).context("encoding manifest.json")?;
     std::fs::write(dir.join("manifest.json"), text + "\n").context("writing manifest.json")?;
-    if quiet {
+    Ok(merged)
+}
+
+/// Refuses an `out` that is one of the shard folders `dirs` (the merge would replace its input).
+fn refuse_input_as_output(dirs: &[PathBuf], out: &Path) -> Result<()> {
+    let Ok(out) = std::fs::canonicalize(out) else {
+        // It does not exist yet: no input can be it.
         return Ok(());
+    };
+    for d in dirs {
+        if std::fs::canonicalize(d).is_ok_and(|d| d == out) {
+            return Err(crate::error::usage(format!(
+                "sweep-merge: --out {} is one of the shard folders; merge into another folder",
+                out.display()
+            )));
+        }
     }
-    sayln!(
-        "{} episodes from {} shards merged; folder {}",
-        merged.rows,
-        merged.manifests.len(),
-        dir.display()
-    );
+    Ok(())
+}
+
+/// A fresh, empty folder beside `out` to merge into.
+fn staging_dir(out: &Path) -> Result<PathBuf> {
+    let out: PathBuf = out.components().collect();
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "merge".into());
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
+    let at = |k: u32| {
+        let leaf = format!(".{name}.merging-{}-{k}", std::process::id());
+        parent.map_or_else(|| PathBuf::from(&leaf), |p| p.join(&leaf))
+    };
+    if let Some(p) = parent {
+        std::fs::create_dir_all(p).map_err(|e| output_error(p, e))?;
+    }
+    for k in 0..1000 {
+        match std::fs::create_dir(at(k)) {
+            Ok(()) => return Ok(at(k)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(output_error(&out, e)),
+        }
+    }
+    Err(crate::error::usage(format!(
+        "cannot create a folder to merge into beside {}",
+        out.display()
+    )))
+}
+
+/// Moves every file of `from` into `to`.
+fn move_files(from: &Path, to: &Path) -> Result<()> {
+    for entry in std::fs::read_dir(from).with_context(|| format!("reading {}", from.display()))? {
+        let src = entry
+            .with_context(|| format!("reading {}", from.display()))?
+            .path();
+        let Some(name) = src.file_name() else {
+            continue;
+        };
+        let dst = to.join(name);
+        std::fs::rename(&src, &dst)
+            .with_context(|| format!("moving {} to {}", src.display(), dst.display()))?;
+    }
     Ok(())
 }

@@ -178,27 +178,28 @@ pub(crate) fn validate_work(
             ),
         ));
     }
-    // RK4 is stable for h·λ up to ~2.8: keep the stiff parts well inside it.
-    if file.sim.motor_lag && dt > vehicle.motor_time_constant {
-        return Err(CoreError::invalid(
-            "vehicle.motor_time_constant",
-            format!(
-                "{} s is shorter than sim.dt = {dt} s: the motor lag would make the integration unstable (use a smaller sim.dt or switch sim.motor_lag off)",
-                vehicle.motor_time_constant
-            ),
-        ));
-    }
-    if file.sim.drag {
-        let omega_sum = 4.0 * vehicle.max_rpm(world.gravity()) * 2.0 * std::f64::consts::PI / 60.0;
-        let rate = vehicle.drag_xy.max(vehicle.drag_z) * omega_sum / vehicle.mass;
-        if rate * dt > 1.0 {
-            return Err(CoreError::invalid(
-                "vehicle.drag_xy",
-                format!(
-                    "rotor drag decays velocity at {rate:.3e} 1/s, too stiff for sim.dt = {dt} s"
-                ),
-            ));
-        }
+    // The plant as it will fly: the vehicle with `[mismatch]` at its lightest and fastest (the
+    // stiffest the draws can make it), with the rotor drag `[wind]` switches on.
+    let drag = file.sim.drag || file.wind.is_active();
+    check_stiffness(vehicle, file.sim.motor_lag, drag, dt, world.gravity(), None)?;
+    let mm = &file.mismatch;
+    let worst = |v: f64| if mm.randomize { -v.abs() } else { v };
+    let stiffest = quadnav_sim::mismatch::Mismatch {
+        mass: worst(mm.mass),
+        kf: worst(mm.kf),
+        inertia: worst(mm.inertia),
+        motor_time_constant: worst(mm.motor_time_constant),
+    };
+    if mm.is_active() {
+        let (plant, _) = stiffest.apply(vehicle, world.gravity());
+        check_stiffness(
+            &plant,
+            file.sim.motor_lag,
+            drag,
+            dt,
+            world.gravity(),
+            Some(mm),
+        )?;
     }
     let p = &file.planner;
     // A tree extended in steps far smaller than the region grows long straight chains (RRT-
@@ -363,6 +364,54 @@ pub(crate) fn validate_against_mission(file: &ScenarioFile) -> Result<(), CoreEr
                 key,
                 format!(
                     "{tol} m is not below the start–goal distance {gap:.3} m: the start itself would count as reaching the goal"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// RK4 is stable for h·λ up to ~2.8: the stiff parts of `vehicle`'s plant (motor lag, rotor
+/// drag) stay well inside it at step `dt`. With `mismatch` the vehicle is the plant's, and the
+/// errors name the mismatch keys that made it so.
+fn check_stiffness(
+    vehicle: &Vehicle,
+    motor_lag: bool,
+    drag: bool,
+    dt: f64,
+    gravity: f64,
+    mismatch: Option<&quadnav_sim::mismatch::MismatchConfig>,
+) -> Result<(), CoreError> {
+    let plant = if mismatch.is_some_and(|m| m.randomize) {
+        "the lightest, fastest plant `[mismatch]` draws"
+    } else {
+        "the plant after `[mismatch]`"
+    };
+    if motor_lag && dt > vehicle.motor_time_constant {
+        let (key, what) = match mismatch {
+            Some(_) => ("mismatch.motor_time_constant", plant),
+            None => ("vehicle.motor_time_constant", "the vehicle"),
+        };
+        return Err(CoreError::invalid(
+            key,
+            format!(
+                "{what} has a motor time constant of {} s, shorter than sim.dt = {dt} s: the motor lag would make the integration unstable (use a smaller sim.dt or switch sim.motor_lag off)",
+                quadnav_core::limits::number(vehicle.motor_time_constant)
+            ),
+        ));
+    }
+    if drag {
+        let omega_sum = 4.0 * vehicle.max_rpm(gravity) * 2.0 * std::f64::consts::PI / 60.0;
+        let rate = vehicle.drag_xy.max(vehicle.drag_z) * omega_sum / vehicle.mass;
+        if rate * dt > 1.0 {
+            let (key, what) = match mismatch {
+                Some(_) => ("mismatch.mass", plant),
+                None => ("vehicle.drag_xy", "the vehicle"),
+            };
+            return Err(CoreError::invalid(
+                key,
+                format!(
+                    "the rotor drag (on with sim.drag or [wind]) of {what} damps its velocity at {rate:.3e} 1/s, too stiff for sim.dt = {dt} s"
                 ),
             ));
         }
