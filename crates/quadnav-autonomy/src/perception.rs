@@ -23,7 +23,7 @@ const TIME_EPS: f64 = 1e-9;
 const ACCEL_FORGET: f64 = 0.05;
 /// Most measurements kept per obstacle for the velocity fit.
 const MAX_WINDOW: usize = 64;
-/// Sensor periods without a measurement after which an obstacle's history restarts.
+/// Measurement intervals without a measurement after which an obstacle's history restarts.
 const GAP_PERIODS: f64 = 3.0;
 
 /// `[perception]` of a scenario.
@@ -104,6 +104,17 @@ pub struct Perception {
     delivered: Vec<Observation>,
     measurements: u64,
     dropped: u64,
+    /// Time of the last measurement occasion (a due `sense`, or a client's new stamp), s.
+    occasion: Option<f64>,
+    /// Interval between the two measurement occasions before the latest, s: the sensor period,
+    /// or longer when the sensor is read less often than its rate (a client calling at 48 Hz).
+    /// One interval behind, so that the gap being judged does not judge itself; `None` until
+    /// known.
+    cadence: Option<f64>,
+    /// Interval between the last two measurement occasions, s.
+    last_interval: Option<f64>,
+    /// Histories restarted because an obstacle went unseen for a gap.
+    gap_restarts: u64,
 }
 
 impl Perception {
@@ -125,6 +136,10 @@ impl Perception {
             delivered: Vec::with_capacity(n),
             measurements: 0,
             dropped: 0,
+            occasion: None,
+            cadence: None,
+            last_interval: None,
+            gap_restarts: 0,
         })
     }
 
@@ -135,6 +150,22 @@ impl Perception {
         self.tracks.iter_mut().for_each(|t| *t = Track::default());
         self.last.iter_mut().for_each(|o| *o = None);
         self.delivered.clear();
+        self.occasion = None;
+        self.cadence = None;
+        self.last_interval = None;
+    }
+
+    /// Notes a measurement occasion at `t`: the cadence is the interval since the previous one.
+    fn occasion_at(&mut self, t: f64) {
+        if let Some(prev) = self.occasion {
+            if t > prev {
+                self.cadence = self.last_interval;
+                self.last_interval = Some(t - prev);
+            }
+        }
+        if self.occasion.is_none_or(|prev| t > prev) {
+            self.occasion = Some(t);
+        }
     }
 
     /// The settings.
@@ -151,6 +182,7 @@ impl Perception {
             Some(next) => t + TIME_EPS >= next,
         };
         if due {
+            self.occasion_at(t);
             let period = 1.0 / self.cfg.rate_hz;
             self.next = Some(match self.next {
                 Some(next) if next + period > t + TIME_EPS => next + period,
@@ -207,6 +239,7 @@ impl Perception {
         if j >= self.tracks.len() {
             return None;
         }
+        self.occasion_at(stamp);
         let mut o = self.update_track(j, stamp, pos);
         if let Some(v) = vel {
             o.vel = v;
@@ -220,16 +253,23 @@ impl Perception {
         let window = self.cfg.velocity_window;
         let tr = &mut self.tracks[j];
         // A measurement not newer than the last one restarts the history (time went back), and
-        // so does a gap longer than the window and a few sensor periods (dropouts, out of range):
-        // a velocity across it would be an average over an unseen stretch.
-        let gap = GAP_PERIODS / self.cfg.rate_hz + window;
-        if tr
-            .history
-            .back()
-            .is_some_and(|&(s, _)| s >= stamp || stamp - s > gap)
-        {
-            tr.history.clear();
-            tr.last_vel = None;
+        // so does a gap longer than the window and a few measurement intervals (dropouts, out of
+        // range): a velocity across it would be an average over an unseen stretch. The interval
+        // is the sensor period, or the cadence the sensor is actually read at when that is
+        // slower (a client calling at 48 Hz, whose every observation would otherwise restart
+        // the history and show every person standing still).
+        let gap = match self.cadence {
+            Some(c) if c * self.cfg.rate_hz > 1.0 + 1e-6 => GAP_PERIODS * c,
+            Some(_) => GAP_PERIODS / self.cfg.rate_hz,
+            // Two intervals are not known yet: no stretch has gone unseen.
+            None => f64::INFINITY,
+        } + window;
+        if let Some(&(s, _)) = tr.history.back() {
+            if s >= stamp || stamp - s > gap {
+                self.gap_restarts += u64::from(s < stamp);
+                tr.history.clear();
+                tr.last_vel = None;
+            }
         }
         tr.history.push_back((stamp, pos));
         while tr.history.len() > 2
@@ -273,6 +313,12 @@ impl Perception {
     /// Measurements taken and lost so far.
     pub fn counts(&self) -> (u64, u64) {
         (self.measurements, self.dropped)
+    }
+
+    /// Velocity histories restarted so far because an obstacle went unseen for longer than a
+    /// few measurement intervals.
+    pub fn gap_restarts(&self) -> u64 {
+        self.gap_restarts
     }
 
     /// World index of tracked obstacle `j`.
@@ -359,6 +405,37 @@ mod tests {
             k += 1;
         }
         (p, all)
+    }
+
+    #[test]
+    fn a_sensor_read_slower_than_its_rate_still_estimates_velocities() {
+        // A client calling at 48, 100 or 240 Hz: the scene sensed at its requests (the server's
+        // own people), or its observations sent without velocities. The walker moves at 1 m/s.
+        let w = world();
+        for hz in [48.0, 100.0, 240.0] {
+            let mut sensed = Perception::new(&PerceptionConfig::default(), w.tracked_indices(), 1)
+                .expect("valid");
+            let mut told = sensed.clone();
+            for k in 0..(hz as usize) {
+                let t = k as f64 / hz;
+                sensed.sense(t, &Vector3::zeros(), &w);
+                told.ingest(0, t, w.obstacle_position(1, t), None);
+            }
+            for (how, p) in [("sensed", &sensed), ("told", &told)] {
+                let o = p.last()[0].expect("seen");
+                assert!(o.velocity_known, "{hz} Hz {how}: no velocity");
+                assert!((o.vel.x - 1.0).abs() < 1e-6, "{hz} Hz {how}: {:?}", o.vel);
+                assert_eq!(p.gap_restarts(), 0, "{hz} Hz {how}");
+            }
+        }
+        // A real gap still restarts the history: a client silent for 0.5 s at 48 Hz.
+        let mut p =
+            Perception::new(&PerceptionConfig::default(), w.tracked_indices(), 1).expect("valid");
+        for t in [0.0, 1.0 / 48.0, 2.0 / 48.0, 0.6] {
+            p.ingest(0, t, w.obstacle_position(1, t), None);
+        }
+        assert_eq!(p.gap_restarts(), 1);
+        assert!(!p.last()[0].expect("seen").velocity_known);
     }
 
     #[test]

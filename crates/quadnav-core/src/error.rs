@@ -79,12 +79,23 @@ impl CoreError {
     }
 }
 
+/// `x` as a person writes it: plain for everyday magnitudes (`0.5`, `250`), in scientific
+/// notation for the very large and the very small (`1e-300`, not 300 digits).
+pub fn number(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 || (1e-4..1e7).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// Checks that `value` is finite; the error names `key`.
 pub fn finite(key: &str, value: f64) -> Result<f64, ConfigError> {
     if value.is_finite() {
         Ok(value)
     } else {
-        Err(ConfigError::outside(key, value, "a finite number"))
+        Err(ConfigError::outside(key, number(value), "a finite number"))
     }
 }
 
@@ -94,7 +105,7 @@ pub fn positive(key: &str, value: f64) -> Result<f64, ConfigError> {
     if value > 0.0 {
         Ok(value)
     } else {
-        Err(ConfigError::outside(key, value, "> 0"))
+        Err(ConfigError::outside(key, number(value), "> 0"))
     }
 }
 
@@ -104,7 +115,7 @@ pub fn non_negative(key: &str, value: f64) -> Result<f64, ConfigError> {
     if value >= 0.0 {
         Ok(value)
     } else {
-        Err(ConfigError::outside(key, value, ">= 0"))
+        Err(ConfigError::outside(key, number(value), ">= 0"))
     }
 }
 

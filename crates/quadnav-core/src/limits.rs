@@ -6,6 +6,7 @@
 //! work caps, not wall-clock timers, so results stay deterministic whatever the machine's load;
 //! the planner's `time_limit` is only an outer guard. `docs/limits.md` lists them for users.
 
+pub use crate::error::number;
 use crate::error::ConfigError;
 
 /// Largest |coordinate| of any position, bound, motion point or target, m (10 km: far beyond
@@ -59,17 +60,6 @@ pub fn in_range(key: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f
             number(value),
             format!("in [{}, {}]{unit}", number(lo), number(hi)),
         ))
-    }
-}
-
-/// `x` as a person writes it: plain for everyday magnitudes (`0.5`, `250`), in scientific
-/// notation for the very large and the very small (`1e-300`, not 300 digits).
-pub fn number(x: f64) -> String {
-    let a = x.abs();
-    if x == 0.0 || (1e-4..1e7).contains(&a) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
     }
 }
 

@@ -36,7 +36,20 @@ pub fn load_urdf(
     let robot =
         urdf_rs::read_from_string(&text).map_err(|e| err(None, format!("does not parse: {e}")))?;
 
-    // Pose of every link relative to the root, through the joints (all treated at their zero position).
+    let max = crate::limits::MAX_OBSTACLES;
+    if robot.links.len() > max || robot.joints.len() > max {
+        return Err(err(
+            None,
+            format!(
+                "{} links and {} joints; at most {max} of each",
+                robot.links.len(),
+                robot.joints.len()
+            ),
+        ));
+    }
+    let links: std::collections::HashSet<&str> =
+        robot.links.iter().map(|l| l.name.as_str()).collect();
+    // The joint tree: every joint between two links of the file, every link with one parent.
     let mut parent_of: HashMap<&str, (&str, Isometry3<f64>)> = HashMap::new();
     for j in &robot.joints {
         if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
@@ -48,29 +61,72 @@ pub fn load_urdf(
                 ),
             ));
         }
-        parent_of.insert(
+        for (role, link) in [("child", &j.child.link), ("parent", &j.parent.link)] {
+            if !links.contains(link.as_str()) {
+                return Err(err(
+                    Some(link),
+                    format!(
+                        "joint `{}` names {role} link `{link}`, which the file does not have",
+                        j.name
+                    ),
+                ));
+            }
+        }
+        let previous = parent_of.insert(
             j.child.link.as_str(),
             (j.parent.link.as_str(), iso_of(&j.origin)),
         );
+        if let Some((other, _)) = previous {
+            return Err(err(
+                Some(&j.child.link),
+                format!(
+                    "has two parents (`{other}` and `{}`, joint `{}`): a link hangs from one joint",
+                    j.parent.link, j.name
+                ),
+            ));
+        }
     }
-    let link_pose = |link: &str| -> Result<Isometry3<f64>, CoreError> {
-        let mut pose = Isometry3::identity();
-        let mut cur = link;
-        for _ in 0..=robot.links.len() {
+    // Pose of every link relative to the root (joints at their zero position), each computed
+    // once: a chain is walked up only to the first link already placed, so a deep chain costs
+    // its length, not its length squared.
+    let mut placed: HashMap<&str, Isometry3<f64>> = HashMap::with_capacity(robot.links.len());
+    let mut chain: Vec<&str> = Vec::new();
+    for link in &robot.links {
+        chain.clear();
+        let mut cur = link.name.as_str();
+        let mut base = Isometry3::identity();
+        loop {
+            if let Some(p) = placed.get(cur) {
+                base = *p;
+                break;
+            }
+            chain.push(cur);
+            if chain.len() > robot.links.len() {
+                return Err(err(Some(&link.name), "joint chain has a cycle".into()));
+            }
             match parent_of.get(cur) {
-                Some((parent, origin)) => {
-                    pose = origin * pose;
-                    cur = parent;
-                }
-                None => return Ok(pose),
+                Some((parent, _)) => cur = parent,
+                None => break,
             }
         }
-        Err(err(Some(link), "joint chain has a cycle".into()))
+        // Down the chain from the placed (or root) end.
+        while let Some(l) = chain.pop() {
+            if let Some((_, origin)) = parent_of.get(l) {
+                base *= origin;
+            }
+            placed.insert(l, base);
+        }
+    }
+    let link_pose = |link: &str| {
+        placed
+            .get(link)
+            .copied()
+            .unwrap_or_else(Isometry3::identity)
     };
 
     let mut prims: Vec<(String, Shape, Isometry3<f64>)> = Vec::new();
     for link in &robot.links {
-        let base = placement * link_pose(&link.name)?;
+        let base = placement * link_pose(&link.name);
         let several = link.collision.len() > 1;
         for (k, c) in link.collision.iter().enumerate() {
             let shape = match &c.geometry {
@@ -134,5 +190,54 @@ fn geometry_name(g: &urdf_rs::Geometry) -> &'static str {
         urdf_rs::Geometry::Sphere { .. } => "sphere",
         urdf_rs::Geometry::Capsule { .. } => "capsule",
         urdf_rs::Geometry::Mesh { .. } => "mesh",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chain of `n` links, each 1 mm above its parent; only the last has a collision box.
+    fn chain(n: usize) -> String {
+        let mut s = String::from("<?xml version=\"1.0\"?>\n<robot name=\"c\">\n");
+        for i in 0..n {
+            if i + 1 == n {
+                s += &format!("<link name=\"l{i}\"><collision><geometry><box size=\"0.1 0.1 0.1\"/></geometry></collision></link>\n");
+            } else {
+                s += &format!("<link name=\"l{i}\"/>\n");
+            }
+        }
+        for i in 1..n {
+            s += &format!(
+                "<joint name=\"j{i}\" type=\"fixed\"><parent link=\"l{}\"/><child link=\"l{i}\"/><origin xyz=\"0 0 0.001\"/></joint>\n",
+                i - 1
+            );
+        }
+        s + "</robot>\n"
+    }
+
+    fn load(text: &str) -> Result<Vec<Obstacle>, CoreError> {
+        let path = std::env::temp_dir().join(format!(
+            "quadnav-urdf-{}-{}.urdf",
+            std::process::id(),
+            text.len()
+        ));
+        std::fs::write(&path, text).expect("written");
+        let out = load_urdf(&path, "c", Isometry3::identity());
+        let _ = std::fs::remove_file(&path);
+        out
+    }
+
+    #[test]
+    fn a_deep_chain_is_placed_in_one_pass() {
+        // 20 000 links deep (the cap): every link walked once, the box at the chain's end.
+        let obstacles = load(&chain(20_000)).expect("a chain loads");
+        assert_eq!(obstacles.len(), 1);
+        let Motion::Fixed { position } = obstacles[0].motion else {
+            panic!("fixed");
+        };
+        assert!((position[2] - 19.999).abs() < 1e-6, "{position:?}");
+        let e = load(&chain(20_001)).expect_err("over the cap");
+        assert!(e.to_string().contains("at most 20000"), "{e}");
     }
 }

@@ -172,8 +172,9 @@ pub struct RrtStarConfig {
     /// γ as a multiple of Karaman & Frazzoli's lower bound 2(1 + 1/d)^(1/d)(μ(X)/ζ_d)^(1/d),
     /// μ(X) the bounds' volume; must be > 1 for asymptotic optimality. Default 1.1.
     pub gamma_scale: f64,
-    /// Samples drawn before returning the best path (the refinement budget; the planner-wide
-    /// `max_iterations` and `time_limit` still cap it). Default 3000.
+    /// Samples drawn before returning the best path (the refinement budget). Without a path by
+    /// then, RRT* samples on until its first one, as RRT would; the planner-wide
+    /// `max_iterations` and `time_limit` cap both. Default 3000.
     pub iterations: u64,
 }
 

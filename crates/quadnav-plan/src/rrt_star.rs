@@ -1,7 +1,8 @@
 //! RRT* (Karaman & Frazzoli 2011): RRT that picks the cheapest valid parent among the nodes
 //! within the rewiring radius r(n) = min(γ (ln n / n)^(1/d), η) and rewires those neighbours
-//! through the new node when that is cheaper. Runs for its sample budget (or until the time or
-//! iteration budget ends) and returns the cheapest path to the goal found.
+//! through the new node when that is cheaper. Runs for its sample budget, and past it until the
+//! first path to the goal is found (within the planner-wide iteration and time budget, as RRT
+//! runs), and returns the cheapest path to the goal found.
 
 use std::f64::consts::PI;
 
@@ -28,7 +29,7 @@ pub struct RrtStar {
     pub goal_tolerance: f64,
     /// γ as a multiple of the Karaman–Frazzoli lower bound (> 1 for asymptotic optimality).
     pub gamma_scale: f64,
-    /// Samples drawn before returning the best path.
+    /// Samples drawn before returning the best path (more while no path is found yet).
     pub iterations: u64,
 }
 
@@ -90,7 +91,9 @@ impl Planner for RrtStar {
         }
         let mut it = 0;
         let mut end_status = PlanStatus::IterationLimit;
-        while it < self.iterations {
+        // The refinement budget, and past it on to the first path (within the planner-wide
+        // `max_iterations`, which `clock` counts): RRT* finds a path wherever RRT would.
+        while it < self.iterations || goal_links.is_empty() {
             if let Some(status) = clock.over(it) {
                 end_status = status;
                 break;

@@ -80,12 +80,20 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
         .into_iter()
         .map(|v| {
             let v = v.trim();
-            toml::from_str::<toml::Table>(&format!("x = {v}"))
-                .ok()
-                .and_then(|mut t| t.remove("x"))
-                .unwrap_or_else(|| toml::Value::String(v.to_string()))
+            match toml::from_str::<toml::Table>(&format!("x = {v}")) {
+                Ok(mut t) => Ok(t
+                    .remove("x")
+                    .unwrap_or_else(|| toml::Value::String(v.into()))),
+                // A bare word is a string (`astar`); what opens an array, a table or a quoted
+                // string must be one, whole.
+                Err(e) if v.starts_with(['[', '{', '"', '\'']) => Err(usage(format!(
+                    "`{key}={v}`: not a TOML value ({})",
+                    e.message().trim().replace('\n', ": ")
+                ))),
+                Err(_) => Ok(toml::Value::String(v.to_string())),
+            }
         })
-        .collect::<Vec<_>>();
+        .collect::<Result<Vec<_>>>()?;
     if values.is_empty() || vals.trim().is_empty() {
         return Err(usage(format!("--vary `{text}`: no values")));
     }

@@ -391,10 +391,17 @@ impl Server {
                 .autonomy_mut()
                 .set_reference(reference.clone(), false);
         }
+        let restarts = self.client.autonomy().perception().gap_restarts();
         let step = self
             .client
             .step(req.t, &state, client_obs.as_deref(), self.substeps)
             .map_err(|e| e.to_string())?;
+        let restarted = self.client.autonomy().perception().gap_restarts() - restarts;
+        if restarted > 0 {
+            warnings.push(format!(
+                "{restarted} observed obstacle(s) went unseen for more than three observation intervals: their velocity is estimated afresh (predicted standing still until observed again)"
+            ));
+        }
         if step.scene_skipped_s > 0.0 {
             warnings.push(format!(
                 "t jumped by {} s: the people were walked {MAX_SCENE_ADVANCE} s only",

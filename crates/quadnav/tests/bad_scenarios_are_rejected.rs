@@ -78,6 +78,13 @@ case!(missing_radius, "world.obstacles[1].radius", "missing");
 case!(urdf_missing_file, "no_such.urdf", "cannot read");
 case!(urdf_does_not_parse, "broken.urdf", "does not parse");
 case!(urdf_mesh_geometry, "mesh.urdf", "legs", "mesh");
+case!(
+    urdf_unknown_child,
+    "unknown_child.urdf",
+    "`leg`",
+    "does not have"
+);
+case!(urdf_two_parents, "two_parents.urdf", "two parents");
 case!(bad_motion_speed, "motion.speed", "must be in");
 case!(inverted_bounds, "world.bounds");
 case!(negative_gravity, "world.gravity");
@@ -109,6 +116,22 @@ case!(huge_time_limit, "mission.time_limit");
 case!(person_inside_wall, "world.people[0].start");
 case!(person_one_goal, "world.people[0].model.goals");
 case!(crowd_bad_param, "world.crowd.params.tau_s");
+case!(
+    crowd_too_many_doors,
+    "world.crowd.generate.doors",
+    "at most 64"
+);
+case!(people_too_many, "world.people", "at most 256");
+case!(
+    crowd_door_in_wall,
+    "world.crowd.generate (person_0)",
+    "inside"
+);
+case!(
+    compound_part_outside,
+    "world.obstacles[1].parts[0].offset",
+    "outside"
+);
 case!(
     crowd_huge_noise,
     "world.crowd.params.force_noise_std",
@@ -227,3 +250,43 @@ case!(
 );
 case!(obstacle_name_slash, "world.obstacles[0].name", "reserved");
 case!(compound_duplicate_part, "desk/leg", "duplicate");
+
+#[test]
+fn a_set_value_that_opens_a_toml_value_must_be_one() {
+    for (set, needle) in [
+        ("name=[", "not a TOML value"),
+        ("name={a=", "not a TOML value"),
+        ("name=\"x", "not a TOML value"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_quadnav"))
+            .current_dir(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.."))
+            .args([
+                "run",
+                "scenarios/figure8.toml",
+                "--controller",
+                "pid",
+                "--set",
+                set,
+                "--out",
+            ])
+            .arg(std::env::temp_dir().join("quadnav-bad-set"))
+            .arg("--force")
+            .output()
+            .expect("binary runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "--set {set}: {err}");
+        assert!(
+            err.contains(needle) && err.contains(set),
+            "--set {set}: {err}"
+        );
+    }
+}
+
+#[test]
+fn tiny_and_huge_numbers_are_printed_as_written() {
+    // 1e-300 in a message, not a 300-digit decimal.
+    let e = quadnav_core::error::positive("k", -1e-300).expect_err("negative");
+    assert!(e.to_string().contains("-1e-300"), "{e}");
+    let e = quadnav_core::error::finite("k", f64::NAN).expect_err("NaN");
+    assert!(e.to_string().contains("NaN"), "{e}");
+}

@@ -123,3 +123,65 @@ fn world_needs_force_to_overwrite_and_writes_json_without_a_flag() {
         .expect("reads")
         .contains("corridor"));
 }
+
+#[test]
+fn outputs_that_cannot_be_written_are_bad_input() {
+    let base = scratch("blocked");
+    let file = base.join("a_file");
+    std::fs::write(&file, "x").expect("file");
+    let dir = base.join("a_folder");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let under = file.join("run");
+    let under_json = file.join("w.json");
+    let cases: [(Vec<&str>, &str); 4] = [
+        (
+            vec![
+                "run",
+                "scenarios/figure8.toml",
+                "--controller",
+                "pid",
+                "--out",
+                under.to_str().unwrap(),
+            ],
+            "is a file",
+        ),
+        (
+            vec![
+                "world",
+                "scenarios/corridor.toml",
+                "--out",
+                under_json.to_str().unwrap(),
+            ],
+            "is a file",
+        ),
+        (
+            vec![
+                "world",
+                "scenarios/corridor.toml",
+                "--out",
+                dir.to_str().unwrap(),
+                "--force",
+            ],
+            "is a folder",
+        ),
+        (
+            vec![
+                "sweep",
+                "scenarios/figure8.toml",
+                "--seeds",
+                "1",
+                "--quiet",
+                "--out",
+                under.to_str().unwrap(),
+            ],
+            "is a file",
+        ),
+    ];
+    for (args, needle) in cases {
+        let out = quadnav(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&base);
+}

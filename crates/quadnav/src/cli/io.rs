@@ -43,13 +43,13 @@ pub fn write_new_file(path: &Path, text: &str, force: bool) -> Result<()> {
         opts.create_new(true);
     }
     let mut f = opts.open(path).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::AlreadyExists {
+        if e.kind() == std::io::ErrorKind::AlreadyExists && !path.is_dir() {
             usage(format!(
                 "{} exists; pass --force to overwrite it",
                 path.display()
             ))
         } else {
-            anyhow::Error::new(e).context(format!("writing {}", path.display()))
+            output_error(path, e)
         }
     })?;
     f.write_all(text.as_bytes())
@@ -60,9 +60,10 @@ pub(crate) fn prepare_dir(out: &Path, force: bool) -> Result<PathBuf> {
     report::claim_dir(out, force).map_err(|e| output_error(out, e))
 }
 
-/// The error for an output path that cannot be created: bad input (exit 2) when the path
-/// cannot be a folder the user may write — under a file, onto a file, read-only, not
-/// permitted — and an I/O failure (exit 1) otherwise (a full disk, a failing device).
+/// The error for an output path (a folder, or a file) that cannot be created: bad input (exit
+/// 2) when the path cannot be written by the user — under a file, onto a file or a folder,
+/// read-only, not permitted — and an I/O failure (exit 1) otherwise (a full disk, a failing
+/// device).
 pub(crate) fn output_error(out: &Path, e: std::io::Error) -> anyhow::Error {
     use std::io::ErrorKind as K;
     let bad_input = matches!(
@@ -75,10 +76,14 @@ pub(crate) fn output_error(out: &Path, e: std::io::Error) -> anyhow::Error {
             | K::InvalidInput
     );
     if bad_input {
-        crate::error::usage(format!(
-            "cannot create the output folder {}: {e}",
-            out.display()
-        ))
+        // Name what is in the way: a file where a folder goes, a folder where a file goes.
+        let blocker = out.ancestors().skip(1).find(|a| a.is_file());
+        let why = match blocker {
+            Some(f) => format!("{} is a file, not a folder", f.display()),
+            None if out.is_dir() && e.kind() != K::PermissionDenied => "it is a folder".to_string(),
+            None => e.to_string(),
+        };
+        crate::error::usage(format!("cannot create {}: {why}", out.display()))
     } else {
         anyhow::Error::new(e).context(format!("creating {}", out.display()))
     }

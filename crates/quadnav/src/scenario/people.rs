@@ -19,6 +19,22 @@ pub(crate) const PEOPLE_WALL_TOP: f64 = 1.5;
 pub(crate) const CROWD_START_STREAM: u64 = 4;
 /// Draws of a generated person's start before giving up.
 pub(crate) const START_TRIES: usize = 1000;
+/// Most people in one world, listed and generated together: every person feels every other at
+/// every substep, so the crowd's cost grows with the square of this.
+pub(crate) const MAX_PEOPLE: usize = 256;
+/// Most doors a generated crowd walks between (each person keeps them all as goals).
+pub(crate) const MAX_DOORS: usize = 64;
+
+/// The key of person `i` of [`people_specs`]' list in the scenario file: a listed person's
+/// `world.people[i]`, or the generator's table for a generated one.
+pub(crate) fn person_key(file: &ScenarioFile, i: usize) -> String {
+    let listed = file.world.people.len();
+    if i < listed {
+        format!("world.people[{i}]")
+    } else {
+        format!("world.crowd.generate (person_{})", i - listed)
+    }
+}
 
 /// The people's walls: the x–y footprints of the static obstacles that reach below
 /// [`PEOPLE_WALL_TOP`].
@@ -48,17 +64,34 @@ pub(crate) fn people_specs(
     seed: u64,
     walls: &[quadnav_sim::Wall2],
 ) -> Result<Vec<PersonToml>, CoreError> {
-    let mut people = file.world.people.clone();
-    let Some(g) = &file.world.crowd.generate else {
-        return Ok(people);
-    };
-    let key = "world.crowd.generate";
-    if g.count > 256 {
+    let listed = file.world.people.len();
+    if listed > MAX_PEOPLE {
         return Err(CoreError::invalid(
-            format!("{key}.count"),
-            format!("at most 256 generated people, got {}", g.count),
+            "world.people",
+            format!("at most {MAX_PEOPLE} people, got {listed}"),
         ));
     }
+    let Some(g) = &file.world.crowd.generate else {
+        return Ok(file.world.people.clone());
+    };
+    let key = "world.crowd.generate";
+    if g.count > MAX_PEOPLE - listed {
+        return Err(CoreError::invalid(
+            format!("{key}.count"),
+            format!(
+                "at most {MAX_PEOPLE} people in all: {listed} listed leave room for {} generated, got {}",
+                MAX_PEOPLE - listed,
+                g.count
+            ),
+        ));
+    }
+    if g.doors.len() > MAX_DOORS {
+        return Err(CoreError::invalid(
+            format!("{key}.doors"),
+            format!("at most {MAX_DOORS} doors, got {}", g.doors.len()),
+        ));
+    }
+    let mut people = file.world.people.clone();
     if g.doors.len() < 2 {
         return Err(CoreError::invalid(
             format!("{key}.doors"),
@@ -183,9 +216,18 @@ impl Scenario {
             seed,
         )
         .map_err(|mut e| {
-            // The crowd names its own keys; in the scenario they sit under `world`.
+            // The crowd names its own keys; in the scenario they sit under `world`, and a
+            // generated person under the generator that made it.
             e.key = if e.key.starts_with("params") {
                 format!("world.crowd.{}", e.key)
+            } else if let Some(rest) = e.key.strip_prefix("people[") {
+                match rest.split_once(']') {
+                    Some((i, tail)) => match i.parse::<usize>() {
+                        Ok(i) => format!("{}{tail}", person_key(&self.file, i)),
+                        Err(_) => format!("world.{}", e.key),
+                    },
+                    None => format!("world.{}", e.key),
+                }
             } else {
                 format!("world.{}", e.key)
             };
@@ -194,7 +236,7 @@ impl Scenario {
         Ok((Some(crowd), indices))
     }
 
-    /// World indices of every obstacle that moves (scripted, appearing or walking).
+    /// World indices of every obstacle that moves (scripted or walking).
     pub fn moving_indices(&self, world: &World) -> Vec<usize> {
         (0..world.obstacles().len())
             .filter(|&i| !world.obstacles()[i].motion.is_fixed())

@@ -11,7 +11,7 @@ use quadnav_core::{Aabb, CoreError, Motion, Obstacle, Shape, World};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::people::{crowd_walls, people_specs};
+use super::people::{crowd_walls, people_specs, person_key};
 use super::schema::*;
 
 pub(crate) fn build_world(file: &ScenarioFile, base: &Path) -> Result<(World, Aabb), CoreError> {
@@ -51,7 +51,7 @@ pub(crate) fn build_world(file: &ScenarioFile, base: &Path) -> Result<(World, Aa
         .into_iter()
         .enumerate()
     {
-        let key = format!("world.people[{i}]");
+        let key = person_key(file, i);
         if p.name.contains('/') {
             return Err(CoreError::invalid(
                 format!("{key}.name"),
@@ -311,12 +311,24 @@ pub(crate) fn compound(
         let offset = frame * Vector3::from(p.offset);
         let rot = frame * UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]);
         let (r, pi, y) = rot.euler_angles();
+        let moved = motion.translated(&offset);
+        // The part's own place, named by the keys the file has: its offset from the compound.
+        if moved.validate(&pkey).is_err() {
+            return Err(CoreError::invalid(
+                format!("{pkey}.offset"),
+                format!(
+                    "{:?} from the compound's place puts the part outside |x| ≤ {} m",
+                    p.offset,
+                    quadnav_core::limits::number(quadnav_core::limits::MAX_COORD)
+                ),
+            ));
+        }
         out.push(Obstacle {
             spawn_at: None,
             name: format!("{}/{label}", o.name),
             shape,
             rpy: [r, pi, y],
-            motion: motion.translated(&offset),
+            motion: moved,
         });
     }
     Ok(out)
