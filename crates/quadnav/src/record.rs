@@ -16,7 +16,7 @@
 //! | `flown` | the flown path (whole run) | static |
 //! | `drone` | pose (translation + attitude); `drone/body` its collision sphere, `drone/arms` its arms | every step |
 //! | `mpc/prediction` | the plan in force at stages 0 … N (points and line); `mpc/prediction/states` its states in f64 | every MPC tick |
-//! | `mpc/half_spaces` | the half-spaces as patches on their planes (labelled with their obstacle) and normals; `mpc/half_spaces/data` the exact [k, n, b, slack] | every MPC tick |
+//! | `mpc/half_spaces` | the half-spaces as patches on their planes (labelled with their obstacle) and normals; `mpc/half_spaces/data` [k, n, b, slack] as `mpc.jsonl` logs them | every MPC tick |
 //! | `mpc/predicted_obstacles/<name>` | a tracked obstacle's (person's, student's, appearing box's) predicted centres over the horizon, radius grown by the predictor's inflation | every MPC tick |
 //! | `events` | replans and collisions (text log) | when they happen |
 //! | `plots/…` | tracking error, solve time, iterations, clearance (with the margin), rotor speeds | every step |

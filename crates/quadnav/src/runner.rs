@@ -66,13 +66,23 @@ pub struct MpcTick {
     /// The plan in force: [x, y, z, vx, vy, vz] (m, m/s) at stages 0 … N, stage 0 the state
     /// the MPC was given (the estimate when the drone flies on one).
     pub states: Vec<[f64; 6]>,
-    /// Obstacle half-spaces imposed: [stage k (1 … N), obstacle, nx, ny, nz, b, slack]: the
-    /// constraint nᵀp_k ≥ b − slack on the predicted position p_k, b in m with the inflation.
+    /// Obstacle half-spaces that shaped the plan (imposed, and within [`LOG_MARGIN`] of binding
+    /// at their stage): [stage k (1 … N), obstacle, nx, ny, nz, b, slack], the constraint
+    /// nᵀp_k ≥ b − slack on the predicted position p_k, b in m with the inflation.
     pub half_spaces: Vec<HalfSpaceRow>,
-    /// The moving obstacles the MPC predicted (the ones it has observed): name and, at stages
-    /// 0 … N (times t + k·dt), [x, y, z, extra radius] in m.
+    /// The observed obstacles the MPC imposed half-spaces for at this tick, as it predicted
+    /// them: name and, at stages 0 … N (times t + k·dt), [x, y, z, extra radius] in m, to the
+    /// micrometre.
     pub obstacles: Vec<(String, Vec<[f64; 4]>)>,
 }
+
+/// Half-spaces farther than this from binding at their stage (nᵀp_k − (b − slack), m) are not
+/// logged in `mpc.jsonl`: they were imposed but did not shape the plan.
+pub const LOG_MARGIN: f64 = 0.5;
+
+/// The numbers of `mpc.jsonl` are rounded to 1/`LOG_SCALE` (a micrometre, µm/s; offsets and
+/// slacks alike; the half-spaces' unit normals to 1e-9).
+pub const LOG_SCALE: f64 = 1e6;
 
 /// Distance to a moving obstacle (a person or a scripted one) within which the drone intrudes
 /// on personal space, m.
@@ -109,36 +119,64 @@ impl Observer for Recorder<'_> {
             if self.log_mpc {
                 if let Some(mpc) = quadnav_control::mpc_of(tick.autonomy.controller()) {
                     let slots = mpc.obstacle_slots().max(1);
-                    let half_spaces = mpc
+                    let plan: Vec<[f64; 6]> = mpc.predicted_states().collect();
+                    // Logged to the micrometre (LOG_SCALE): the full precision of every plan
+                    // made long flights' logs hundreds of megabytes.
+                    let um = |x: f64| (x * LOG_SCALE).round() / LOG_SCALE;
+                    // Normals to 1e-9, so that nᵀp stays good to a micrometre 10 km out.
+                    let unit = |x: f64| (x * 1e9).round() / 1e9;
+                    // The half-spaces that shaped the plan: those within LOG_MARGIN of binding
+                    // at their stage (the others were imposed but left the plan alone).
+                    let half_spaces: Vec<HalfSpaceRow> = mpc
                         .half_spaces()
                         .iter()
                         .zip(mpc.half_space_slack())
                         .enumerate()
                         .filter_map(|(idx, (h, slack))| {
                             let o = h.obstacle?;
-                            Some((
-                                idx / slots + 1,
-                                mpc.obstacle_name(o).to_string(),
-                                h.normal.x,
-                                h.normal.y,
-                                h.normal.z,
-                                h.offset,
-                                *slack,
-                            ))
+                            let k = idx / slots + 1;
+                            let p = plan.get(k)?;
+                            let gap = h.normal.x * p[0] + h.normal.y * p[1] + h.normal.z * p[2]
+                                - (h.offset - slack);
+                            (gap <= LOG_MARGIN).then(|| {
+                                (
+                                    k,
+                                    mpc.obstacle_name(o).to_string(),
+                                    unit(h.normal.x),
+                                    unit(h.normal.y),
+                                    unit(h.normal.z),
+                                    um(h.offset),
+                                    um(*slack),
+                                )
+                            })
                         })
                         .collect();
                     let predictor = mpc.predictor();
                     let stages = mpc.predicted_states().count();
+                    // The predictions the MPC used: those of the observed obstacles it imposed
+                    // a half-space for this tick (a log of every prediction grew to a gigabyte
+                    // with many obstacles).
+                    let used: std::collections::HashSet<&str> =
+                        half_spaces.iter().map(|h| h.1.as_str()).collect();
                     let obstacles = (0..predictor.len())
                         .filter_map(|j| {
+                            let name = &predictor.tracked()[j].silhouette.name;
+                            if !used.contains(name.as_str()) {
+                                return None;
+                            }
                             let at: Vec<[f64; 4]> = (0..stages)
                                 .map(|k| {
-                                    predictor
-                                        .predict(j, t + k as f64 * mpc.dt())
-                                        .map(|p| [p.center.x, p.center.y, p.center.z, p.inflation])
+                                    predictor.predict(j, t + k as f64 * mpc.dt()).map(|p| {
+                                        [
+                                            um(p.center.x),
+                                            um(p.center.y),
+                                            um(p.center.z),
+                                            um(p.inflation),
+                                        ]
+                                    })
                                 })
                                 .collect::<Option<_>>()?;
-                            Some((predictor.tracked()[j].silhouette.name.clone(), at))
+                            Some((name.clone(), at))
                         })
                         .collect();
                     self.mpc_ticks.push(MpcTick {
@@ -146,7 +184,7 @@ impl Observer for Recorder<'_> {
                         status: s.status.as_str(),
                         iterations: s.iterations,
                         solve_ms: s.wall_time * 1e3,
-                        states: mpc.predicted_states().collect(),
+                        states: plan.iter().map(|x| x.map(um)).collect(),
                         half_spaces,
                         obstacles,
                     });

@@ -19,8 +19,16 @@ const DT: f64 = 1.0 / 48.0;
 /// `world.gravity` of both scenarios, m/s².
 const G: f64 = 9.8;
 /// Largest residual of the model between logged stages, m: the solver's states are the exact
-/// rollout of its inputs (a fallback plan is rolled out too), so only rounding remains.
-const MODEL_TOL: f64 = 1e-9;
+/// rollout of its inputs (a fallback plan is rolled out too), so only the log's rounding
+/// remains: p_{k+1}, p_k and dt·v_k each within half a step of 1/LOG_SCALE.
+const MODEL_TOL: f64 = (2.0 + DT) * 0.5 / quadnav::runner::LOG_SCALE + 1e-12;
+/// The flown attitude against the one the plan's first step implies, rad: trajectory.csv's six
+/// decimals, and the two logged velocities (each within half a step of 1/LOG_SCALE) divided by
+/// g·dt.
+const ATTITUDE_TOL: f64 = 2e-6 + 1.0 / (quadnav::runner::LOG_SCALE * G * DT);
+/// Slack of the half-space check beyond the solver's own 1e-6: b, the slack and nᵀp each
+/// rounded in the log (b and the slack to 1/LOG_SCALE, p to 1/LOG_SCALE per axis: √3 ≈ 1.7321).
+const HALF_SPACE_TOL: f64 = 1e-6 + (1.0 + 1.0 + 1.7321) * 0.5 / quadnav::runner::LOG_SCALE;
 
 /// trajectory.csv as (header, rows of fields).
 fn trajectory(dir: &Path) -> (Vec<String>, Vec<Vec<String>>) {
@@ -98,7 +106,7 @@ fn check(
             for (c, v) in [("cmd_roll", roll), ("cmd_pitch", pitch)] {
                 let cmd: f64 = row[col(c)].parse().expect("number");
                 assert!(
-                    (cmd - v).abs() < 2e-6,
+                    (cmd - v).abs() < ATTITUDE_TOL,
                     "t {t}: {c} {cmd} flown, the plan's first step implies {v}"
                 );
             }
@@ -127,7 +135,7 @@ fn check(
             let p = states[k].as_array().expect("state");
             let np: f64 = (0..3).map(|i| n[i] * p[i].as_f64().expect("p")).sum();
             assert!(
-                np >= b - slack - 1e-6,
+                np >= b - slack - HALF_SPACE_TOL,
                 "t {t} stage {k} `{}`: nᵀp {np} < b {b} − slack {slack}",
                 h[1]
             );
