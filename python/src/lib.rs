@@ -410,9 +410,10 @@ fn sweep_shard(
 #[pyfunction]
 #[pyo3(signature = (dirs, out, force=false))]
 fn sweep_merge(py: Python<'_>, dirs: Vec<PathBuf>, out: PathBuf, force: bool) -> PyResult<String> {
-    py.allow_threads(|| quadnav::cli::merge_command(&dirs, &out, force, true))
+    let written = py
+        .allow_threads(|| quadnav::cli::merge_command(&dirs, &out, force, true))
         .map_err(err)?;
-    std::fs::read_to_string(out.join("summary.json")).map_err(|e| msg(e.to_string()))
+    std::fs::read_to_string(written.join("summary.json")).map_err(|e| msg(e.to_string()))
 }
 
 /// quadnav's planner and controller for another simulator, in-process: the session of

@@ -100,8 +100,9 @@ impl ClientLoop {
     /// any (from the first on, the scene is no longer sensed, and what the drone had perceived
     /// of it is forgotten). With `substeps` > 1 the autonomy ticks that many times over the
     /// interval since the previous step, ending at `t`, with the same state (the client's
-    /// observations delivered with the last). On an error nothing of the session has moved but
-    /// the scene.
+    /// observations delivered with the last). On an error the session's clock and source of
+    /// observations stay as they were; the scene, a switch to the client's observations and the
+    /// substeps already ticked are not undone.
     pub fn step(
         &mut self,
         t: f64,

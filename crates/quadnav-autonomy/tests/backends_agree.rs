@@ -11,61 +11,7 @@ use quadnav_control::qp::ocp::{kkt_residuals, OcpQp, OcpSolver, QpStatus};
 use quadnav_control::qp::sparse::SparseOcp;
 use quadnav_control::qp::QpSettings;
 use quadnav_control::{Backend, ControllerConfig, ControllerKind};
-use quadnav_core::nalgebra::Vector3;
-use quadnav_core::{Aabb, Figure8, Hover, Obstacle, Reference, Shape, State, World};
-use quadnav_sim::PlantConfig;
-
-/// QPs seen by the MPC while it holds a point just behind a pillar it started in front of.
-fn recorded_qps() -> Vec<OcpQp> {
-    let pillar = Obstacle::fixed(
-        "pillar",
-        Shape::Cylinder {
-            radius: 0.25,
-            height: 3.0,
-        },
-        [0.5, 0.05, 1.5],
-    );
-    let box_ = Obstacle::fixed(
-        "box",
-        Shape::Box {
-            size: [0.4, 0.4, 0.4],
-        },
-        [0.6, -0.6, 1.0],
-    );
-    let world = Arc::new(
-        World::new(
-            Aabb::new([-2.0, -2.0, 0.0], [3.0, 2.0, 3.0]),
-            false,
-            G,
-            vec![pillar, box_],
-        )
-        .expect("valid"),
-    );
-    let goal = Hover {
-        pos: Vector3::new(1.2, 0.0, 1.0),
-        duration: 10.0,
-    };
-    let mut qps = Vec::new();
-    let mut fallbacks = 0;
-    fly_in(
-        &world,
-        controller(ControllerKind::Mpc, world.clone()),
-        Arc::new(goal),
-        State::at_rest(Vector3::new(-0.2, 0.0, 1.0)),
-        4.0,
-        PlantConfig::default(),
-        |tick| {
-            if let Some(mpc) = quadnav_control::mpc_of(tick.autonomy.controller()) {
-                if tick.cmd.solve.is_some() && tick.step % 20 == 0 {
-                    qps.push(mpc.problem().clone());
-                }
-                fallbacks = mpc.fallbacks();
-            }
-        },
-    );
-    assert_eq!(fallbacks, 0);
-    qps
-}
+use quadnav_core::{Figure8, Reference, State};
 
 /// Solves `qp` from a cold start through the adapter; returns [u_0, p_1 … p_N] flattened.
 fn solve(backend: Backend, qp: &OcpQp, eps: f64) -> Vec<f64> {
@@ -77,7 +23,13 @@ fn solve(backend: Backend, qp: &OcpQp, eps: f64) -> Vec<f64> {
         },
     );
     let sol = b.solve(qp, None).expect("setup");
-    assert_eq!(sol.status, Some(QpStatus::Solved), "{backend:?}");
+    // Usable: OSQP at eps 1e-4 stops short of quadnav's `Solved` and says so
+    // (backends_report_honest_statuses); the agreement of the solutions is what is checked here.
+    assert!(
+        sol.status.is_some_and(QpStatus::is_usable),
+        "{backend:?}: {:?}",
+        sol.status
+    );
     let kkt = kkt_residuals(qp, sol);
     assert!(kkt.primal < 1e-3 && kkt.dual < 1e-2, "{backend:?}: {kkt:?}");
     let mut out = sol.u[0].as_slice().to_vec();
@@ -89,7 +41,7 @@ fn solve(backend: Backend, qp: &OcpQp, eps: f64) -> Vec<f64> {
 
 #[test]
 fn same_qps_same_solutions() {
-    let qps = recorded_qps();
+    let qps = qps_past_a_pillar(4);
     assert!(qps.len() >= 8);
     let mut worst_u = 0.0f64;
     let mut worst_p = 0.0f64;

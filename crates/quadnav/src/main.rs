@@ -273,7 +273,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             )
         }
         Command::SweepMerge { shards, out, force } => {
-            cli::merge_command(&shards, &out, force, false)
+            cli::merge_command(&shards, &out, force, false).map(|_| ())
         }
         Command::Serve {
             scenario,

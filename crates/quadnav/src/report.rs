@@ -433,7 +433,10 @@ pub fn summary(scn: &Scenario, ep: &Episode) -> String {
                 tol.gap
             )
         } else {
-            "the backend's own tolerances".to_string()
+            format!(
+                "solved: the backend's own tolerances and residuals ≤ {:.0e}",
+                tol.primal.max(tol.dual)
+            )
         };
         let _ = writeln!(
             s,

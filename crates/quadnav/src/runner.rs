@@ -78,7 +78,7 @@ pub struct MpcTick {
 
 /// Half-spaces farther than this from binding at their stage (nᵀp_k − (b − slack), m) are not
 /// logged in `mpc.jsonl`: they were imposed but did not shape the plan.
-pub const LOG_MARGIN: f64 = 0.5;
+pub const LOG_MARGIN: f64 = 0.1;
 
 /// The numbers of `mpc.jsonl` are rounded to 1/`LOG_SCALE` (a micrometre, µm/s; offsets and
 /// slacks alike; the half-spaces' unit normals to 1e-9).
@@ -125,8 +125,8 @@ impl Observer for Recorder<'_> {
                     let um = |x: f64| (x * LOG_SCALE).round() / LOG_SCALE;
                     // Normals to 1e-9, so that nᵀp stays good to a micrometre 10 km out.
                     let unit = |x: f64| (x * 1e9).round() / 1e9;
-                    // The half-spaces that shaped the plan: those within LOG_MARGIN of binding
-                    // at their stage (the others were imposed but left the plan alone).
+                    // The half-spaces that shaped the plan: those binding or within LOG_MARGIN of
+                    // binding at their stage (the others were imposed but left the plan alone).
                     let half_spaces: Vec<HalfSpaceRow> = mpc
                         .half_spaces()
                         .iter()
@@ -138,7 +138,8 @@ impl Observer for Recorder<'_> {
                             let p = plan.get(k)?;
                             let gap = h.normal.x * p[0] + h.normal.y * p[1] + h.normal.z * p[2]
                                 - (h.offset - slack);
-                            (gap <= LOG_MARGIN).then(|| {
+                            // A fallback tick's slacks are NaN: its rows are all listed.
+                            (gap.is_nan() || gap <= LOG_MARGIN).then(|| {
                                 (
                                     k,
                                     mpc.obstacle_name(o).to_string(),

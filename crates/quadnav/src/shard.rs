@@ -219,6 +219,9 @@ fn check_manifest(m: &Manifest, dir: &Path) -> Result<()> {
             m.combinations.len()
         );
     }
+    if m.combinations != combination_labels(&def.vary) {
+        bail!("{name}: manifest.json's combination labels differ from its definition's values");
+    }
     if m.total_episodes != total {
         bail!(
             "{name}: manifest.json says {} episodes, its definition {total} ({combos} combinations × {} seeds)",
@@ -227,8 +230,11 @@ fn check_manifest(m: &Manifest, dir: &Path) -> Result<()> {
         );
     }
     let (i, k) = (m.shard.index, m.shard.count);
-    if k == 0 || i >= k {
-        bail!("{name}: manifest.json names shard {i}/{k}: the index must be below the count");
+    if k == 0 || i >= k || k > crate::sweep::MAX_SHARDS {
+        bail!(
+            "{name}: manifest.json names shard {i}/{k}: the index must be below the count, the count at most {}",
+            crate::sweep::MAX_SHARDS
+        );
     }
     let range = m.shard.range(total);
     if m.episodes != (range.start, range.end) {
@@ -241,6 +247,43 @@ fn check_manifest(m: &Manifest, dir: &Path) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The label (`key=value;…`) and first varied value of every combination of `vary` (values as
+/// TOML text), in the sweep's order: the first key varies slowest.
+fn combination_labels(vary: &[(String, Vec<String>)]) -> Vec<ComboLabel> {
+    let mut combos: Vec<Vec<(&str, &str)>> = vec![Vec::new()];
+    for (key, values) in vary {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| {
+                values.iter().map(move |v| {
+                    let mut c = c.clone();
+                    c.push((key.as_str(), v.as_str()));
+                    c
+                })
+            })
+            .collect();
+    }
+    combos
+        .into_iter()
+        .map(|c| {
+            let label = c
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(";");
+            let x = c.first().and_then(|(_, v)| {
+                let value: toml::Value = toml::from_str::<toml::Table>(&format!("x = {v}"))
+                    .ok()?
+                    .remove("x")?;
+                value
+                    .as_float()
+                    .or_else(|| value.as_integer().map(|i| i as f64))
+            });
+            (label, x)
+        })
+        .collect()
 }
 
 /// A reader that hashes what it reads.
@@ -596,15 +639,25 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
             _ => bail!("{}: not a quadnav rows.csv", path.display()),
         }
         for (n, line) in lines.enumerate() {
-            let line = line.with_context(|| format!("reading {}", path.display()))?;
+            let line = match line {
+                Ok(l) => l,
+                Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
+                    bail!("{} line {}: not UTF-8 text", path.display(), n + 2)
+                }
+                Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+            };
             let r =
                 parse_row(&line).with_context(|| format!("{} line {}", path.display(), n + 2))?;
-            let id = r.combo * seeds + r.episode as usize;
-            if id != next || r.combo >= accs.len() {
+            let id = (r.combo < accs.len())
+                .then(|| r.combo.checked_mul(seeds)?.checked_add(r.episode as usize))
+                .flatten();
+            if id != Some(next) {
                 bail!(
-                    "{} line {}: episode {id} where {next} was expected (a row is missing or repeated)",
+                    "{} line {}: combination {} episode {} where episode {next} was expected (a row is missing or repeated)",
                     path.display(),
-                    n + 2
+                    n + 2,
+                    r.combo,
+                    r.episode
                 );
             }
             accs[r.combo].push(&r);

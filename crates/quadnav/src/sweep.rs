@@ -429,6 +429,9 @@ pub fn worst_row(rows: &[SweepRow]) -> Option<&SweepRow> {
     })
 }
 
+/// Most shards one sweep is split into.
+pub const MAX_SHARDS: usize = 1_000_000;
+
 /// Shard `index` of `count`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shard {
@@ -452,7 +455,7 @@ impl Shard {
         let (i, k) = text.split_once('/').ok_or_else(bad)?;
         let index: usize = i.trim().parse().map_err(|_| bad())?;
         let count: usize = k.trim().parse().map_err(|_| bad())?;
-        if count == 0 || index >= count || count > 1_000_000 {
+        if count == 0 || index >= count || count > MAX_SHARDS {
             return Err(bad().into());
         }
         Ok(Shard { index, count })

@@ -1,7 +1,14 @@
 //! A fuzz test that stays: the shipped scenarios, mutated (keys deleted, duplicated, scaled, set
 //! to extreme floats, huge integers or the wrong type), are checked and — when accepted — flown
 //! for a second of simulated time with their run folder written (plots included), all in-process.
-//! It asserts: no panic, no hang past the budget, and a rejection names a key.
+//! The bases cover the surfaces of the second wave too: a crowd, sensing with an estimator, a
+//! replanner with an appearing obstacle, and a corridor with wind, model mismatch, actuator delay
+//! and noisy, lossy perception. It asserts: no panic, no hang past the budget, a rejection that
+//! names a key of the file format (a listed person's only if the file lists it), and a completed
+//! run whose every recorded state is finite and physically possible (inside the world, rotor
+//! speeds within the motors').
+//! Shards, merges and `serve` with observed obstacles are fuzzed in
+//! `fuzzed_shards_and_requests_never_panic.rs`.
 //!
 //! `cargo test --release -p quadnav --test fuzzed_scenarios_never_panic` runs a fixed small case
 //! budget; `cargo test --release -p quadnav --test fuzzed_scenarios_never_panic -- --ignored`
@@ -16,15 +23,38 @@ use proptest::test_runner::RngSeed;
 use quadnav::{run_episode, RunOptions, Scenario, ScenarioError};
 use quadnav_control::ControllerKind;
 
-/// The shipped scenarios the mutations start from.
-const SCENARIOS: [&str; 6] = [
+/// The shipped scenarios the mutations start from; the last one is the corridor with the
+/// tables of [`DISTURBED`] added.
+const SCENARIOS: [&str; 10] = [
     "corridor.toml",
     "figure8.toml",
     "partition.toml",
     "cluttered.toml",
     "corridor_fast.toml",
     "figure8_pybullet.toml",
+    "crowd.toml",
+    "corridor_mocap.toml",
+    "blocked.toml",
+    "corridor.toml",
 ];
+
+/// What the last base adds to the corridor: wind, randomized mismatch, an actuator delay and a
+/// noisy, lossy perception.
+const DISTURBED: &str = r#"
+[wind]
+mean = 1.5
+turbulence = 0.3
+[mismatch]
+mass = 0.1
+kf = 0.05
+inertia = 0.1
+randomize = true
+[perception]
+rate_hz = 100.0
+noise_std = 0.02
+latency = 0.02
+dropout = 0.1
+"#;
 
 /// Floats a hostile user tries.
 const EXTREME_FLOATS: [f64; 12] = [
@@ -137,8 +167,9 @@ fn mutate(v: &mut toml::Value, path: &[u32], op: &Op, pool: &[toml::Value]) {
     }
 }
 
-/// True when a rejection says where the problem is.
-fn names_a_key(e: &ScenarioError) -> bool {
+/// True when a rejection says where the problem is: a key whose table the file has (or a
+/// missing key, said so), or the file at fault.
+fn names_a_key(e: &ScenarioError, doc: &toml::Table) -> bool {
     match e {
         ScenarioError::Parse { message, .. } => {
             message.contains('`') || message.contains("field") || message.contains("key")
@@ -148,8 +179,87 @@ fn names_a_key(e: &ScenarioError) -> bool {
             ..
         } => !file.is_empty(),
         ScenarioError::Io { .. } => false,
-        other => other.config().is_some_and(|c| !c.key.is_empty()),
+        other => other
+            .config()
+            .is_some_and(|c| !c.key.is_empty() && a_key_of(&c.key, doc)),
     }
+}
+
+/// The tables of a scenario file (each may be absent, its keys then at their defaults).
+const SECTIONS: [&str; 15] = [
+    "name",
+    "seed",
+    "vehicle",
+    "world",
+    "mission",
+    "reference",
+    "planner",
+    "controller",
+    "sim",
+    "perception",
+    "replan",
+    "pacing",
+    "sensors",
+    "wind",
+    "mismatch",
+];
+
+/// True when `key` is one a user can find: under a section of the file format, and, for a
+/// listed person, an entry the file has (a generated person is named by its generator).
+fn a_key_of(key: &str, doc: &toml::Table) -> bool {
+    let root = key.split(['.', '[', ' ']).next().unwrap_or("");
+    if !SECTIONS.contains(&root) {
+        return false;
+    }
+    if let Some(rest) = key.strip_prefix("world.people[") {
+        let listed = doc
+            .get("world")
+            .and_then(|w| w.get("people"))
+            .and_then(|p| p.as_array())
+            .map_or(0, Vec::len);
+        let index = rest.split(']').next().and_then(|i| i.parse::<usize>().ok());
+        return index.is_some_and(|i| i < listed);
+    }
+    true
+}
+
+/// Checks what a completed run recorded: every state finite and inside the world, every rotor
+/// speed within [0, the motors' top speed].
+fn physically_possible(scn: &Scenario, ep: &quadnav::Episode) -> Result<(), String> {
+    let b = scn.world.bounds();
+    let top = scn.vehicle.max_rpm(scn.world.gravity()) * (1.0 + 1e-9);
+    for s in &ep.samples {
+        let finite = s
+            .pos
+            .iter()
+            .chain(&s.vel)
+            .chain(&s.rpy)
+            .chain(&s.rpm)
+            .chain(&s.est_pos)
+            .all(|x| x.is_finite());
+        if !finite {
+            return Err(format!("t {}: a recorded state is not finite: {s:?}", s.t));
+        }
+        let inside = (0..3).all(|i| s.pos[i] >= b.min[i] - 1e-9 && s.pos[i] <= b.max[i] + 1e-9);
+        if !inside {
+            return Err(format!(
+                "t {}: recorded outside the world at {:?}",
+                s.t, s.pos
+            ));
+        }
+        if s.rpm.iter().any(|&r| !(0.0..=top).contains(&r)) {
+            return Err(format!(
+                "t {}: rotor speeds {:?} beyond [0, {top}]",
+                s.t, s.rpm
+            ));
+        }
+    }
+    if let Some(m) = &ep.metrics.moving_obstacles {
+        if m.min_clearance_m.is_nan() {
+            return Err("the clearance to the moving obstacles is NaN".into());
+        }
+    }
+    Ok(())
 }
 
 /// Checks, and when accepted flies briefly and writes the run folder; `Err` says what went wrong.
@@ -157,7 +267,10 @@ fn exercise(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<bool, String
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../scenarios")
         .join(SCENARIOS[which % SCENARIOS.len()]);
-    let text = std::fs::read_to_string(&path).map_err(|e| e.to_string())?;
+    let mut text = std::fs::read_to_string(&path).map_err(|e| e.to_string())?;
+    if which % SCENARIOS.len() == SCENARIOS.len() - 1 {
+        text.push_str(DISTURBED);
+    }
     let table: toml::Table = toml::from_str(&text).map_err(|e| e.to_string())?;
     let mut doc = toml::Value::Table(table);
     let mut pool = Vec::new();
@@ -168,9 +281,9 @@ fn exercise(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<bool, String
     let toml::Value::Table(table) = doc else {
         return Ok(false);
     };
-    let mut scn = match Scenario::from_table(&path, table) {
+    let mut scn = match Scenario::from_table(&path, table.clone()) {
         Ok(s) => s,
-        Err(e) if names_a_key(&e) => return Ok(false),
+        Err(e) if names_a_key(&e, &table) => return Ok(false),
         Err(e) => return Err(format!("rejected without naming a key: {e}")),
     };
     let _ = quadnav::cli::check_summary(&scn);
@@ -185,6 +298,7 @@ fn exercise(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<bool, String
     };
     match run_episode(&scn, &opts) {
         Ok(ep) => {
+            physically_possible(&scn, &ep)?;
             let dir = std::env::temp_dir().join(format!("quadnav-fuzz-{}", std::process::id()));
             let dir = quadnav::report::claim_dir(&dir, true).map_err(|e| e.to_string())?;
             quadnav::cli::write_run_folder(&scn, &ep, opts.seed, &dir)
@@ -218,7 +332,7 @@ fn bounded(which: usize, mutations: Vec<(Vec<u32>, Op)>) -> Result<bool, TestCas
 }
 
 /// Cases of the quick run (every `cargo test`).
-const QUICK_CASES: u32 = 96;
+const QUICK_CASES: u32 = 200;
 
 #[test]
 fn mutated_scenarios_are_rejected_with_a_key_or_fly() {
@@ -230,7 +344,10 @@ fn mutated_scenarios_are_rejected_with_a_key_or_fly() {
         ..Config::default()
     });
     let flown = std::cell::Cell::new(0u32);
-    let strategy = (0usize..6, prop::collection::vec(mutation(), 1..4));
+    let strategy = (
+        0usize..SCENARIOS.len(),
+        prop::collection::vec(mutation(), 1..4),
+    );
     let result = runner.run(&strategy, |(which, muts)| {
         if bounded(which, muts)? {
             flown.set(flown.get() + 1);
@@ -257,7 +374,7 @@ proptest! {
     /// The deep run: `cargo test --release -p quadnav --test fuzzed_scenarios_never_panic -- --ignored`.
     #[test]
     #[ignore = "deep fuzzing, minutes; run with --ignored"]
-    fn deep_mutated_scenarios_are_rejected_with_a_key_or_fly(which in 0usize..6, muts in prop::collection::vec(mutation(), 1..6)) {
+    fn deep_mutated_scenarios_are_rejected_with_a_key_or_fly(which in 0usize..SCENARIOS.len(), muts in prop::collection::vec(mutation(), 1..6)) {
         bounded(which, muts)?;
     }
 }

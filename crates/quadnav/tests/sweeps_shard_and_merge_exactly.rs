@@ -251,6 +251,18 @@ fn merges_refuse_edited_shards_and_never_write_into_their_inputs() {
         }),
         "index must be below the count",
     );
+    // A shard count no sweep has (with the index and range made to fit it): refused, no
+    // allocation of that many shards.
+    refused(
+        with_edit("count", &|d| {
+            edit_manifest(d, |m| {
+                m["shard"]["count"] = u64::MAX.into();
+                m["shard"]["index"] = 0.into();
+                m["episodes"] = serde_json::json!([0, 0]);
+            });
+        }),
+        "the count at most",
+    );
     // A row deleted and the episode count edited to match, in both manifests.
     copy_shard(&shards[0], &tmp.join("s0"));
     let s0 = tmp.join("s0");

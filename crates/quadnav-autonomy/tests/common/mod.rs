@@ -343,3 +343,56 @@ pub fn shuffling_person(from: [f64; 3], to: [f64; 3]) -> quadnav_core::Obstacle 
         },
     }
 }
+
+/// QPs seen by the MPC while it holds a point just behind a pillar it started in front of (one
+/// every `every` MPC ticks; half-spaces active).
+pub fn qps_past_a_pillar(every: usize) -> Vec<quadnav_control::qp::ocp::OcpQp> {
+    let pillar = quadnav_core::Obstacle::fixed(
+        "pillar",
+        quadnav_core::Shape::Cylinder {
+            radius: 0.25,
+            height: 3.0,
+        },
+        [0.5, 0.05, 1.5],
+    );
+    let box_ = quadnav_core::Obstacle::fixed(
+        "box",
+        quadnav_core::Shape::Box {
+            size: [0.4, 0.4, 0.4],
+        },
+        [0.6, -0.6, 1.0],
+    );
+    let world = Arc::new(
+        World::new(
+            Aabb::new([-2.0, -2.0, 0.0], [3.0, 2.0, 3.0]),
+            false,
+            G,
+            vec![pillar, box_],
+        )
+        .expect("valid"),
+    );
+    let goal = quadnav_core::Hover {
+        pos: Vector3::new(1.2, 0.0, 1.0),
+        duration: 10.0,
+    };
+    let mut qps = Vec::new();
+    let mut fallbacks = 0;
+    fly_in(
+        &world,
+        controller(ControllerKind::Mpc, world.clone()),
+        Arc::new(goal),
+        State::at_rest(Vector3::new(-0.2, 0.0, 1.0)),
+        4.0,
+        PlantConfig::default(),
+        |tick| {
+            if let Some(mpc) = quadnav_control::mpc_of(tick.autonomy.controller()) {
+                if tick.cmd.solve.is_some() && tick.step % (every * 5) == 0 {
+                    qps.push(mpc.problem().clone());
+                }
+                fallbacks = mpc.fallbacks();
+            }
+        },
+    );
+    assert_eq!(fallbacks, 0);
+    qps
+}

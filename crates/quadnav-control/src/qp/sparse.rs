@@ -388,6 +388,14 @@ impl OcpSolver for SparseOcp {
         self.read_solution(qp, lay, &x, &y);
         self.sol.iterations = iterations;
         self.sol.residuals = ocp::kkt_residuals(qp, &self.sol);
+        // `Solved` means quadnav's `Solved`: feasible and stationary to Tolerances::SOLVED on
+        // the independent residuals. A backend that stops on looser tolerances of its own (OSQP
+        // at eps 1e-4: first inputs up to 8e-3 from the exact ones) has almost solved.
+        let r = &self.sol.residuals;
+        let tight = ocp::Tolerances::SOLVED;
+        if status == QpStatus::Solved && !(r.primal <= tight.primal && r.dual <= tight.dual) {
+            status = QpStatus::AlmostSolved;
+        }
         self.sol.status = Some(status);
         Ok(&self.sol)
     }

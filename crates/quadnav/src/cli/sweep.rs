@@ -205,7 +205,8 @@ pub(crate) fn record_worst(
 /// sweep` writes. The merge is written into a fresh folder beside `out` and moved into `out`
 /// only once it has succeeded: a refused merge leaves `out` as it was, and `out` may not be one
 /// of the shard folders.
-pub fn merge_command(dirs: &[PathBuf], out: &Path, force: bool, quiet: bool) -> Result<()> {
+/// Returns the folder written (`out`, or `out-N` when `out` exists and `force` is off).
+pub fn merge_command(dirs: &[PathBuf], out: &Path, force: bool, quiet: bool) -> Result<PathBuf> {
     refuse_input_as_output(dirs, out)?;
     let staging = staging_dir(out)?;
     let merged = merge_into(dirs, &staging, quiet);
@@ -226,7 +227,7 @@ pub fn merge_command(dirs: &[PathBuf], out: &Path, force: bool, quiet: bool) -> 
     };
     let _ = std::fs::remove_dir_all(&staging);
     if quiet {
-        return Ok(());
+        return Ok(dir);
     }
     sayln!(
         "{} episodes from {} shards merged; folder {}",
@@ -234,7 +235,7 @@ pub fn merge_command(dirs: &[PathBuf], out: &Path, force: bool, quiet: bool) -> 
         merged.manifests.len(),
         dir.display()
     );
-    Ok(())
+    Ok(dir)
 }
 
 /// Merges `dirs` into the empty folder `dir`: rows, summaries, plot and manifest.
