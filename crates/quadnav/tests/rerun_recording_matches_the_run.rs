@@ -16,6 +16,10 @@ use rerun::log::Chunk;
 use rerun::{ChunkStore, ChunkStoreConfig, TimelineName};
 
 /// Every chunk of the recording, by entity path.
+/// Slack of the half-space check beyond the solver's own 1e-6: `mpc.jsonl` (and so the
+/// recording) rounds b, the slack and every coordinate of p to 1/LOG_SCALE (√3 ≈ 1.7321 for nᵀp).
+const HALF_SPACE_TOL: f64 = 1e-6 + (1.0 + 1.0 + 1.7321) * 0.5 / quadnav::runner::LOG_SCALE;
+
 fn chunks(rrd: &Path) -> BTreeMap<String, Vec<std::sync::Arc<Chunk>>> {
     let mut file = std::fs::File::open(rrd).expect("the .rrd exists");
     let stores = ChunkStore::from_rrd_reader(&ChunkStoreConfig::ALL_DISABLED, &mut file)
@@ -218,7 +222,7 @@ fn corridor_recording_matches_the_run() {
             let s = slack[i].1[j];
             let margin = n[0] * p[0] + n[1] * p[1] + n[2] * p[2] - (b[i].1[j] - s);
             assert!(
-                margin >= -1e-6,
+                margin >= -HALF_SPACE_TOL,
                 "tick {i} half-space {j}: nᵀp − (b − slack) = {margin}"
             );
             assert_eq!(b[i].1[j], logged_hs[j][5].as_f64().expect("b"));
