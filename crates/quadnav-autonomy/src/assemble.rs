@@ -377,7 +377,11 @@ impl Resolved<'_> {
             static_world.clone(),
             self.time_limit() + horizon + 1.0,
         )?;
-        let perception = Perception::new(self.perception, scene.world().tracked_indices(), seed)?;
+        let perception = Perception::new(
+            self.perception,
+            scene.world().tracked_indices().to_vec(),
+            seed,
+        )?;
         let replanner: Option<Box<dyn Replanner>> = (planned && self.replan.enabled).then(|| {
             Box::new(PathReplanner::new(
                 self.replan,

@@ -393,7 +393,7 @@ mod tests {
 
     fn run(cfg: &PerceptionConfig, seed: u64, until: f64) -> (Perception, Vec<Observation>) {
         let w = world();
-        let mut p = Perception::new(cfg, w.tracked_indices(), seed).expect("valid");
+        let mut p = Perception::new(cfg, w.tracked_indices().to_vec(), seed).expect("valid");
         let mut all = Vec::new();
         let mut k = 0;
         loop {
@@ -413,8 +413,12 @@ mod tests {
         // own people), or its observations sent without velocities. The walker moves at 1 m/s.
         let w = world();
         for hz in [48.0, 100.0, 240.0] {
-            let mut sensed = Perception::new(&PerceptionConfig::default(), w.tracked_indices(), 1)
-                .expect("valid");
+            let mut sensed = Perception::new(
+                &PerceptionConfig::default(),
+                w.tracked_indices().to_vec(),
+                1,
+            )
+            .expect("valid");
             let mut told = sensed.clone();
             for k in 0..(hz as usize) {
                 let t = k as f64 / hz;
@@ -429,8 +433,12 @@ mod tests {
             }
         }
         // A real gap still restarts the history: a client silent for 0.5 s at 48 Hz.
-        let mut p =
-            Perception::new(&PerceptionConfig::default(), w.tracked_indices(), 1).expect("valid");
+        let mut p = Perception::new(
+            &PerceptionConfig::default(),
+            w.tracked_indices().to_vec(),
+            1,
+        )
+        .expect("valid");
         for t in [0.0, 1.0 / 48.0, 2.0 / 48.0, 0.6] {
             p.ingest(0, t, w.obstacle_position(1, t), None);
         }

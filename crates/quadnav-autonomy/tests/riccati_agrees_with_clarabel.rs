@@ -20,7 +20,7 @@ use quadnav_control::qp::sparse::SparseOcp;
 use quadnav_control::qp::QpSettings;
 use quadnav_control::{Backend, ControllerKind, Mpc, MpcConfig, PredictionConfig};
 use quadnav_core::nalgebra::{Matrix3, Matrix6, Matrix6x3, Vector3, Vector6};
-use quadnav_core::{Aabb, Hover, Obstacle, Shape, SolveStatus, State, Vehicle, World};
+use quadnav_core::{Hover, SolveStatus, State, Vehicle};
 use quadnav_sim::PlantConfig;
 
 const PRICE: SlackWeight = SlackWeight {
@@ -441,30 +441,7 @@ fn an_mpc_whose_solver_gives_up_keeps_the_shifted_plan() {
 #[test]
 fn mpc_steps_agree_with_clarabel_past_obstacles() {
     // States met while the MPC holds a point behind a pillar it started in front of.
-    let pillar = Obstacle::fixed(
-        "pillar",
-        Shape::Cylinder {
-            radius: 0.25,
-            height: 3.0,
-        },
-        [0.5, 0.05, 1.5],
-    );
-    let box_ = Obstacle::fixed(
-        "box",
-        Shape::Box {
-            size: [0.4, 0.4, 0.4],
-        },
-        [0.6, -0.6, 1.0],
-    );
-    let world = Arc::new(
-        World::new(
-            Aabb::new([-2.0, -2.0, 0.0], [3.0, 2.0, 3.0]),
-            false,
-            G,
-            vec![pillar, box_],
-        )
-        .expect("valid"),
-    );
+    let world = pillar_and_box();
     let vehicle = Vehicle::cf2x();
     let goal = Hover {
         pos: Vector3::new(1.2, 0.0, 1.0),

@@ -107,20 +107,12 @@ impl Obstacle {
 }
 
 impl World {
-    /// The world indices of the obstacles that are not static (moving, driven or appearing), in
-    /// index order: entry j of [`World::tracked`] is obstacle `tracked_indices()[j]`.
-    pub fn tracked_indices(&self) -> Vec<usize> {
-        (0..self.obstacles().len())
-            .filter(|&i| !self.obstacles()[i].is_static())
-            .collect()
-    }
-
     /// Silhouettes of the obstacles a controller has to observe, with their motion laws as
     /// oracles (driven obstacles get none: the episode may supply a recorded one).
     pub fn tracked(&self) -> Vec<Tracked> {
         self.tracked_indices()
-            .into_iter()
-            .map(|i| {
+            .iter()
+            .map(|&i| {
                 let o = &self.obstacles()[i];
                 let oracle: Option<Arc<dyn Track>> = match &o.motion {
                     Motion::Driven { .. } => None,

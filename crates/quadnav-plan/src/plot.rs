@@ -273,7 +273,7 @@ fn draw_view(
             }
         }))
         .map_err(|e| e.to_string())?;
-    for &i in world.moving_indices() {
+    for &i in world.tracked_indices() {
         let b = world.obstacle_swept_aabb(i);
         if !visible(&b) {
             continue;

@@ -118,7 +118,7 @@ pub fn xy_gif(scn: &Scenario, ep: &Episode, out: &Path) -> PlotResult {
         gif::Encoder::new(std::io::BufWriter::new(file), w16, h16, &palette()).map_err(err)?;
     gif.set_repeat(gif::Repeat::Infinite).map_err(err)?;
     let world = &ep.world;
-    let moving = world.moving_indices();
+    let moving = world.tracked_indices();
     let radius = scn.vehicle.collision_radius;
     let mut rgb = vec![0u8; (WIDTH * height * 3) as usize];
     let mut previous: Vec<u8> = Vec::new();

@@ -144,7 +144,7 @@ fn log_all(rec: &RecordingStream, scn: &Scenario, ep: &Episode) -> Rec {
             .with_colors([rgb(RED)])
             .with_names(["MPC margin"]),
     )?;
-    let moving = ep.world.moving_indices();
+    let moving = ep.world.tracked_indices();
     for (i, s) in ep.samples.iter().enumerate() {
         set_time(rec, ep, s.t);
         let rot = UnitQuaternion::from_euler_angles(s.rpy[0], s.rpy[1], s.rpy[2]);

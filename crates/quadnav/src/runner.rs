@@ -26,8 +26,8 @@ pub struct Episode {
     /// One record per MPC tick (MPC controllers, and only with `keep_samples`): the lines of
     /// `mpc.jsonl`.
     pub mpc_ticks: Vec<MpcTick>,
-    /// Where each moving obstacle (`world.moving_indices()`, in that order) was at each sample,
-    /// m (only with `keep_samples`).
+    /// Where each tracked obstacle (moving or appearing; `world.tracked_indices()`, in that
+    /// order) was at each sample, m (only with `keep_samples`).
     pub moving_track: Vec<Vec<[f64; 3]>>,
     /// Contact events.
     pub collisions: Vec<CollisionEvent>,
@@ -207,7 +207,7 @@ impl Observer for Recorder<'_> {
             let world = tick.world;
             self.moving_track.push(
                 world
-                    .moving_indices()
+                    .tracked_indices()
                     .iter()
                     .map(|&i| world.obstacle_position(i, t).into())
                     .collect(),

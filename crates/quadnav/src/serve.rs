@@ -211,7 +211,7 @@ impl Server {
         }
         let autonomy = client.autonomy();
         let reference = autonomy.reference().clone();
-        let tracked_world = client.scene().world().tracked_indices();
+        let tracked_world = client.scene().world().tracked_indices().to_vec();
         let names = autonomy
             .tracked()
             .iter()

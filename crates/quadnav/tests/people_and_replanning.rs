@@ -132,23 +132,17 @@ fn the_oracle_is_refused_for_people_who_react() {
 #[test]
 fn scripted_obstacles_are_moving_obstacles_not_people() {
     // The corridor's two students move by a motion law: they are measured as moving
-    // obstacles, and none of them is counted as a person.
-    let scn = scenario("scenarios/corridor.toml", |_| {}).expect("valid");
-    let ep = run_episode(&scn, &opts(1)).expect("runs");
-    let moving = ep
-        .metrics
-        .moving_obstacles
-        .as_ref()
-        .expect("moving obstacles");
-    assert_eq!((moving.count, moving.people), (2, 0));
-    assert!(moving.min_clearance_m.is_finite() && moving.min_clearance_m > 0.0);
-    // A fixed obstacle that appears (the blocked corridor's dropped box) is not one of them.
-    let scn = scenario("scenarios/blocked.toml", |_| {}).expect("valid");
-    let ep = run_episode(&scn, &opts(1)).expect("runs");
-    let moving = ep
-        .metrics
-        .moving_obstacles
-        .as_ref()
-        .expect("moving obstacles");
-    assert_eq!((moving.count, moving.people), (2, 0));
+    // obstacles, and none of them is counted as a person. A fixed obstacle that appears (the
+    // blocked corridor's dropped box) is not one of them.
+    for path in ["scenarios/corridor.toml", "scenarios/blocked.toml"] {
+        let scn = scenario(path, |_| {}).expect("valid");
+        let ep = run_episode(&scn, &opts(1)).expect("runs");
+        let moving = ep
+            .metrics
+            .moving_obstacles
+            .as_ref()
+            .expect("moving obstacles");
+        assert_eq!((moving.count, moving.people), (2, 0), "{path}");
+        assert!(moving.min_clearance_m.is_finite() && moving.min_clearance_m > 0.0);
+    }
 }

@@ -132,7 +132,9 @@ fn check_prints_the_resolved_world() {
     assert!(out.status.success());
     let s = String::from_utf8_lossy(&out.stdout);
     assert!(
-        s.contains("7 (5 static, 2 moving)") && s.contains("table_3") && s.contains("14468.4"),
+        s.contains("7 (5 static, 2 moving or appearing)")
+            && s.contains("table_3")
+            && s.contains("14468.4"),
         "{s}"
     );
 }

@@ -103,23 +103,32 @@ fn request_with(t: f64, s: &State, extra: &str) -> String {
     format!("{r},{extra}}}")
 }
 
-#[test]
-fn the_server_reports_its_people_and_takes_the_clients_instead() {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/corridor.toml");
-    let scn = quadnav::Scenario::load(&path).expect("valid");
-    let mut log = Vec::new();
-    let mut server = quadnav::serve::Server::new(
-        &scn,
+/// A shipped scenario by its stem.
+fn shipped(stem: &str) -> quadnav::Scenario {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("../../scenarios/{stem}.toml"));
+    quadnav::Scenario::load(&path).expect("valid")
+}
+
+/// The in-process session of `quadnav serve` on `scn` (MPC, one update per request) with `seed`.
+fn server(scn: &quadnav::Scenario, seed: u64) -> quadnav::serve::Server {
+    quadnav::serve::Server::new(
+        scn,
         quadnav_control::ControllerKind::Mpc,
         1,
-        scn.file.seed,
-        &mut log,
+        seed,
+        &mut std::io::sink(),
     )
-    .expect("server");
+    .expect("server")
+}
+
+#[test]
+fn the_server_reports_its_people_and_takes_the_clients_instead() {
+    let scn = shipped("corridor");
+    let mut session = server(&scn, scn.file.seed);
     let s = State::at_rest(Vector3::new(0.5, 0.0, 0.5));
     // Its own simulation: every reply says where the students are, by their motion law.
-    let r = server.handle(&request(0.5, &s)).expect("reply");
+    let r = session.handle(&request(0.5, &s)).expect("reply");
     let obs = r.obstacles.expect("simulated obstacles");
     assert_eq!(obs.len(), 2);
     for o in &obs {
@@ -134,7 +143,7 @@ fn the_server_reports_its_people_and_takes_the_clients_instead() {
         assert!((Vector3::from(o.vel.expect("velocity")).norm() - 0.6).abs() < 1e-6);
     }
     // An obstacle the scenario does not have is rejected and changes nothing.
-    let e = server
+    let e = session
         .handle(&request_with(
             0.52,
             &s,
@@ -142,12 +151,12 @@ fn the_server_reports_its_people_and_takes_the_clients_instead() {
         ))
         .expect_err("unknown obstacle");
     assert!(e.contains("nobody") && e.contains("student_1"), "{e}");
-    assert!(server
+    assert!(session
         .handle(&request(0.54, &s))
         .expect("reply")
         .obstacles
         .is_some());
-    let e = server
+    let e = session
         .handle(&request_with(
             0.55,
             &s,
@@ -156,7 +165,7 @@ fn the_server_reports_its_people_and_takes_the_clients_instead() {
         .expect_err("a name twice");
     assert!(e.contains("twice"), "{e}");
     // The client's observations replace the simulation from then on...
-    let r = server
+    let r = session
         .handle(&request_with(
             0.56,
             &s,
@@ -168,7 +177,7 @@ fn the_server_reports_its_people_and_takes_the_clients_instead() {
         .warning
         .expect("switch warned")
         .contains("client's observations"));
-    assert!(server
+    assert!(session
         .handle(&request(0.58, &s))
         .expect("reply")
         .obstacles
@@ -176,15 +185,7 @@ fn the_server_reports_its_people_and_takes_the_clients_instead() {
     // ...and the MPC acts on them: a student observed 0.4 m ahead pushes the plan back, one
     // observed far away does not.
     let plan_x = |pos: &str| {
-        let mut log = Vec::new();
-        let mut sv = quadnav::serve::Server::new(
-            &scn,
-            quadnav_control::ControllerKind::Mpc,
-            1,
-            scn.file.seed,
-            &mut log,
-        )
-        .expect("server");
+        let mut sv = server(&scn, scn.file.seed);
         let extra = format!(r#""obstacles":[{{"name":"student_1","pos":{pos},"vel":[0,0,0]}}]"#);
         let r = sv.handle(&request_with(0.0, &s, &extra)).expect("reply");
         r.cmd.pitch
@@ -196,29 +197,16 @@ fn the_server_reports_its_people_and_takes_the_clients_instead() {
 
 #[test]
 fn the_seed_draws_the_plan_and_the_people_and_the_first_switch_says_no_restart() {
-    let load = |stem: &str| {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join(format!("../../scenarios/{stem}.toml"));
-        quadnav::Scenario::load(&path).expect("valid")
-    };
     // What the server's own simulation and reference say at t = 8 s.
     let reply = |scn: &quadnav::Scenario, seed: u64| {
-        let mut log = Vec::new();
-        let mut sv = quadnav::serve::Server::new(
-            scn,
-            quadnav_control::ControllerKind::Mpc,
-            1,
-            seed,
-            &mut log,
-        )
-        .expect("server");
+        let mut sv = server(scn, seed);
         let s = State::at_rest(Vector3::from(scn.file.mission.start));
         sv.handle(&request(0.0, &s)).expect("reply");
         let r = sv.handle(&request(8.0, &s)).expect("reply");
         (r.obstacles.expect("moving obstacles"), r.ref_pos)
     };
     // The crowd's people (its hall is empty: every plan smooths to the same line).
-    let crowd = load("crowd");
+    let crowd = shipped("crowd");
     let own = reply(&crowd, crowd.file.seed).0;
     assert_eq!(own, reply(&crowd, crowd.file.seed).0, "one seed, one crowd");
     assert_ne!(
@@ -227,7 +215,7 @@ fn the_seed_draws_the_plan_and_the_people_and_the_first_switch_says_no_restart()
         "another seed, another crowd"
     );
     // The corridor's plan.
-    let corridor = load("corridor");
+    let corridor = shipped("corridor");
     let plan = reply(&corridor, corridor.file.seed).1;
     assert_eq!(
         plan,
@@ -242,15 +230,7 @@ fn the_seed_draws_the_plan_and_the_people_and_the_first_switch_says_no_restart()
     let scn = crowd;
     let s = State::at_rest(Vector3::from(scn.file.mission.start));
     // Observations in the very first request: nothing was simulated yet, nothing restarts.
-    let mut log = Vec::new();
-    let mut sv = quadnav::serve::Server::new(
-        &scn,
-        quadnav_control::ControllerKind::Mpc,
-        1,
-        scn.file.seed,
-        &mut log,
-    )
-    .expect("server");
+    let mut sv = server(&scn, scn.file.seed);
     let name = &own[0].name;
     let first = sv
         .handle(&request_with(

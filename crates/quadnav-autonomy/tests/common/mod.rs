@@ -131,8 +131,12 @@ pub fn fly_paced(
     mut inspect: impl FnMut(&Tick<'_>),
 ) -> Flight {
     let static_world = Arc::new(world.static_view().expect("static view"));
-    let perception = Perception::new(&PerceptionConfig::default(), world.tracked_indices(), 0)
-        .expect("perception");
+    let perception = Perception::new(
+        &PerceptionConfig::default(),
+        world.tracked_indices().to_vec(),
+        0,
+    )
+    .expect("perception");
     let autonomy = Autonomy::new(
         controller,
         perception,
@@ -344,9 +348,9 @@ pub fn shuffling_person(from: [f64; 3], to: [f64; 3]) -> quadnav_core::Obstacle 
     }
 }
 
-/// QPs seen by the MPC while it holds a point just behind a pillar it started in front of (one
-/// every `every` MPC ticks; half-spaces active).
-pub fn qps_past_a_pillar(every: usize) -> Vec<quadnav_control::qp::ocp::OcpQp> {
+/// A pillar and a box beside the line from (−0.2, 0, 1) to (1.2, 0, 1), in a room without
+/// ground: the MPC's half-spaces are active flying it.
+pub fn pillar_and_box() -> Arc<World> {
     let pillar = quadnav_core::Obstacle::fixed(
         "pillar",
         quadnav_core::Shape::Cylinder {
@@ -362,7 +366,7 @@ pub fn qps_past_a_pillar(every: usize) -> Vec<quadnav_control::qp::ocp::OcpQp> {
         },
         [0.6, -0.6, 1.0],
     );
-    let world = Arc::new(
+    Arc::new(
         World::new(
             Aabb::new([-2.0, -2.0, 0.0], [3.0, 2.0, 3.0]),
             false,
@@ -370,7 +374,13 @@ pub fn qps_past_a_pillar(every: usize) -> Vec<quadnav_control::qp::ocp::OcpQp> {
             vec![pillar, box_],
         )
         .expect("valid"),
-    );
+    )
+}
+
+/// QPs seen by the MPC while it holds a point just behind a pillar it started in front of (one
+/// every `every` MPC ticks; half-spaces active).
+pub fn qps_past_a_pillar(every: usize) -> Vec<quadnav_control::qp::ocp::OcpQp> {
+    let world = pillar_and_box();
     let goal = quadnav_core::Hover {
         pos: Vector3::new(1.2, 0.0, 1.0),
         duration: 10.0,

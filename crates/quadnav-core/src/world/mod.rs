@@ -428,8 +428,10 @@ impl World {
             .collect()
     }
 
-    /// Indices of the moving obstacles.
-    pub fn moving_indices(&self) -> &[usize] {
+    /// Indices of the obstacles a controller has to observe, in index order: every one that
+    /// moves (scripted or walking) or appears (`spawn_at`); entry j of [`World::tracked`] is
+    /// obstacle `tracked_indices()[j]`.
+    pub fn tracked_indices(&self) -> &[usize] {
         &self.moving
     }
 

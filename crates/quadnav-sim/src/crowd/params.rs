@@ -158,85 +158,86 @@ pub(super) fn check_rect(
 /// accepted value can walk a person to a non-finite position.
 pub(super) fn validate_params(p: &CrowdParams) -> Result<(), CrowdError> {
     let k = |name: &str| format!("params.{name}");
-    let r = |name: &str, v: f64, lo: f64, hi: f64, unit: &str| -> Result<(), CrowdError> {
+    let ranges = [
+        ("tau_s", p.tau_s, 0.05, 10.0, "s"),
+        (
+            "person_repulsion_a",
+            p.person_repulsion_a,
+            0.0,
+            100.0,
+            "m/s²",
+        ),
+        ("person_repulsion_b", p.person_repulsion_b, 0.01, 10.0, "m"),
+        ("body_force_k", p.body_force_k, 0.0, 1e5, "1/s²"),
+        ("contact_damping", p.contact_damping, 0.0, 1000.0, "1/s"),
+        ("wall_repulsion_a", p.wall_repulsion_a, 0.0, 1000.0, "m/s²"),
+        ("wall_repulsion_b", p.wall_repulsion_b, 0.01, 10.0, "m"),
+        (
+            "interaction_range_m",
+            p.interaction_range_m,
+            0.0,
+            100.0,
+            "m",
+        ),
+        ("force_noise_std", p.force_noise_std, 0.0, 100.0, "m/s²"),
+        ("max_speed_factor", p.max_speed_factor, 0.1, 10.0, ""),
+        ("goal_radius_m", p.goal_radius_m, 0.01, 100.0, "m"),
+        (
+            "waypoint_tolerance_m",
+            p.waypoint_tolerance_m,
+            1e-3,
+            100.0,
+            "m",
+        ),
+        (
+            "waypoint_redraws",
+            f64::from(p.waypoint_redraws),
+            0.0,
+            1000.0,
+            "",
+        ),
+        (
+            "heading_noise_std_rad",
+            p.heading_noise_std_rad,
+            0.0,
+            std::f64::consts::PI,
+            "rad",
+        ),
+        (
+            "heading_noise_tau_s",
+            p.heading_noise_tau_s,
+            0.01,
+            1000.0,
+            "s",
+        ),
+        (
+            "orca_time_horizon_s",
+            p.orca_time_horizon_s,
+            0.01,
+            100.0,
+            "s",
+        ),
+        (
+            "orca_neighbour_dist_m",
+            p.orca_neighbour_dist_m,
+            0.0,
+            100.0,
+            "m",
+        ),
+        (
+            "orca_max_neighbours",
+            p.orca_max_neighbours as f64,
+            0.0,
+            100.0,
+            "",
+        ),
+        ("max_substep_s", p.max_substep_s, 1e-4, 0.05, "s"),
+        ("detour_clearance_m", p.detour_clearance_m, 0.0, 10.0, "m"),
+        ("detour_period_s", p.detour_period_s, 0.0, 100.0, "s"),
+    ];
+    for (name, v, lo, hi, unit) in ranges {
         in_range(&k(name), v, lo, hi, unit)?;
-        Ok(())
-    };
-    r("tau_s", p.tau_s, 0.05, 10.0, "s")?;
-    r(
-        "person_repulsion_a",
-        p.person_repulsion_a,
-        0.0,
-        100.0,
-        "m/s²",
-    )?;
-    r("person_repulsion_b", p.person_repulsion_b, 0.01, 10.0, "m")?;
-    r("body_force_k", p.body_force_k, 0.0, 1e5, "1/s²")?;
-    r("contact_damping", p.contact_damping, 0.0, 1000.0, "1/s")?;
-    r("wall_repulsion_a", p.wall_repulsion_a, 0.0, 1000.0, "m/s²")?;
-    r("wall_repulsion_b", p.wall_repulsion_b, 0.01, 10.0, "m")?;
-    r(
-        "interaction_range_m",
-        p.interaction_range_m,
-        0.0,
-        100.0,
-        "m",
-    )?;
-    r("force_noise_std", p.force_noise_std, 0.0, 100.0, "m/s²")?;
-    r("max_speed_factor", p.max_speed_factor, 0.1, 10.0, "")?;
-    r("goal_radius_m", p.goal_radius_m, 0.01, 100.0, "m")?;
-    r(
-        "waypoint_tolerance_m",
-        p.waypoint_tolerance_m,
-        1e-3,
-        100.0,
-        "m",
-    )?;
-    r(
-        "waypoint_redraws",
-        f64::from(p.waypoint_redraws),
-        0.0,
-        1000.0,
-        "",
-    )?;
-    r(
-        "heading_noise_std_rad",
-        p.heading_noise_std_rad,
-        0.0,
-        std::f64::consts::PI,
-        "rad",
-    )?;
-    r(
-        "heading_noise_tau_s",
-        p.heading_noise_tau_s,
-        0.01,
-        1000.0,
-        "s",
-    )?;
-    r(
-        "orca_time_horizon_s",
-        p.orca_time_horizon_s,
-        0.01,
-        100.0,
-        "s",
-    )?;
-    r(
-        "orca_neighbour_dist_m",
-        p.orca_neighbour_dist_m,
-        0.0,
-        100.0,
-        "m",
-    )?;
-    r(
-        "orca_max_neighbours",
-        p.orca_max_neighbours as f64,
-        0.0,
-        100.0,
-        "",
-    )?;
-    r("max_substep_s", p.max_substep_s, 1e-4, 0.05, "s")?;
-    r("detour_clearance_m", p.detour_clearance_m, 0.0, 10.0, "m")?;
-    r("detour_period_s", p.detour_period_s, 0.0, 100.0, "s")?;
+    }
     let s = p.orca_drone_share;
     if !(s.is_finite() && s > 0.0 && s <= 1.0) {
         return Err(err(

@@ -46,13 +46,13 @@ pub fn check_summary(scn: &Scenario) -> String {
         w.has_ground(),
         w.gravity()
     );
-    let moving = w.moving_indices().len();
+    let tracked = w.tracked_indices().len();
     let _ = writeln!(
         s,
-        "obstacles {} ({} static, {} moving)",
+        "obstacles {} ({} static, {} moving or appearing)",
         w.obstacles().len(),
-        w.obstacles().len() - moving,
-        moving
+        w.obstacles().len() - tracked,
+        tracked
     );
     for (i, o) in w.obstacles().iter().enumerate() {
         let motion = match &o.motion {

@@ -322,24 +322,7 @@ impl Scenario {
 
     /// The analytic figure-8, when the scenario flies one.
     pub fn figure8(&self) -> Option<Figure8> {
-        match self.file.reference {
-            ReferenceSpec::Figure8 {
-                amplitude,
-                period,
-                height,
-                center,
-                hover_time,
-                flight_time,
-            } => Some(Figure8 {
-                amplitude,
-                period,
-                height,
-                center,
-                hover_time,
-                flight_time,
-            }),
-            ReferenceSpec::Planned => None,
-        }
+        self.file.reference.figure8()
     }
 }
 

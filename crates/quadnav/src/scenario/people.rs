@@ -2,7 +2,7 @@
 //! and the crowd of an episode drawn from its seed.
 
 use quadnav_core::limits::{coord3, in_range};
-use quadnav_core::{CoreError, Motion, Obstacle, World};
+use quadnav_core::{CoreError, Motion, Obstacle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -234,12 +234,5 @@ impl Scenario {
             CoreError::Config(e)
         })?;
         Ok((Some(crowd), indices))
-    }
-
-    /// World indices of every obstacle that moves (scripted or walking).
-    pub fn moving_indices(&self, world: &World) -> Vec<usize> {
-        (0..world.obstacles().len())
-            .filter(|&i| !world.obstacles()[i].motion.is_fixed())
-            .collect()
     }
 }

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use quadnav_core::{Aabb, Motion, Vehicle, World};
+use quadnav_core::{Aabb, Figure8, Motion, Vehicle, World};
 use quadnav_sim::PlantConfig;
 use serde::{Deserialize, Serialize};
 
@@ -269,6 +269,30 @@ pub enum ReferenceSpec {
         /// Time on the curve, s.
         flight_time: f64,
     },
+}
+
+impl ReferenceSpec {
+    /// The analytic figure-8 this spec describes (`None` for a planned reference).
+    pub fn figure8(&self) -> Option<Figure8> {
+        match *self {
+            ReferenceSpec::Figure8 {
+                amplitude,
+                period,
+                height,
+                center,
+                hover_time,
+                flight_time,
+            } => Some(Figure8 {
+                amplitude,
+                period,
+                height,
+                center,
+                hover_time,
+                flight_time,
+            }),
+            ReferenceSpec::Planned => None,
+        }
+    }
 }
 
 /// A whole scenario file.

@@ -250,17 +250,17 @@ pub(crate) fn validate_figure8(
     world: &World,
     vehicle: &Vehicle,
 ) -> Result<(), CoreError> {
-    let ReferenceSpec::Figure8 {
+    let Some(curve) = file.reference.figure8() else {
+        return Ok(());
+    };
+    let Figure8 {
         amplitude,
         period,
         height,
         center,
         hover_time,
         flight_time,
-    } = file.reference
-    else {
-        return Ok(());
-    };
+    } = curve;
     let m = &file.mission;
     in_range("reference.amplitude", amplitude, 1e-3, MAX_COORD, "m")?;
     in_range("reference.period", period, 0.1, 1e4, "s")?;
@@ -286,14 +286,6 @@ pub(crate) fn validate_figure8(
             ),
         ));
     }
-    let curve = Figure8 {
-        amplitude,
-        period,
-        height,
-        center,
-        hover_time,
-        flight_time,
-    };
     // Peak speed of the curve: |ṗ| ≤ Aω·√(1 + 1) (x = A sin ωt, y = A/2 sin 2ωt).
     let omega = 2.0 * std::f64::consts::PI / period;
     let peak = amplitude * omega * 2f64.sqrt();
